@@ -1,0 +1,13 @@
+"""One router per resource; ``ROUTERS`` is what the app mounts under ``/api``."""
+
+from server.api.routes import auth, health, objects, projects, tracks, users, videos
+
+ROUTERS = [
+    health.router,
+    auth.router,
+    users.router,
+    projects.router,
+    videos.router,
+    objects.router,
+    tracks.router,
+]

@@ -1,0 +1,82 @@
+"""Videos: upload (multipart field ``file``), state with ingest/flow progress, and frames."""
+
+from typing import Annotated
+
+from fastapi import APIRouter, File, Request, Response, UploadFile
+from fastapi.responses import FileResponse
+
+from server.api.deps import CurrentUser, Lead, ReadSession, State, WriteSession
+from server.errors import PayloadTooLarge
+from server.schemas import VideoPublic
+from server.services import videos
+
+router = APIRouter(tags=["videos"])
+CHUNK = 1 << 20
+
+
+@router.post("/projects/{project_id}/videos", response_model=VideoPublic, status_code=202)
+def upload_video(
+    project_id: int,
+    user: Lead,
+    state: State,
+    writes: WriteSession,
+    file: Annotated[UploadFile, File(description="A video file, or a zip of numbered images")],
+) -> VideoPublic:
+    """Upload a video; it is checked now and decoded in the background (poll its status)."""
+    limit = state.settings.max_upload_mb * 2**20
+    target = state.media.new_upload_path("." + (file.filename or "").rsplit(".", 1)[-1])
+    received = 0
+    try:
+        with target.open("wb") as out:
+            while chunk := file.file.read(CHUNK):
+                received += len(chunk)
+                if received > limit:
+                    raise PayloadTooLarge(
+                        f"upload is larger than the limit of {state.settings.max_upload_mb} MiB"
+                    )
+                out.write(chunk)
+    except BaseException:
+        target.unlink(missing_ok=True)
+        raise
+    video, _ = videos.add_video(
+        writes,
+        media=state.media,
+        settings=state.settings,
+        project_id=project_id,
+        upload=target,
+        filename=file.filename or "video",
+        user=user,
+    )
+    if state.workers is not None:
+        state.workers.wake()
+    return VideoPublic.model_validate(video)
+
+
+@router.get("/projects/{project_id}/videos", response_model=list[VideoPublic])
+def list_videos(project_id: int, _: CurrentUser, reads: ReadSession) -> list[VideoPublic]:
+    """The project's videos with their processing state."""
+    return [VideoPublic.model_validate(v) for v in videos.list_videos(reads, project_id=project_id)]
+
+
+@router.get("/videos/{video_id}", response_model=VideoPublic)
+def get_video(video_id: int, _: CurrentUser, reads: ReadSession) -> VideoPublic:
+    """One video: size, frame count, ingest and flow progress."""
+    return VideoPublic.model_validate(videos.get_video(reads, video_id=video_id))
+
+
+@router.get(
+    "/videos/{video_id}/frames/{t}",
+    response_class=FileResponse,
+    responses={200: {"content": {"image/jpeg": {}}}, 304: {"description": "Not modified"}},
+)
+def get_frame(
+    video_id: int, t: int, request: Request, _: CurrentUser, state: State, reads: ReadSession
+) -> Response:
+    """Frame ``t`` (decode order, from 0) as JPEG at the stored resolution; immutable."""
+    path = videos.frame_file(reads, media=state.media, video_id=video_id, t=t)
+    stat = path.stat()
+    etag = f'"v{video_id}-f{t}-{stat.st_size}-{stat.st_mtime_ns}"'
+    headers = {"ETag": etag, "Cache-Control": "private, max-age=31536000, immutable"}
+    if request.headers.get("If-None-Match") == etag:
+        return Response(status_code=304, headers=headers)
+    return FileResponse(path, media_type="image/jpeg", headers=headers)

@@ -1,0 +1,217 @@
+"""The ``tapvid-annotator`` command line: serve, users, projects, videos and the demo.
+
+Every command takes ``--data-dir`` (default ``./data``, or ``TAPVID_DATA_DIR``); other
+settings come from ``TAPVID_*`` variables (``tapvid-annotator settings`` lists them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import getpass
+import os
+import shutil
+import sys
+import zipfile
+from pathlib import Path
+
+from server.config import Settings, describe_settings
+from server.errors import AppError
+
+
+def _settings(args: argparse.Namespace) -> Settings:
+    return Settings.from_env(data_dir=args.data_dir)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from server.app import create_app
+
+    settings = _settings(args)
+    app = create_app(settings)
+    print(f"tapvid-annotator on http://{args.host}:{args.port}/  (data in {settings.data_dir})")
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    return 0
+
+
+def cmd_user_add(args: argparse.Namespace) -> int:
+    from server.app import open_storage
+    from server.auth import Passwords
+    from server.services.users import create_user
+
+    settings = _settings(args)
+    password = args.password or getpass.getpass(f"password for {args.name}: ")
+    if len(password) < 8:
+        raise SystemExit("error: the password must have at least 8 characters")
+    db, _ = open_storage(settings)
+    with db.write() as session:
+        user = create_user(
+            session,
+            passwords=Passwords(settings.argon2_time_cost, settings.argon2_memory_kib),
+            username=args.name,
+            password=password,
+            role=args.role,
+        )
+    print(f"user {user.username} ({user.role}) created with id {user.id}")
+    return 0
+
+
+def cmd_project_create(args: argparse.Namespace) -> int:
+    from server.app import open_storage
+    from server.schemas import ProjectCreate
+    from server.services.projects import create_project
+
+    db, _ = open_storage(_settings(args))
+    data = ProjectCreate(
+        name=args.name,
+        description=args.description,
+        max_objects=args.max_objects,
+        points_per_object=args.points_per_object,
+    )
+    with db.write() as session:
+        project = create_project(session, data=data, user=None)
+    print(f"project {project.name!r} created with id {project.id}")
+    return 0
+
+
+def add_video_file(settings: Settings, project_id: int, path: Path, *, quiet: bool = False) -> int:
+    """Store and ingest one video file or folder of images now; return the video id."""
+    from tqdm import tqdm
+
+    from server.app import open_storage
+    from server.jobs.queue import JobContext, claim, run_job
+    from server.services.videos import add_video, get_video
+
+    db, media = open_storage(settings)
+    if not path.exists():
+        raise SystemExit(f"error: {path} does not exist")
+    upload = media.new_upload_path(".zip" if path.is_dir() else path.suffix)
+    if path.is_dir():
+        with zipfile.ZipFile(upload, "w", zipfile.ZIP_STORED) as archive:
+            for item in sorted(path.iterdir()):
+                if item.is_file():
+                    archive.write(item, item.name)
+    else:
+        shutil.copyfile(path, upload)
+    with db.write() as session:
+        video, job = add_video(
+            session,
+            media=media,
+            settings=settings,
+            project_id=project_id,
+            upload=upload,
+            filename=path.name,
+            user=None,
+        )
+    with tqdm(total=1.0, desc=f"ingest {path.name}", disable=quiet, unit="") as bar:
+
+        def show(fraction: float) -> None:
+            bar.n = round(fraction, 3)
+            bar.refresh()
+
+        if claim(db, job.id):
+            run_job(JobContext(db, media, settings, listener=show), job.id)
+        show(1.0)
+    with db.read() as session:
+        video = get_video(session, video_id=video.id)
+    if video.status != "ready":
+        raise SystemExit(f"error: {path.name}: {video.error or video.status}")
+    if not quiet:
+        print(
+            f"video {video.id} {video.name!r}: {video.n_frames} frames, "
+            f"{video.width}x{video.height}, {video.fps:g} fps"
+        )
+    return video.id
+
+
+def cmd_video_add(args: argparse.Namespace) -> int:
+    settings = _settings(args)
+    for path in args.paths:
+        add_video_file(settings, args.project, Path(path))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from server.demo import DEMO_USERS, ensure_demo
+
+    settings = _settings(args)
+    ensure_demo(settings)
+    print("Demo logins (user / password):")
+    for name, role, password in DEMO_USERS:
+        print(f"  {name:10s} {password:18s} ({role})")
+    print(f"Data lives in {settings.data_dir.resolve()}; stop the server with Ctrl-C.")
+    return cmd_serve(args)
+
+
+def cmd_settings(_: argparse.Namespace) -> int:
+    for _, variable, default, help_text in describe_settings():
+        print(f"{variable:32s} {str(default):12s} {help_text}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--data-dir",
+        type=Path,
+        default=Path(os.environ.get("TAPVID_DATA_DIR", "data")),
+        help="folder for the database and media (default ./data or $TAPVID_DATA_DIR)",
+    )
+    parser = argparse.ArgumentParser(prog="tapvid-annotator", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, func, help_text: str, parent=commands):  # noqa: ANN001, ANN202
+        sub = parent.add_parser(name, parents=[common], help=help_text, description=help_text)
+        sub.set_defaults(func=func)
+        return sub
+
+    for name, func, text in (
+        ("serve", cmd_serve, "run the web service"),
+        ("demo", cmd_demo, "create a demo project with users and a video, then serve it"),
+    ):
+        sub = add(name, func, text)
+        sub.add_argument("--host", default="127.0.0.1")
+        sub.add_argument("--port", type=int, default=8000)
+
+    user = commands.add_parser("user", help="manage users").add_subparsers(
+        dest="action", required=True
+    )
+    sub = add("add", cmd_user_add, "add a user", user)
+    sub.add_argument("name")
+    sub.add_argument("--role", required=True, choices=["annotator", "reviewer", "lead"])
+    sub.add_argument("--password", help="prompted for when omitted")
+
+    project = commands.add_parser("project", help="manage projects").add_subparsers(
+        dest="action", required=True
+    )
+    sub = add("create", cmd_project_create, "create a project", project)
+    sub.add_argument("name")
+    sub.add_argument("--description", default="")
+    sub.add_argument("--max-objects", type=int, default=10, help="K objects per video")
+    sub.add_argument("--points-per-object", type=int, default=3, help="M points per object")
+
+    video = commands.add_parser("video", help="manage videos").add_subparsers(
+        dest="action", required=True
+    )
+    sub = add("add", cmd_video_add, "add video files or folders of numbered images", video)
+    sub.add_argument("--project", type=int, required=True, help="project id")
+    sub.add_argument("paths", nargs="+")
+
+    add("settings", cmd_settings, "list the TAPVID_* settings with their defaults")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except AppError as exc:
+        print(f"error: {exc.detail}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,84 @@
+"""Settings: one source of truth for every knob (name, default, help, ``TAPVID_*`` variable).
+
+The CLI, the app factory and the docs read the same table, so a setting is added in one
+place. Values come from keyword arguments first, then ``TAPVID_<NAME>`` variables, then the
+defaults below.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+
+def _setting(default: object, help: str) -> object:
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything the service can be configured with; see ``docs/settings.md``."""
+
+    data_dir: Path = _setting(Path("data"), "Folder for the SQLite file and the media store.")
+    database_url: str = _setting(
+        "",
+        "SQLAlchemy URL; empty means SQLite at DATA_DIR/tapvid.sqlite3. "
+        "PostgreSQL: postgresql+psycopg://user@host/db",
+    )
+    media_dir: Path | None = _setting(None, "Storage root for frames and flow (DATA_DIR/media).")
+    max_upload_mb: int = _setting(2048, "Largest accepted upload, in MiB (413 above it).")
+    max_frame_height: int = _setting(1080, "Frames taller than this are scaled down on ingest.")
+    max_frames: int = _setting(20000, "Longest accepted video, in frames.")
+    image_fps: float = _setting(25.0, "Frame rate recorded for zips and folders of images.")
+    jpeg_quality: int = _setting(92, "JPEG quality of stored frames (1-100).")
+    token_ttl_hours: float = _setting(24.0 * 7, "Lifetime of a login token, in hours.")
+    login_free_failures: int = _setting(5, "Failed logins per user name before slowing down.")
+    argon2_time_cost: int = _setting(3, "Argon2id iterations for password hashes.")
+    argon2_memory_kib: int = _setting(65536, "Argon2id memory for password hashes, in KiB.")
+    workers: int = _setting(2, "In-process job worker threads (embedded mode).")
+
+    @property
+    def media_root(self) -> Path:
+        return self.media_dir if self.media_dir is not None else self.data_dir / "media"
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        return self.database_url or f"sqlite:///{(self.data_dir / 'tapvid.sqlite3').resolve()}"
+
+    @classmethod
+    def from_env(cls, env: dict[str, str] | None = None, **overrides: object) -> Settings:
+        """Settings from ``TAPVID_*`` variables, with ``overrides`` (not None) taking priority."""
+        env = dict(os.environ) if env is None else env
+        values: dict[str, object] = {}
+        for f in fields(cls):
+            if overrides.get(f.name) is not None:
+                raw = overrides[f.name]
+            elif f"TAPVID_{f.name.upper()}" in env:
+                raw = env[f"TAPVID_{f.name.upper()}"]
+            else:
+                continue
+            values[f.name] = _convert(f.name, f.type, raw)
+        return cls(**values)
+
+
+def _convert(name: str, type_name: object, raw: object) -> object:
+    text = str(type_name)
+    try:
+        if "Path" in text:
+            return Path(str(raw)) if raw not in ("", None) else None
+        if text == "int":
+            return int(raw)  # type: ignore[arg-type]
+        if text == "float":
+            return float(raw)  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise ValueError(f"setting {name}: cannot read {raw!r} as {text}") from exc
+    return str(raw)
+
+
+def describe_settings() -> list[tuple[str, str, object, str]]:
+    """``(field, variable, default, help)`` for every setting, for docs and ``--help``."""
+    return [
+        (f.name, f"TAPVID_{f.name.upper()}", f.default, f.metadata["help"])
+        for f in fields(Settings)
+    ]

@@ -1,0 +1,1 @@
+"""Storage: the engine and session policy (``engine``), tables (``models``), migrations."""

@@ -1,0 +1,256 @@
+"""Video ingest: check an upload, then decode it once into numbered JPEG frames.
+
+Sources are video files PyAV can decode (mp4/H.264, webm/VP9, mov, mkv, avi, animated gif,
+...) and zips of numbered images. ``probe`` runs while the upload request is open so that
+obviously bad files get a 4xx and are never stored; ``decode_to_frames`` runs in the ingest
+job. Frames are indexed by decode order, never by timestamp.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import stat
+import time
+import zipfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+
+import av
+import cv2
+import numpy as np
+
+VIDEO_SUFFIXES = {".mp4", ".m4v", ".webm", ".mov", ".mkv", ".avi", ".gif", ".mpg", ".mpeg", ".ts"}
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+CONTAINERS = {"mov", "mp4", "matroska", "webm", "avi", "gif", "mpeg", "mpegts", "ogg", "flv", "asf"}
+ZIP_EXPANSION_LIMIT = 8  # a zip may unpack to at most this many times the upload limit
+
+
+class IngestError(Exception):
+    """A source that cannot be ingested; ``status`` is the HTTP status for the upload."""
+
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+
+
+@dataclass(frozen=True)
+class SourceInfo:
+    kind: str  # "video" | "images"
+    width: int
+    height: int
+    frames_hint: int  # 0 when the container does not say
+
+
+@dataclass(frozen=True)
+class IngestResult:
+    n_frames: int
+    width: int
+    height: int
+    fps: float
+    source_width: int
+    source_height: int
+
+
+def probe(path: Path, *, max_bytes: int) -> SourceInfo:
+    """Check that ``path`` is a decodable video or a safe zip of images; raise IngestError."""
+    if zipfile.is_zipfile(path):
+        return _probe_zip(path, max_bytes=max_bytes)
+    unsupported = IngestError(
+        415,
+        "unsupported file: expected a video (mp4, webm, mov, mkv, avi, gif, ...) "
+        "or a zip of numbered images",
+    )
+    try:
+        with av.open(str(path)) as container:
+            if not CONTAINERS.intersection(container.format.name.split(",")):
+                raise unsupported  # FFmpeg also reads text, images, ... as "video"
+            if not container.streams.video:
+                raise IngestError(422, "the file has no video stream")
+            stream = container.streams.video[0]
+            for frame in container.decode(stream):
+                return SourceInfo("video", frame.width, frame.height, int(stream.frames or 0))
+    except IngestError:
+        raise
+    except (av.FFmpegError, UnicodeDecodeError, ValueError) as exc:
+        if path.suffix.lower() in VIDEO_SUFFIXES:
+            raise IngestError(422, f"the video could not be decoded: {exc}") from exc
+        raise unsupported from exc
+    raise IngestError(422, "the video contains no frames")
+
+
+def _image_members(archive: zipfile.ZipFile, *, max_bytes: int) -> list[zipfile.ZipInfo]:
+    """The zip's image entries in frame order, after checking every name is safe."""
+    members: list[tuple[int, str, zipfile.ZipInfo]] = []
+    total = 0
+    for info in archive.infolist():
+        name = info.filename
+        parts = PurePosixPath(name.replace("\\", "/")).parts
+        if name.startswith(("/", "\\")) or ".." in parts or re.match(r"^[A-Za-z]:", name):
+            raise IngestError(400, f"zip entry {name!r} points outside the archive")
+        if stat.S_ISLNK(info.external_attr >> 16):
+            raise IngestError(400, f"zip entry {name!r} is a symbolic link")
+        if info.is_dir() or parts[0] == "__MACOSX" or parts[-1].startswith("."):
+            continue
+        if PurePosixPath(name).suffix.lower() not in IMAGE_SUFFIXES:
+            continue
+        numbers = re.findall(r"\d+", PurePosixPath(name).stem)
+        if not numbers:
+            raise IngestError(422, f"image {name!r} has no frame number in its name")
+        total += info.file_size
+        members.append((int(numbers[-1]), name, info))
+    if not members:
+        raise IngestError(422, "the zip holds no images (png, jpg, bmp, tif, webp)")
+    if total > ZIP_EXPANSION_LIMIT * max_bytes:
+        raise IngestError(413, "the zip unpacks to more than the upload limit allows")
+    members.sort(key=lambda m: (m[0], m[1]))
+    for (a, name_a, _), (b, name_b, _) in zip(members, members[1:], strict=False):
+        if a == b:
+            raise IngestError(422, f"images {name_a!r} and {name_b!r} have the same frame number")
+    return [info for _, _, info in members]
+
+
+def _probe_zip(path: Path, *, max_bytes: int) -> SourceInfo:
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = _image_members(archive, max_bytes=max_bytes)
+            first = _decode_image(archive.read(members[0]), members[0].filename)
+    except zipfile.BadZipFile as exc:
+        raise IngestError(422, f"the zip is damaged: {exc}") from exc
+    return SourceInfo("images", first.shape[1], first.shape[0], len(members))
+
+
+def _decode_image(data: bytes, name: str) -> np.ndarray:
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if image is None:
+        raise IngestError(422, f"image {name!r} could not be decoded")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def _video_frames(path: Path) -> tuple[Iterator[np.ndarray], int, float | None]:
+    container = av.open(str(path))
+    stream = container.streams.video[0]
+    stream.thread_type = "AUTO"
+    rate = stream.average_rate or stream.guessed_rate
+    total = int(stream.frames or 0)
+    if not total and stream.duration and rate:
+        total = int(float(stream.duration * stream.time_base) * float(rate))
+
+    def frames() -> Iterator[np.ndarray]:
+        size: tuple[int, int] | None = None
+        index = 0
+        try:
+            for frame in container.decode(stream):
+                size = size or (frame.width, frame.height)
+                yield frame.to_ndarray(width=size[0], height=size[1], format="rgb24")
+                index += 1
+        except av.FFmpegError as exc:
+            raise IngestError(422, f"decoding failed after frame {index}: {exc}") from exc
+        finally:
+            container.close()
+
+    return frames(), total, float(rate) if rate else None
+
+
+def _zip_frames(path: Path, max_bytes: int) -> tuple[Iterator[np.ndarray], int]:
+    archive = zipfile.ZipFile(path)
+    members = _image_members(archive, max_bytes=max_bytes)
+
+    def frames() -> Iterator[np.ndarray]:
+        shape = None
+        try:
+            for info in members:
+                image = _decode_image(archive.read(info), info.filename)
+                shape = shape or image.shape
+                if image.shape != shape:
+                    raise IngestError(
+                        422,
+                        f"image {info.filename!r} is {image.shape[1]}x{image.shape[0]}, "
+                        f"the first image is {shape[1]}x{shape[0]}",
+                    )
+                yield image
+        finally:
+            archive.close()
+
+    return frames(), len(members)
+
+
+def decode_to_frames(
+    source: Path,
+    out_dir: Path,
+    *,
+    max_height: int,
+    max_frames: int,
+    jpeg_quality: int,
+    image_fps: float,
+    max_bytes: int,
+    on_progress: Callable[[float], None] = lambda _: None,
+) -> IngestResult:
+    """Decode ``source`` into ``out_dir/000000.jpg ...``; written to ``out_dir.partial`` first.
+
+    On any error nothing is left at ``out_dir`` nor its partial folder, and IngestError says
+    what went wrong.
+    """
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    shutil.rmtree(out_dir, ignore_errors=True)
+    partial.mkdir(parents=True)
+    try:
+        if zipfile.is_zipfile(source):
+            frames, total = _zip_frames(source, max_bytes)
+            fps: float | None = image_fps
+        else:
+            frames, total, fps = _video_frames(source)
+        result = _write_frames(
+            frames, partial, total, max_height, max_frames, jpeg_quality, on_progress
+        )
+        os.replace(partial, out_dir)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return IngestResult(fps=fps or image_fps, **result)
+
+
+def _write_frames(
+    frames: Iterator[np.ndarray],
+    folder: Path,
+    total: int,
+    max_height: int,
+    max_frames: int,
+    jpeg_quality: int,
+    on_progress: Callable[[float], None],
+) -> dict[str, int]:
+    count = 0
+    src_w = src_h = width = height = 0
+    last_report = time.monotonic()
+    for rgb in frames:
+        if count == 0:
+            src_h, src_w = rgb.shape[:2]
+            scale = min(1.0, max_height / src_h)
+            width, height = max(1, round(src_w * scale)), max(1, round(src_h * scale))
+        if count >= max_frames:
+            raise IngestError(422, f"the video is longer than {max_frames} frames")
+        if (width, height) != (src_w, src_h):
+            rgb = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
+        ok, data = cv2.imencode(
+            ".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality]
+        )
+        if not ok:
+            raise IngestError(422, f"frame {count} could not be encoded")
+        (folder / f"{count:06d}.jpg").write_bytes(data.tobytes())
+        count += 1
+        if time.monotonic() - last_report > 0.25:
+            on_progress(min(0.99, count / total) if total else 0.5)
+            last_report = time.monotonic()
+    if count == 0:
+        raise IngestError(422, "the video contains no frames")
+    return {
+        "n_frames": count,
+        "width": width,
+        "height": height,
+        "source_width": src_w,
+        "source_height": src_h,
+    }

@@ -1,0 +1,173 @@
+"""Request and response bodies of the API, separate per direction so nothing leaks.
+
+Keyframe lists are checked by ``assist.keyframes.parse_keyframes`` in the services (they need
+the video's extent); here they are only required to be lists of objects.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Role = Literal["annotator", "reviewer", "lead"]
+InterpolationName = Literal["assist", "paper", "linear"]
+
+
+class LoginIn(BaseModel):
+    username: str = Field(min_length=1, max_length=64)
+    password: str = Field(min_length=1, max_length=1024)
+
+
+class UserPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    username: str
+    role: Role
+
+
+class LoginOut(BaseModel):
+    token: str
+    expires_at: datetime
+    user: UserPublic
+
+
+class UserCreate(BaseModel):
+    username: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.@-]+$")
+    password: str = Field(min_length=8, max_length=1024)
+    role: Role
+
+
+class ProjectCreate(BaseModel):
+    name: str = Field(min_length=1, max_length=200)
+    description: str = Field(default="", max_length=10000)
+    max_objects: int = Field(default=10, ge=1, le=100)
+    points_per_object: int = Field(default=3, ge=1, le=100)
+    box_interval: int = Field(default=30, ge=1, le=10000)
+
+
+class ProjectPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    name: str
+    description: str
+    max_objects: int
+    points_per_object: int
+    box_interval: int
+    created_at: datetime
+
+
+class VideoPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    project_id: int
+    name: str
+    status: Literal["queued", "processing", "ready", "failed"]
+    progress: float
+    error: str | None
+    n_frames: int | None
+    width: int | None
+    height: int | None
+    fps: float | None
+    source_width: int | None
+    source_height: int | None
+    flow_status: Literal["pending", "running", "ready", "failed"]
+    flow_progress: float
+    flow_error: str | None
+    created_at: datetime
+
+
+class TrackCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    keyframes: list[dict[str, Any]] = Field(max_length=100000)
+    tag: str = Field(default="", max_length=200)
+    object_id: int | None = None
+    interpolation: InterpolationName = "assist"
+
+
+class TrackUpdate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    base_revision: int
+    keyframes: list[dict[str, Any]] = Field(max_length=100000)
+    tag: str | None = Field(default=None, max_length=200)
+    interpolation: InterpolationName | None = None
+
+
+class TrackPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    video_id: int
+    object_id: int | None
+    revision: int
+    tag: str
+    interpolation: InterpolationName
+    state: Literal["draft", "in_review", "accepted"]
+    keyframes: list[dict[str, Any]]
+    points: list[list[float] | None]
+    occluded: list[bool]
+    method: str
+    note: str | None
+    created_by: int | None
+    updated_by: int | None
+    created_at: datetime
+    updated_at: datetime
+
+
+class TrackRevisionPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    revision: int
+    keyframes: list[dict[str, Any]]
+    tag: str
+    interpolation: InterpolationName
+    author_id: int | None
+    created_at: datetime
+
+
+class InterpolateIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    keyframes: list[dict[str, Any]] = Field(max_length=100000)
+    interpolation: InterpolationName = "assist"
+
+
+class InterpolateOut(BaseModel):
+    points: list[list[float] | None]
+    occluded: list[bool]
+    method: str
+    note: str | None
+
+
+Box = tuple[float, float, float, float]
+
+
+class ObjectCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    label: str = Field(min_length=1, max_length=200)
+    boxes: dict[int, Box] = Field(default_factory=dict)
+
+
+class ObjectUpdate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    base_revision: int
+    label: str | None = Field(default=None, min_length=1, max_length=200)
+    boxes: dict[int, Box] | None = None
+
+
+class ObjectPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    video_id: int
+    label: str
+    boxes: dict[int, Box]
+    revision: int
+    created_by: int | None
+    updated_at: datetime
+
+
+class JobPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    kind: str
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float
+    error: str | None

@@ -1,0 +1,94 @@
+"""Users, login tokens and login throttling."""
+
+from __future__ import annotations
+
+import math
+from datetime import datetime, timedelta
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
+
+from server.auth import Passwords, lockout_remaining, new_token, token_hash
+from server.db.models import ROLES, ApiToken, LoginFailure, User, utcnow
+from server.errors import Conflict, TooManyRequests, Unauthorized, Unprocessable
+
+
+def create_user(
+    session: Session, *, passwords: Passwords, username: str, password: str, role: str
+) -> User:
+    if role not in ROLES:
+        raise Unprocessable(f"role must be one of {', '.join(ROLES)}, got {role!r}")
+    if not username or len(username) > 64:
+        raise Unprocessable("username must be 1 to 64 characters")
+    if session.scalar(select(User.id).where(User.username == username)) is not None:
+        raise Conflict(f"user {username!r} already exists")
+    user = User(username=username, password_hash=passwords.hash(password), role=role)
+    session.add(user)
+    session.commit()
+    return user
+
+
+def check_not_throttled(session: Session, *, username: str, free_failures: int) -> None:
+    """Raise 429 while ``username`` must wait after repeated failures."""
+    record = session.get(LoginFailure, username)
+    if record is None:
+        return
+    wait = lockout_remaining(record.failures, record.last_failure_at, utcnow(), free_failures)
+    if wait > 0:
+        raise TooManyRequests(
+            f"too many failed logins for {username!r}; try again in {math.ceil(wait)} s",
+            headers={"Retry-After": str(math.ceil(wait))},
+        )
+
+
+def find_user(session: Session, *, username: str) -> User | None:
+    return session.scalar(select(User).where(User.username == username, User.active.is_(True)))
+
+
+def record_login_failure(session: Session, *, username: str) -> None:
+    record = session.get(LoginFailure, username)
+    if record is None:
+        session.add(LoginFailure(username=username, failures=1, last_failure_at=utcnow()))
+    else:
+        record.failures += 1
+        record.last_failure_at = utcnow()
+    session.commit()
+
+
+def issue_token(session: Session, *, user: User, ttl_hours: float) -> tuple[str, datetime]:
+    """Clear the user's failure count and return a new bearer token and its expiry."""
+    record = session.get(LoginFailure, user.username)
+    if record is not None:
+        session.delete(record)
+    token, digest = new_token()
+    expires = utcnow() + timedelta(hours=ttl_hours)
+    session.add(ApiToken(token_hash=digest, user_id=user.id, expires_at=expires))
+    session.commit()
+    return token, expires
+
+
+def user_for_token(session: Session, *, token: str) -> User:
+    row = session.execute(
+        select(User, ApiToken)
+        .join(ApiToken, ApiToken.user_id == User.id)
+        .where(ApiToken.token_hash == token_hash(token))
+    ).first()
+    if row is None:
+        raise Unauthorized("invalid token; log in again", headers={"WWW-Authenticate": "Bearer"})
+    user, api_token = row
+    if api_token.revoked or api_token.expires_at <= utcnow() or not user.active:
+        raise Unauthorized(
+            "token expired or revoked; log in again", headers={"WWW-Authenticate": "Bearer"}
+        )
+    return user
+
+
+def revoke_token(session: Session, *, token: str) -> None:
+    session.execute(
+        update(ApiToken).where(ApiToken.token_hash == token_hash(token)).values(revoked=True)
+    )
+    session.commit()
+
+
+def list_users(session: Session) -> list[User]:
+    return list(session.scalars(select(User).order_by(User.id)))

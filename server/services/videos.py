@@ -1,0 +1,99 @@
+"""Videos: registering an upload (checked, stored, ingest queued), reading state and frames."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path, PurePath
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server.config import Settings
+from server.db.models import Job, User, Video
+from server.errors import Conflict, NotFound, error_with_status
+from server.ingest import IngestError, probe
+from server.jobs.queue import enqueue
+from server.media import MediaStore
+from server.services.projects import get_project
+
+
+def add_video(
+    session: Session,
+    *,
+    media: MediaStore,
+    settings: Settings,
+    project_id: int,
+    upload: Path,
+    filename: str,
+    user: User | None,
+) -> tuple[Video, Job]:
+    """Check ``upload`` (a file inside the store's uploads), store it and queue its ingest.
+
+    The upload is consumed: moved into the video's folder, or deleted when it is rejected.
+    """
+    try:
+        get_project(session, project_id=project_id)
+        try:
+            info = probe(upload, max_bytes=settings.max_upload_mb * 2**20)
+        except IngestError as exc:
+            raise error_with_status(exc.status, f"{filename}: {exc.message}") from exc
+        name = PurePath(filename.replace("\\", "/")).name[:255] or "video"
+        video = Video(
+            project_id=project_id,
+            name=name,
+            source_kind=info.kind,
+            status="queued",
+            created_by=user.id if user else None,
+        )
+        session.add(video)
+        session.flush()
+        folder = media.video_dir(video.id)
+        folder.mkdir(parents=True, exist_ok=True)
+        os.replace(upload, folder / f"source{_suffix(filename, info.kind)}")
+        job = enqueue(session, "ingest", {"video_id": video.id})
+        try:
+            session.commit()
+        except BaseException:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
+        return video, job
+    finally:
+        upload.unlink(missing_ok=True)
+
+
+def _suffix(filename: str, kind: str) -> str:
+    if kind == "images":
+        return ".zip"
+    suffix = PurePath(filename).suffix.lower()
+    return suffix if suffix.isascii() and suffix[1:].isalnum() and len(suffix) <= 6 else ".bin"
+
+
+def list_videos(session: Session, *, project_id: int) -> list[Video]:
+    get_project(session, project_id=project_id)
+    return list(
+        session.scalars(select(Video).where(Video.project_id == project_id).order_by(Video.id))
+    )
+
+
+def get_video(session: Session, *, video_id: int) -> Video:
+    video = session.get(Video, video_id)
+    if video is None:
+        raise NotFound(f"video {video_id} does not exist")
+    return video
+
+
+def ready_video(session: Session, *, video_id: int) -> Video:
+    """The video, or 409 while it is not ingested yet."""
+    video = get_video(session, video_id=video_id)
+    if video.status != "ready" or video.n_frames is None:
+        raise Conflict(f"video {video_id} is not ready yet (status {video.status})")
+    return video
+
+
+def frame_file(session: Session, *, media: MediaStore, video_id: int, t: int) -> Path:
+    video = ready_video(session, video_id=video_id)
+    assert video.n_frames is not None
+    if not 0 <= t < video.n_frames:
+        raise NotFound(f"frame {t} is outside video {video_id} (0..{video.n_frames - 1})")
+    return media.frame_path(video_id, t)

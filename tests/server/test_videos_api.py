@@ -1,0 +1,139 @@
+"""Uploading videos over HTTP, ingest to ``ready``, frames, and every kind of bad upload."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from server.config import Settings
+from tests.live import LiveServer
+from tests.media_samples import decode_jpeg, make_frames, png, write_png_zip, write_video, zip_bytes
+
+FRAMES = make_frames(12, 48, 64)
+
+
+def _stored_nothing(service: LiveServer, videos_before: int = 0) -> None:
+    media = service.settings.media_root
+    assert list((media / "uploads").iterdir()) == []
+    assert len(list((media / "videos").iterdir())) == videos_before
+    with service.client("lead") as client:
+        assert len(client.get(f"/api/projects/{service.project_id}/videos").json()) == videos_before
+
+
+def _check_frames(service: LiveServer, video: dict, frames: np.ndarray, tolerance: float) -> None:
+    with service.client("annotator") as client:
+        for t in range(len(frames)):
+            response = client.get(f"/api/videos/{video['id']}/frames/{t}")
+            assert response.status_code == 200
+            assert response.headers["content-type"] == "image/jpeg"
+            image = decode_jpeg(response.content)
+            assert image.shape == frames[t].shape
+            errors = [np.abs(image.astype(int) - f.astype(int)).mean() for f in frames]
+            assert errors[t] < tolerance and int(np.argmin(errors)) == t
+
+
+def test_upload_mp4_and_zip_then_serve_frames(service: LiveServer, tmp_path: Path) -> None:
+    mp4 = write_video(FRAMES, tmp_path / "clip.mp4")
+    response = service.upload(mp4)
+    assert response.status_code == 202, response.text
+    assert response.json()["status"] == "queued"
+    video = service.wait_video(response.json()["id"])
+    assert video["status"] == "ready", video
+    assert (video["n_frames"], video["width"], video["height"]) == (12, 64, 48)
+    assert video["fps"] == pytest.approx(25, rel=0.05)
+    assert video["progress"] == 1.0 and video["error"] is None
+    _check_frames(service, video, FRAMES, tolerance=6)
+
+    zipped = write_png_zip(FRAMES, tmp_path / "frames.zip")
+    video2 = service.wait_video(service.upload(zipped).json()["id"])
+    assert video2["status"] == "ready", video2
+    assert video2["n_frames"] == 12 and video2["fps"] == service.settings.image_fps
+    _check_frames(service, video2, FRAMES, tolerance=2)
+
+    with service.client("reviewer") as client:
+        listed = client.get(f"/api/projects/{service.project_id}/videos").json()
+        assert [v["name"] for v in listed] == ["clip.mp4", "frames.zip"]
+
+
+def test_frame_caching_and_range(service: LiveServer, tmp_path: Path) -> None:
+    video = service.wait_video(
+        service.upload(write_png_zip(FRAMES[:3], tmp_path / "f.zip")).json()["id"]
+    )
+    with service.client("annotator") as client:
+        first = client.get(f"/api/videos/{video['id']}/frames/0")
+        assert "immutable" in first.headers["cache-control"]
+        etag = first.headers["etag"]
+        again = client.get(f"/api/videos/{video['id']}/frames/0", headers={"If-None-Match": etag})
+        assert again.status_code == 304 and again.content == b""
+        for t in (-1, 3, 99):
+            response = client.get(f"/api/videos/{video['id']}/frames/{t}")
+            assert response.status_code == 404 and "outside" in response.json()["detail"]
+        assert client.get("/api/videos/999/frames/0").status_code == 404
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "status", "message"),
+    [
+        ("notes.txt", b"plain text, not a video\n" * 20, 415, "unsupported"),
+        ("escape.zip", zip_bytes({"../../etc/0001.png": png(FRAMES[0])}), 400, "outside"),
+        ("empty.zip", zip_bytes({"readme.md": b"# nothing"}), 422, "no images"),
+        ("empty.mp4", b"", 422, "could not be decoded"),
+    ],
+)
+def test_bad_uploads_are_refused_and_store_nothing(
+    service: LiveServer, tmp_path: Path, name: str, content: bytes, status: int, message: str
+) -> None:
+    path = tmp_path / name
+    path.write_bytes(content)
+    response = service.upload(path)
+    assert response.status_code == status, response.text
+    assert message in response.json()["detail"]
+    _stored_nothing(service)
+
+
+def test_corrupt_mp4_is_refused(service: LiveServer, tmp_path: Path) -> None:
+    data = write_video(FRAMES, tmp_path / "ok.mp4").read_bytes()
+    (tmp_path / "broken.mp4").write_bytes(data[: len(data) // 3])
+    response = service.upload(tmp_path / "broken.mp4")
+    assert response.status_code == 422 and "broken.mp4" in response.json()["detail"]
+    _stored_nothing(service)
+
+
+def test_video_that_fails_while_decoding_ends_failed_with_nothing_stored(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    entries = {"0.png": png(FRAMES[0]), "1.png": png(make_frames(1, 32, 32)[0])}
+    (tmp_path / "mixed.zip").write_bytes(zip_bytes(entries))
+    response = service.upload(tmp_path / "mixed.zip")
+    assert response.status_code == 202
+    video = service.wait_video(response.json()["id"])
+    assert video["status"] == "failed" and "the first image is 64x48" in video["error"]
+    assert not (service.settings.media_root / "videos" / str(video["id"])).exists()
+    with service.client("annotator") as client:
+        assert client.get(f"/api/videos/{video['id']}/frames/0").status_code == 409
+
+
+def test_oversized_upload(database_url: str, tmp_path: Path) -> None:
+    settings = Settings.from_env(
+        env={},
+        data_dir=tmp_path / "data",
+        database_url=database_url,
+        max_upload_mb=1,
+        argon2_time_cost=1,
+        argon2_memory_kib=8192,
+    )
+    with LiveServer(settings) as live:
+        live.seed()
+        big = tmp_path / "big.mp4"
+        big.write_bytes(np.random.default_rng(0).bytes(3 * 2**20))
+        response = live.upload(big)
+        assert response.status_code == 413 and "limit" in response.json()["detail"]
+        _stored_nothing(live)
+
+
+def test_upload_to_missing_project(service: LiveServer, tmp_path: Path) -> None:
+    response = service.upload(write_png_zip(FRAMES[:2], tmp_path / "f.zip"), project_id=999)
+    assert response.status_code == 404 and "project 999" in response.json()["detail"]
+    _stored_nothing(service)
