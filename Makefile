@@ -26,4 +26,4 @@ lint: install
 
 test: install chromium lint
 	$(PY) -m pytest
-	@if ls web/*.test.mjs web/**/*.test.mjs >/dev/null 2>&1; then node --test web/; fi
+	@if ls tests/web/*.test.mjs >/dev/null 2>&1; then node --test tests/web/; fi
