@@ -28,6 +28,7 @@ from typing import Literal
 
 import numpy as np
 
+EVAL_SIZE = 256  # TAP-Vid evaluates at 256x256; the thresholds are pixels at this scale
 THRESHOLDS: tuple[int, ...] = (1, 2, 4, 8, 16)
 QueryMode = Literal["first", "strided"]
 METRIC_KEYS: tuple[str, ...] = (

@@ -48,9 +48,9 @@ import numpy as np
 
 from model.tapvid.errors import TapVidFormatError
 from model.tapvid.formats import SHARD_PATTERN, Format, check_tracks, shard_name
+from model.tapvid.metrics import EVAL_SIZE
 
 Resolution = Literal[256, "native"]
-EVAL_SIZE = 256
 PICKLE_PROTOCOL = 3  # see the module docstring: explicit memo indices
 MAX_ARRAY_BYTES = 2**32 - 1  # protocol 3's limit for one bytes object
 
