@@ -1,0 +1,155 @@
+"""SIGKILL the real server process in the middle of an ingest, restart it, and check that the
+video ends ``ready`` (the job is picked up again) with a consistent database and store."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import av
+import httpx
+import numpy as np
+from sqlalchemy import select
+
+from server.config import Settings
+from server.db.engine import Database
+from server.db.models import Job, Video
+
+CLI = [sys.executable, "-m", "server.cli"]
+
+
+def _long_video(path: Path, n: int = 400) -> Path:
+    base = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("libx264", rate=25)
+        stream.width, stream.height, stream.pix_fmt = 640, 480, "yuv420p"
+        stream.options = {"preset": "ultrafast"}
+        for i in range(n):
+            frame = av.VideoFrame.from_ndarray(np.roll(base, 3 * i, axis=1), format="rgb24")
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return path
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _start(env: dict[str, str], data_dir: Path, port: int) -> subprocess.Popen:
+    process = subprocess.Popen(
+        [*CLI, "serve", "--data-dir", str(data_dir), "--port", str(port)], env=env
+    )
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/api/health").status_code == 200:
+                return process
+        except httpx.TransportError:
+            time.sleep(0.1)
+    process.kill()
+    raise RuntimeError("server did not start")
+
+
+def test_sigkill_during_ingest_then_restart(database_url: str, tmp_path: Path) -> None:
+    data_dir = tmp_path / "data"
+    env = {
+        **os.environ,
+        "TAPVID_DATABASE_URL": database_url,
+        "TAPVID_ARGON2_TIME_COST": "1",
+        "TAPVID_ARGON2_MEMORY_KIB": "8192",
+    }
+    subprocess.run(
+        [
+            *CLI,
+            "user",
+            "add",
+            "boss",
+            "--role",
+            "lead",
+            "--password",
+            "boss-password",
+            "--data-dir",
+            str(data_dir),
+        ],
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    subprocess.run(
+        [*CLI, "project", "create", "P", "--data-dir", str(data_dir)],
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    source = _long_video(tmp_path / "long.mp4")
+    port = _free_port()
+    server = _start(env, data_dir, port)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        token = httpx.post(
+            f"{url}/api/auth/login", json={"username": "boss", "password": "boss-password"}
+        ).json()["token"]
+        headers = {"Authorization": f"Bearer {token}"}
+        with source.open("rb") as handle:
+            response = httpx.post(
+                f"{url}/api/projects/1/videos",
+                headers=headers,
+                files={"file": ("long.mp4", handle)},
+                timeout=60,
+            )
+        assert response.status_code == 202, response.text
+        video_id = response.json()["id"]
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:  # wait until decoding is under way
+            video = httpx.get(f"{url}/api/videos/{video_id}", headers=headers).json()
+            if video["status"] == "processing" and video["progress"] > 0:
+                break
+            assert video["status"] in ("queued", "processing"), video
+            time.sleep(0.02)
+        else:
+            raise AssertionError("ingest never started")
+        os.kill(server.pid, signal.SIGKILL)
+        server.wait(10)
+    finally:
+        if server.poll() is None:
+            server.kill()
+
+    settings = Settings.from_env(env={}, data_dir=data_dir, database_url=database_url)
+    db = Database(settings.sqlalchemy_url)
+    with db.read() as session:  # the crash left the job running and the video processing
+        assert session.scalar(select(Job.status)) == "running"
+        assert session.scalar(select(Video.status)) == "processing"
+    frames = settings.media_root / "videos" / str(video_id)
+    assert (frames / "frames.partial").exists() and not (frames / "frames").exists()
+
+    server = _start(env, data_dir, port)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            video = httpx.get(f"{url}/api/videos/{video_id}", headers=headers).json()
+            if video["status"] in ("ready", "failed"):
+                break
+            time.sleep(0.1)
+        assert video["status"] == "ready", video
+        assert video["n_frames"] == 400 and (video["width"], video["height"]) == (640, 480)
+        last = httpx.get(f"{url}/api/videos/{video_id}/frames/399", headers=headers)
+        assert last.status_code == 200
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(20)
+    with db.read() as session:
+        job = session.scalars(select(Job)).one()
+        assert (job.status, job.attempts, job.error) == ("done", 2, None)
+    assert len(list((frames / "frames").glob("*.jpg"))) == 400
+    assert not (frames / "frames.partial").exists()
+    assert list((settings.media_root / "uploads").iterdir()) == []
+    db.dispose()
