@@ -61,6 +61,7 @@ def shard_name(index: int, n_shards: int) -> str:
 
 
 def check_format(fmt: str) -> Format:
+    """``fmt`` itself if it names a TAP-Vid format, else ``ValueError``."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown TAP-Vid format {fmt!r}; expected one of {', '.join(FORMATS)}")
     return fmt  # type: ignore[return-value]
@@ -72,7 +73,9 @@ def check_tracks(points: Any, occluded: Any, n_frames: int, where: str) -> None:
     Raises ``TapVidFormatError`` prefixed with ``where`` (rules: module docstring).
     """
     if not isinstance(points, np.ndarray) or points.dtype not in (np.float32, np.float64):
-        raise TapVidFormatError(f"{where}: 'points' must be a float32 array, got {_kind(points)}")
+        raise TapVidFormatError(
+            f"{where}: 'points' must be a float32 (or float64) array, got {_kind(points)}"
+        )
     if points.ndim != 3 or points.shape[1:] != (n_frames, 2):
         raise TapVidFormatError(
             f"{where}: 'points' has shape {points.shape}, expected [N, {n_frames}, 2]"
@@ -123,7 +126,7 @@ def decode_jpeg_frames(encoded: Any, where: str) -> np.ndarray:
     for t, data in enumerate(encoded):
         if not isinstance(data, bytes):
             raise TapVidFormatError(f"{where}: frame {t} is {type(data).__name__}, not bytes")
-        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
         if bgr is None:
             raise TapVidFormatError(f"{where}: frame {t} is not a decodable JPEG")
         if frames and bgr.shape != frames[0].shape:

@@ -3,8 +3,9 @@
 ``DavisWriter(path)``, ``RgbStackingWriter(path)`` and ``KineticsWriter(folder, n_shards)``
 take one video at a time through ``add(name, frames, points_px, occluded, width, height,
 resolution)`` and finish with ``close()`` (or use them as context managers: an exception
-inside the block discards everything written). Output goes to ``*.partial`` files that are
-renamed into place on ``close()``, so a failed export never leaves a truncated dataset.
+inside the block discards everything written, as does a failure while writing a video).
+Output goes to ``*.partial`` files that are renamed into place on ``close()``, so a failed
+export never leaves a truncated dataset.
 
 What ``add`` does to a video:
 
@@ -192,7 +193,11 @@ class _Writer(ABC):
             raise TapVidFormatError(
                 f"{where}: {len(video)} frames but the tracks have {points.shape[1]}"
             )
-        self._write(name, video, points, occluded)
+        try:
+            self._write(name, video, points, occluded)
+        except BaseException:  # a half-written entry would corrupt the whole pickle
+            self.abort()
+            raise
         self._names.add(name)
 
     def _video(self, frames: Iterator[np.ndarray], where: str) -> Any:

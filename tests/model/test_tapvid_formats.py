@@ -16,6 +16,7 @@ from model.tapvid.writers import (
     DavisWriter,
     KineticsWriter,
     RgbStackingWriter,
+    _PickleStream,
     fill_occluded,
 )
 
@@ -232,6 +233,20 @@ def test_an_exception_in_the_with_block_leaves_no_files(tmp_path):
     assert list((tmp_path / "k").iterdir()) == []
 
 
+def test_a_failure_while_writing_discards_the_dataset(tmp_path, monkeypatch):
+    def disk_full(self, value):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(_PickleStream, "append", disk_full)
+    points, occluded = _tracks()
+    writer = RgbStackingWriter(tmp_path / "r.pkl")
+    with pytest.raises(OSError, match="No space"):
+        writer.add("v", _frames(), points, occluded, W, H)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(RuntimeError, match="closed"):
+        writer.add("v", _frames(), points, occluded, W, H)
+
+
 # --- the reader on bad pickles ------------------------------------------------------
 
 
@@ -365,6 +380,7 @@ def test_reader_checks_kinetics_records(tmp_path):
         ({**record, "video": np.array([], dtype=object)}, "1-D object array"),
         ({**record, "video": np.array(["a"] * T, dtype=object)}, "frame 0 is str, not bytes"),
         ({**record, "video": np.array([b"\xff\xd8junk"] * T, dtype=object)}, "not a decodable"),
+        ({**record, "video": np.array([b""] * T, dtype=object)}, "frame 0 is not a decodable"),
         ({**record, "video": other_size}, "frame 2 is 8x8, frame 0 is 48x32"),
         ({**record, "video": record["video"][:-1]}, r"'points' has shape \(3, 6, 2\)"),
     ]

@@ -221,7 +221,9 @@ def _cases(draw):
     gt_occ = draw(arrays(np.bool_, (1, n, t)))
     pred_occ = draw(arrays(np.bool_, (1, n, t)))
     query = np.zeros((1, n, 3))
-    query[..., 0] = draw(arrays(np.float64, (1, n), elements=st.floats(-0.5, t - 0.5)))
+    query[..., 0] = draw(
+        arrays(np.float64, (1, n), elements=st.floats(-0.5, t - 0.5, exclude_max=True))
+    )
     return query, gt_occ, gt, pred_occ, pred, draw(st.sampled_from(["first", "strided"]))
 
 
