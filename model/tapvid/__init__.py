@@ -33,9 +33,11 @@ from model.tapvid.stats import (
     VideoStats,
     cluster_trajectories,
     dataset_stats,
+    occluded_fractions,
     trajectory_diameters,
     trajectory_distances,
     video_stats,
+    visible_segments,
 )
 from model.tapvid.writers import (
     WRITERS,
@@ -65,10 +67,12 @@ __all__ = [
     "compute_tapvid_metrics",
     "dataset_stats",
     "fill_occluded",
+    "occluded_fractions",
     "read_dataset",
     "sample_queries_first",
     "sample_queries_strided",
     "trajectory_diameters",
     "trajectory_distances",
     "video_stats",
+    "visible_segments",
 ]
