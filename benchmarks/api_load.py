@@ -1,0 +1,218 @@
+"""Load benchmark: N simulated annotators saving tracks against the real server.
+
+Starts ``tapvid-annotator serve`` as a separate process (loopback only) on SQLite and on
+PostgreSQL, gives each simulated annotator its own user and track, and has each save an edit
+every ``--interval`` seconds (with jitter) for ``--duration`` seconds, always based on the
+revision it last saw. Then it reads every track back and counts lost writes (the stored
+revision or keyframes differ from the annotator's last successful save) and conflicts
+(409s, which should be zero when everyone edits their own track). Prints requests/s and
+p50/p99 latency per database.
+
+    .venv/bin/python benchmarks/api_load.py --annotators 100 --interval 2 --duration 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import random
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import httpx
+from sqlalchemy import create_engine, text
+
+from assist.synthetic import make_video, write_video
+
+CLI = [sys.executable, "-m", "server.cli"]
+POSTGRES = os.environ.get(
+    "TAPVID_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+)
+
+
+def _port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _run(args: list[str], env: dict[str, str]) -> None:
+    subprocess.run([*CLI, *args], env=env, check=True, capture_output=True)
+
+
+async def _annotator(
+    client: httpx.AsyncClient, i: int, video: dict, interval: float, until: float, stats: dict
+) -> None:
+    token = (
+        await client.post("/api/auth/login", json={"username": f"a{i}", "password": "load-test-pw"})
+    ).json()["token"]
+    headers = {"Authorization": f"Bearer {token}"}
+    rng = random.Random(i)
+    w, h, n = video["width"], video["height"], video["n_frames"]
+    keyframes = [{"t": 0, "x": rng.uniform(0, w), "y": rng.uniform(0, h), "kind": "ENTER"}]
+    track = (
+        await client.post(
+            f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes}, headers=headers
+        )
+    ).json()
+    revision = track["revision"]
+    await asyncio.sleep(rng.uniform(0, interval))
+    while time.monotonic() < until:
+        t = rng.randrange(1, n)
+        keyframes = [k for k in keyframes if k["t"] != t] + [
+            {"t": t, "x": rng.uniform(0, w), "y": rng.uniform(0, h), "kind": "MOVE"}
+        ]
+        keyframes.sort(key=lambda k: k["t"])
+        body = {"base_revision": revision, "keyframes": keyframes}
+        start = time.perf_counter()
+        response = await client.put(f"/api/tracks/{track['id']}", json=body, headers=headers)
+        stats["latency"].append(time.perf_counter() - start)
+        if response.status_code == 200:
+            revision = response.json()["revision"]
+            stats["saved"] += 1
+        elif response.status_code == 409:
+            stats["conflicts"] += 1
+        else:
+            stats["errors"] += 1
+        await asyncio.sleep(max(0.0, interval * rng.uniform(0.8, 1.2)))
+    stats["expected"][track["id"]] = (revision, keyframes)
+
+
+async def _load(url: str, video: dict, args: argparse.Namespace) -> dict:
+    stats: dict = {"latency": [], "saved": 0, "conflicts": 0, "errors": 0, "expected": {}}
+    limits = httpx.Limits(max_connections=args.annotators + 10)
+    async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as client:
+        start = time.monotonic()
+        until = start + args.duration
+        await asyncio.gather(
+            *(
+                _annotator(client, i, video, args.interval, until, stats)
+                for i in range(args.annotators)
+            )
+        )
+        elapsed = time.monotonic() - start
+        token = (
+            await client.post(
+                "/api/auth/login", json={"username": "boss", "password": "load-test-pw"}
+            )
+        ).json()["token"]
+        lost = 0
+        for track_id, (revision, keyframes) in stats["expected"].items():
+            stored = (
+                await client.get(
+                    f"/api/tracks/{track_id}", headers={"Authorization": f"Bearer {token}"}
+                )
+            ).json()
+            if stored["revision"] != revision or [
+                (k["t"], round(k["x"], 6), round(k["y"], 6)) for k in stored["keyframes"]
+            ] != [(k["t"], round(k["x"], 6), round(k["y"], 6)) for k in keyframes]:
+                lost += 1
+    stats["lost"] = lost
+    stats["elapsed"] = elapsed
+    return stats
+
+
+def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: Path) -> dict:
+    with tempfile.TemporaryDirectory() as data:
+        env = {
+            **os.environ,
+            "TAPVID_DATA_DIR": data,
+            "TAPVID_DATABASE_URL": url_for_db,
+            "TAPVID_ARGON2_TIME_COST": "1",
+            "TAPVID_ARGON2_MEMORY_KIB": "8192",
+        }
+        _run(["user", "add", "boss", "--role", "lead", "--password", "load-test-pw"], env)
+        _run(["project", "create", "Load"], env)
+        _run(["video", "add", "--project", "1", str(video_path)], env)
+        port = _port()
+        server = subprocess.Popen([*CLI, "serve", "--port", str(port)], env=env)
+        url = f"http://127.0.0.1:{port}"
+        try:
+            for _ in range(300):
+                try:
+                    if httpx.get(f"{url}/api/health").status_code == 200:
+                        break
+                except httpx.TransportError:
+                    time.sleep(0.1)
+            boss = httpx.post(
+                f"{url}/api/auth/login", json={"username": "boss", "password": "load-test-pw"}
+            )
+            headers = {"Authorization": f"Bearer {boss.json()['token']}"}
+            for i in range(args.annotators):
+                httpx.post(
+                    f"{url}/api/users",
+                    json={"username": f"a{i}", "password": "load-test-pw", "role": "annotator"},
+                    headers=headers,
+                ).raise_for_status()
+            video = httpx.get(f"{url}/api/videos/1", headers=headers).json()
+            stats = asyncio.run(_load(url, video, args))
+        finally:
+            server.terminate()
+            server.wait(30)
+    latency = sorted(stats["latency"])
+    return {
+        "database": db_name,
+        "requests": len(latency),
+        "rps": len(latency) / stats["elapsed"],
+        "p50_ms": 1000 * statistics.median(latency),
+        "p99_ms": 1000 * latency[min(len(latency) - 1, int(0.99 * len(latency)))],
+        "saved": stats["saved"],
+        "conflicts": stats["conflicts"],
+        "errors": stats["errors"],
+        "lost": stats["lost"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--annotators", type=int, default=100)
+    parser.add_argument("--interval", type=float, default=2.0, help="seconds between saves")
+    parser.add_argument("--duration", type=float, default=30.0, help="seconds of load")
+    parser.add_argument("--frames", type=int, default=250, help="length of the test video")
+    parser.add_argument("--databases", default="sqlite,postgresql")
+    args = parser.parse_args()
+    results = []
+    with tempfile.TemporaryDirectory() as folder:
+        video_path = Path(folder) / "load.mp4"
+        write_video(make_video(seed=1, n_frames=args.frames, height=256, width=256), video_path)
+        for name in args.databases.split(","):
+            if name == "sqlite":
+                results.append(_bench("sqlite", "", args, video_path))
+                continue
+            admin = create_engine(POSTGRES, isolation_level="AUTOCOMMIT")
+            db = f"tapvid_load_{uuid.uuid4().hex[:8]}"
+            with admin.connect() as connection:
+                connection.execute(text(f'CREATE DATABASE "{db}"'))
+            try:
+                results.append(
+                    _bench("postgresql", POSTGRES.rsplit("/", 1)[0] + f"/{db}", args, video_path)
+                )
+            finally:
+                with admin.connect() as connection:
+                    connection.execute(text(f'DROP DATABASE IF EXISTS "{db}" WITH (FORCE)'))
+                admin.dispose()
+    print(
+        f"{args.annotators} annotators, one save each every {args.interval:g} s, "
+        f"{args.duration:g} s, {args.frames}-frame video"
+    )
+    print(
+        f"{'database':12s} {'requests':>8s} {'req/s':>7s} {'p50 ms':>7s} {'p99 ms':>7s} "
+        f"{'saved':>6s} {'409s':>5s} {'errors':>6s} {'lost':>5s}"
+    )
+    for r in results:
+        print(
+            f"{r['database']:12s} {r['requests']:8d} {r['rps']:7.1f} {r['p50_ms']:7.1f} "
+            f"{r['p99_ms']:7.1f} {r['saved']:6d} {r['conflicts']:5d} {r['errors']:6d} "
+            f"{r['lost']:5d}"
+        )
+
+
+if __name__ == "__main__":
+    main()
