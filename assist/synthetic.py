@@ -506,12 +506,14 @@ class SyntheticOptions:
 
 
 def _smooth(rng: np.random.Generator, n: int, sigma: float, dims: int = 1) -> np.ndarray:
-    """Random smooth curve ``[n, dims]`` with unit standard deviation (Gaussian-filtered noise)."""
-    pad = int(3 * sigma) + 1
+    """A stationary random curve ``[n, dims]``: white noise Gaussian-filtered over ``sigma``
+    frames, scaled to unit standard deviation (exactly, so short clips move like long ones)."""
+    pad = int(4 * sigma) + 1
     noise = rng.standard_normal((n + 2 * pad, dims))
-    curve = gaussian_filter1d(noise, sigma, axis=0)[pad : pad + n]
-    std = curve.std(axis=0) if n > 1 else np.ones(dims)
-    return (curve - curve.mean(axis=0)) / np.where(std > 0, std, 1.0)
+    curve = gaussian_filter1d(noise, sigma, axis=0, truncate=4.0)[pad : pad + n]
+    impulse = np.zeros(2 * pad + 1)
+    impulse[pad] = 1.0
+    return curve / np.linalg.norm(gaussian_filter1d(impulse, sigma, truncate=4.0))
 
 
 def _rotation(theta: float) -> np.ndarray:
@@ -528,43 +530,48 @@ def _linear(a: np.ndarray) -> np.ndarray:
 
 def _camera(
     rng: np.random.Generator, n: int, height: int, width: int, opt: SyntheticOptions
-) -> np.ndarray:
-    """World -> image homographies ``[n, 3, 3]``; the world point at the image centre pans."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """World -> image homographies ``[n, 3, 3]``, with shake and without it (``steady``).
+
+    The world point at the image centre drifts and wanders; the camera also rolls, zooms and
+    tilts (perspective) slowly, and shakes with a correlation time of about one frame.
+    """
     k = min(height, width) / 256
     motion, shake = opt.camera_motion, opt.shake
     drift = rng.normal(0, 0.4 * k, 2) * motion
-    pan = drift * np.arange(n)[:, None] + _smooth(rng, n, n / 5 + 2, 2) * 6 * k * motion
-    roll = _smooth(rng, n, n / 5 + 2)[:, 0] * 0.03 * motion
-    zoom = np.exp(_smooth(rng, n, n / 4 + 2)[:, 0] * 0.05 * motion)
-    tilt = _smooth(rng, n, n / 4 + 2, 2) * 1e-4 / k * motion
-    jitter = _smooth(rng, n, 0.8, 3)
+    pan = drift * np.arange(n)[:, None] + _smooth(rng, n, 20, 2) * 6 * k * motion
+    roll = _smooth(rng, n, 25)[:, 0] * 0.03 * motion
+    zoom = np.exp(_smooth(rng, n, 25)[:, 0] * 0.05 * motion)
+    tilt = _smooth(rng, n, 25, 2) * 1e-4 / k * motion
+    jitter = _smooth(rng, n, 0.8, 3) * shake
     centre = np.array([width / 2, height / 2])
-    cams = np.empty((n, 3, 3))
+    cams, steady = np.empty((2, n, 3, 3))
     for t in range(n):
         perspective = np.eye(3)
         perspective[2, :2] = tilt[t]
+        lens = _linear(np.eye(2) * zoom[t]) @ perspective @ _translation(*-(centre + pan[t]))
+        steady[t] = _translation(*centre) @ _rotation(roll[t]) @ lens
         cams[t] = (
-            _translation(*(centre + jitter[t, :2] * 1.5 * k * shake))
-            @ _rotation(roll[t] + jitter[t, 2] * 0.002 * shake)
-            @ _linear(np.eye(2) * zoom[t])
-            @ perspective
-            @ _translation(*-(centre + pan[t]))
+            _translation(*(centre + jitter[t, :2] * 1.5 * k))
+            @ _rotation(roll[t] + jitter[t, 2] * 0.002)
+            @ lens
         )
-    return cams
+    return cams, steady
 
 
 def _background(
     rng: np.random.Generator, cams: np.ndarray, height: int, width: int
 ) -> tuple[Layer, np.ndarray]:
-    """A background covering everything the camera sees; returns it and the shifted cameras."""
+    """A background covering everything the cameras see, and the world shift that makes
+    world coordinates its texture coordinates (right-multiply the cameras by it)."""
     corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], float)
     seen = _apply_homography(np.linalg.inv(cams)[:, None], corners[None]).reshape(-1, 2)
     margin = 4.0
     low = seen.min(axis=0) - margin
     size = np.ceil(seen.max(axis=0) + margin - low).astype(int)
-    cams = cams @ _translation(*low)
+    shift = _translation(*low)
     texture = _crop(rng, _picture(rng), (int(size[0]), int(size[1])), rng.uniform(0.7, 1.0))
-    return Layer(texture=texture, alpha=None, homographies=cams), cams
+    return Layer(texture=texture, alpha=None, homographies=cams @ shift), shift
 
 
 def _sprite(rng: np.random.Generator, diameter: float) -> tuple[np.ndarray, np.ndarray]:
@@ -603,6 +610,7 @@ def _object(
     height: int,
     width: int,
     cams: np.ndarray,
+    steady: np.ndarray,
     exiting: bool,
     nonrigid: bool,
     opt: SyntheticOptions,
@@ -614,19 +622,27 @@ def _object(
     start = np.array([width, height]) * rng.uniform(0.2, 0.8, 2)
     heading = rng.uniform(0, 2 * np.pi)
     direction = np.array([np.cos(heading), np.sin(heading)])
-    if exiting:  # fully out of view by ~80% of the video
-        distance = _distance_to_border(start, direction, height, width) + diameter
-        speed = distance / (0.8 * max(n - 1, 1))
+    if exiting:
+        # Fully out of view ~80% into the video. A fast object on a long clip starts outside
+        # and enters first; on a clip too short to leave at 1-3 px/frame it moves faster.
+        speed = rng.uniform(1.0, 3.0) * k * opt.object_speed
+        t_exit = 0.8 * max(n - 1, 1)
+        ahead = _distance_to_border(start, direction, height, width) + diameter
+        behind = _distance_to_border(start, -direction, height, width) + diameter
+        back = float(np.clip(speed * t_exit - ahead, 0.0, behind))
+        speed = (ahead + back) / t_exit
+        start = start - direction * back
     else:
         speed = rng.uniform(0.1, 1.0) * k * opt.object_speed
     path = start + direction * speed * np.arange(n)[:, None]
-    path += _smooth(rng, n, n / 6 + 2, 2) * 4 * k * opt.object_speed
-    world = _apply_homography(np.linalg.inv(cams[0]), path)  # as seen by the first camera
+    path += _smooth(rng, n, 15, 2) * 4 * k * opt.object_speed
+    # ``path`` is where the steady camera sees the object; it shakes with the real one.
+    world = _apply_homography(np.linalg.inv(steady), path)
     spin = rng.uniform(-0.015, 0.015) * opt.object_speed
     angle = rng.uniform(0, 2 * np.pi) + spin * np.arange(n)
-    angle += _smooth(rng, n, n / 6 + 2)[:, 0] * 0.1 * opt.object_speed
-    scale = np.exp(_smooth(rng, n, n / 5 + 2)[:, 0] * 0.1)
-    stretch = _smooth(rng, n, n / 8 + 2, 2) * 0.08 if nonrigid else np.zeros((n, 2))
+    angle += _smooth(rng, n, 15)[:, 0] * 0.1 * opt.object_speed
+    scale = np.exp(_smooth(rng, n, 20)[:, 0] * 0.1)
+    stretch = _smooth(rng, n, 12, 2) * 0.08 if nonrigid else np.zeros((n, 2))
     homographies = np.empty((n, 3, 3))
     for t in range(n):
         e, s = stretch[t]
@@ -647,7 +663,7 @@ def _object(
         directions = np.stack([np.cos(headings[:, 1]), np.sin(headings[:, 1])], 1)
         gain = 2 * np.pi * np.linalg.norm(frequencies, axis=1)
         # Amplitudes oscillate in time; their total Lipschitz constant stays at <= 0.3.
-        amplitudes = _smooth(rng, n, n / 8 + 2, modes) * (0.1 / gain)
+        amplitudes = _smooth(rng, n, 12, modes) * (0.1 / gain)
         amplitudes *= min(1.0, 0.3 / max(float(np.abs(amplitudes).dot(gain).max()), 1e-12))
         warp = Warp(amplitudes, directions, frequencies, rng.uniform(0, 2 * np.pi, modes))
     return Layer(texture=texture, alpha=alpha, homographies=homographies, warp=warp)
@@ -656,9 +672,9 @@ def _object(
 def _appearance(rng: np.random.Generator, n: int, opt: SyntheticOptions) -> Appearance:
     light = opt.lighting
     return Appearance(
-        gains=1 + _smooth(rng, n, n / 5 + 2)[:, 0] * 0.08 * light,
-        offsets=_smooth(rng, n, n / 5 + 2)[:, 0] * 6 * light,
-        gradients=_smooth(rng, n, n / 5 + 2, 2) * 0.15 * light,
+        gains=1 + _smooth(rng, n, 20)[:, 0] * 0.08 * light,
+        offsets=_smooth(rng, n, 20)[:, 0] * 6 * light,
+        gradients=_smooth(rng, n, 20, 2) * 0.15 * light,
         noise_sigma=opt.noise_sigma,
         jpeg_quality=opt.jpeg_quality,
     )
@@ -678,11 +694,22 @@ def make_video(
     if not 0 <= opt.exiting_objects <= opt.n_objects:
         raise ValueError("exiting_objects must be between 0 and n_objects")
     rng = np.random.default_rng(seed)
-    cams = _camera(rng, n_frames, height, width, opt)
-    background, cams = _background(rng, cams, height, width)
+    cams, steady = _camera(rng, n_frames, height, width, opt)
+    background, shift = _background(rng, cams, height, width)
+    cams, steady = cams @ shift, steady @ shift
     exiting = set(rng.permutation(opt.n_objects)[: opt.exiting_objects].tolist())
     objects = [
-        _object(rng, n_frames, height, width, cams, i in exiting, opt.nonrigid and i % 2 == 1, opt)
+        _object(
+            rng,
+            n_frames,
+            height,
+            width,
+            cams,
+            steady,
+            i in exiting,
+            opt.nonrigid and i % 2 == 1,
+            opt,
+        )
         for i in range(opt.n_objects)
     ]
     order = rng.permutation(opt.n_objects)  # depth order, back to front
