@@ -1,0 +1,205 @@
+"""Dense optical flow engines behind one small interface, and flow for a whole video.
+
+The track assist follows precomputed flow (DESIGN.md, "Track assist"), so every engine
+produces the same thing: ``flow[row, col] = (dx, dy)`` float32 ``[H, W, 2]``, where the centre
+of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
+
+- ``dis-medium`` (the default, also ``dis``), ``dis-fast``, ``dis-ultrafast``: OpenCV's Dense
+  Inverse Search at its three presets. MEDIUM is the default because it is the most accurate
+  (end-point error on synthetic ground truth, 256x256 to 1080p, about 0.25-0.3 px against
+  0.35 for FAST and 0.5 for ULTRAFAST) and still computes both directions of a 250-frame
+  1080p video in under two minutes on two cores; ``benchmarks/flow_speed.py`` prints the
+  measurements.
+- ``farneback``: OpenCV's polynomial-expansion flow, parameters tuned on the same data
+  (less accurate than DIS, much worse on large motion at 1080p).
+- ``raft``: reserved for a learned engine that loads a *local* checkpoint; not implemented
+  yet, so :func:`get_engine` says so instead of returning something that only looks like it.
+
+:func:`compute_video_flow` streams a video's frames through an engine and writes forward
+(``i -> i + 1``) and backward (``i + 1 -> i``) flow for every consecutive pair into a
+:class:`FlowSink` (``assist.flow_store.FlowStore`` is one), holding only two frames and two
+pairs of flow at a time, so memory stays bounded for long 1080p videos.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any, Literal, Protocol
+
+import cv2
+import numpy as np
+
+Direction = Literal["forward", "backward"]
+
+
+class FlowEngineUnavailable(RuntimeError):
+    """The requested engine cannot be built here (unknown, or missing what it needs)."""
+
+
+class FlowEngine:
+    """Base of the engines: ``compute(frame_a, frame_b) -> [H, W, 2]`` float32.
+
+    Frames are uint8 RGB ``[H, W, 3]`` or grey ``[H, W]``. :meth:`prepare` turns a frame into
+    the engine's input once, so a video pipeline converts each frame only once and calls
+    :meth:`compute_prepared`. The result depends on the two frames only.
+    """
+
+    name: str
+
+    def prepare(self, frame: np.ndarray) -> Any:
+        """The engine's input for one frame (default: contiguous 8-bit grey)."""
+        if frame.dtype != np.uint8 or frame.ndim not in (2, 3):
+            raise ValueError(
+                f"frames must be uint8 [H, W] or [H, W, 3], got {frame.dtype} {frame.shape}"
+            )
+        if frame.ndim == 3:
+            return cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2GRAY)
+        return np.ascontiguousarray(frame)
+
+    def compute_prepared(self, a: Any, b: Any) -> np.ndarray:
+        raise NotImplementedError
+
+    def compute(self, frame_a: np.ndarray, frame_b: np.ndarray) -> np.ndarray:
+        """Flow from ``frame_a`` to ``frame_b``, float32 ``[H, W, 2]`` as ``(dx, dy)``."""
+        if frame_a.shape != frame_b.shape:
+            raise ValueError(f"frames differ in shape: {frame_a.shape} vs {frame_b.shape}")
+        return self.compute_prepared(self.prepare(frame_a), self.prepare(frame_b))
+
+
+DIS_PRESETS: dict[str, int] = {
+    "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
+    "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+    "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM,
+}
+DEFAULT_DIS_PRESET = "medium"
+
+
+class DISFlow(FlowEngine):
+    """OpenCV Dense Inverse Search at one of :data:`DIS_PRESETS`.
+
+    A fresh OpenCV object per pair: a reused one can return different flow for the same
+    frames depending on earlier calls (up to 0.15 px at 64x80, 3 px after a call at another
+    size), while a fresh one costs only its buffer allocation.
+    """
+
+    def __init__(self, preset: str = DEFAULT_DIS_PRESET) -> None:
+        if preset not in DIS_PRESETS:
+            raise ValueError(f"DIS preset must be one of {sorted(DIS_PRESETS)}, not {preset!r}")
+        self.name = f"dis-{preset}"
+        self._preset = DIS_PRESETS[preset]
+
+    def compute_prepared(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return cv2.DISOpticalFlow_create(self._preset).calc(a, b, None)
+
+
+class FarnebackFlow(FlowEngine):
+    """OpenCV Farneback flow. Defaults were the best of a small grid on synthetic ground
+    truth (six pyramid levels and a 25-pixel window beat OpenCV's usual 5 and 15)."""
+
+    name = "farneback"
+
+    def __init__(
+        self,
+        pyr_scale: float = 0.5,
+        levels: int = 6,
+        winsize: int = 25,
+        iterations: int = 3,
+        poly_n: int = 5,
+        poly_sigma: float = 1.1,
+    ) -> None:
+        self._params = (pyr_scale, levels, winsize, iterations, poly_n, poly_sigma, 0)
+
+    def compute_prepared(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return cv2.calcOpticalFlowFarneback(a, b, None, *self._params)
+
+
+def _raft(checkpoint: str | None = None) -> FlowEngine:
+    if checkpoint is None:
+        raise FlowEngineUnavailable(
+            "the 'raft' engine needs a local checkpoint file: get_engine('raft', "
+            "checkpoint='/path/to/raft.pth'); nothing is ever downloaded"
+        )
+    raise FlowEngineUnavailable(
+        f"loading a RAFT checkpoint ({checkpoint}) is not supported yet; use 'dis-medium'"
+    )
+
+
+ENGINES: dict[str, Callable[..., FlowEngine]] = {
+    "dis": DISFlow,
+    **{f"dis-{p}": functools.partial(DISFlow, p) for p in DIS_PRESETS},
+    "farneback": FarnebackFlow,
+    "raft": _raft,
+}
+DEFAULT_ENGINE = f"dis-{DEFAULT_DIS_PRESET}"
+
+
+def get_engine(name: str = DEFAULT_ENGINE, **options: Any) -> FlowEngine:
+    """A new engine by registry name (see :data:`ENGINES`); ``options`` go to its factory."""
+    try:
+        factory = ENGINES[name]
+    except KeyError:
+        raise FlowEngineUnavailable(
+            f"unknown flow engine {name!r}; known: {', '.join(sorted(ENGINES))}"
+        ) from None
+    return factory(**options)
+
+
+class FlowSink(Protocol):
+    """Where :func:`compute_video_flow` puts its output (``FlowStore`` implements it)."""
+
+    n_pairs: int
+
+    def write(self, direction: Direction, i: int, flow: np.ndarray) -> int: ...
+
+    def mark_complete(self) -> None: ...
+
+
+def compute_video_flow(
+    frames: Iterable[np.ndarray],
+    engine: FlowEngine,
+    sink: FlowSink,
+    on_progress: Callable[[float], None] | None = None,
+) -> None:
+    """Forward and backward flow of every consecutive pair of ``frames``, into ``sink``.
+
+    ``frames`` may be any iterable (a decoder's generator is fine) and must yield exactly
+    ``sink.n_pairs + 1`` frames. Pair ``i`` is written while pair ``i + 1`` is computed (one
+    writer thread), so at most two frames and two pairs of flow are held. ``on_progress``
+    gets the fraction of pairs written, ending with 1.0 after ``sink.mark_complete()``. If
+    anything fails the sink is left incomplete and the error propagates.
+    """
+    n_pairs = sink.n_pairs
+
+    def write_pair(i: int, forward: np.ndarray, backward: np.ndarray) -> None:
+        sink.write("forward", i, forward)
+        sink.write("backward", i, backward)
+
+    previous = None
+    n_frames = 0
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flow-writer") as writer:
+        pending: Future[None] | None = None
+        for frame in frames:
+            current = engine.prepare(frame)
+            n_frames += 1
+            if previous is not None:
+                i = n_frames - 2
+                if i >= n_pairs:
+                    break
+                forward = engine.compute_prepared(previous, current)
+                backward = engine.compute_prepared(current, previous)
+                if pending is not None:
+                    pending.result()
+                    if on_progress is not None:
+                        on_progress(i / n_pairs)
+                pending = writer.submit(write_pair, i, forward, backward)
+            previous = current
+        if pending is not None:
+            pending.result()
+    if n_frames != n_pairs + 1:
+        more = "more than" if n_frames > n_pairs + 1 else f"only {n_frames}, not"
+        raise ValueError(f"the video has {more} the {n_pairs + 1} frames the flow sink expects")
+    sink.mark_complete()
+    if on_progress is not None:
+        on_progress(1.0)

@@ -1,0 +1,143 @@
+"""Flow engines against exact synthetic ground truth, the registry, and the video pipeline."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from assist.flow import (
+    DEFAULT_ENGINE,
+    ENGINES,
+    DISFlow,
+    FlowEngineUnavailable,
+    compute_video_flow,
+    get_engine,
+)
+from assist.synthetic import make_translation_video, make_video
+
+VELOCITY = (2.3, -1.6)  # px per frame, deliberately sub-pixel
+
+
+@pytest.fixture(scope="module")
+def translation() -> tuple[np.ndarray, np.ndarray]:
+    video = make_translation_video(
+        0, n_frames=4, height=128, width=160, velocity=VELOCITY, noise_sigma=1.0
+    )
+    return video.frame(1), video.frame(2)
+
+
+@pytest.mark.parametrize(
+    ("name", "bound"),
+    # Mean end-point error away from the border (where content enters): measured 0.47, 0.30,
+    # 0.11 and 0.26 px.
+    [("dis-ultrafast", 0.7), ("dis-fast", 0.45), ("dis-medium", 0.2), ("farneback", 0.4)],
+)
+def test_engines_recover_a_known_translation(
+    translation: tuple[np.ndarray, np.ndarray], name: str, bound: float
+) -> None:
+    a, b = translation
+    engine = get_engine(name)
+    forward = engine.compute(a, b)
+    backward = engine.compute(b, a)
+    assert forward.shape == (128, 160, 2) and forward.dtype == np.float32
+    inner = (slice(8, -8), slice(8, -8))
+    assert np.linalg.norm(forward - VELOCITY, axis=-1)[inner].mean() < bound
+    assert np.linalg.norm(backward + VELOCITY, axis=-1)[inner].mean() < bound
+
+
+def test_default_engine_follows_a_scene_with_objects_and_camera_shake() -> None:
+    engine = get_engine()
+    errors, motion = [], []
+    for seed in (2, 4):
+        video = make_video(seed, n_frames=40, height=256, width=256)
+        for t in (5, 20, 35):
+            truth, occluded = video.true_flow(t, t + 1)
+            flow = engine.compute(video.frame(t), video.frame(t + 1))
+            errors.append(np.linalg.norm(flow - truth, axis=-1)[~occluded].mean())
+            motion.append(np.linalg.norm(truth, axis=-1)[~occluded].mean())
+    # Measured: 0.17 px mean error for 1.8 px mean motion (zero flow would score 1.8).
+    assert np.mean(errors) < 0.3
+    assert max(e / m for e, m in zip(errors, motion, strict=True)) < 0.5
+
+
+def test_flow_depends_on_the_frames_only_and_grey_equals_rgb(translation) -> None:
+    a, b = translation
+    engine = DISFlow("fast")
+    first = engine.compute(a, b)
+    engine.compute(a[:64, :64], b[:64, :64])  # an OpenCV DIS object reused would now drift
+    assert np.array_equal(engine.compute(a, b), first)
+    grey = [engine.prepare(f) for f in (a, b)]
+    assert np.array_equal(engine.compute(*grey), first)
+    with pytest.raises(ValueError, match="uint8"):
+        engine.compute(a.astype(np.float32), b.astype(np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        engine.compute(a, b[:-1])
+
+
+def test_registry_names_engines_and_refuses_what_it_cannot_build() -> None:
+    assert DEFAULT_ENGINE == "dis-medium"
+    assert get_engine().name == "dis-medium" and get_engine("dis").name == "dis-medium"
+    assert get_engine("dis", preset="ultrafast").name == "dis-ultrafast"
+    assert get_engine("farneback").name == "farneback"
+    assert {"dis-ultrafast", "dis-fast", "dis-medium", "farneback", "raft"} <= set(ENGINES)
+    with pytest.raises(FlowEngineUnavailable, match="unknown flow engine 'pwc'"):
+        get_engine("pwc")
+    with pytest.raises(FlowEngineUnavailable, match="local checkpoint"):
+        get_engine("raft")
+    with pytest.raises(FlowEngineUnavailable, match="not supported yet"):
+        get_engine("raft", checkpoint="/models/raft-things.pth")
+    with pytest.raises(ValueError, match="preset"):
+        DISFlow("slow")
+
+
+class MemorySink:
+    """Collects what compute_video_flow writes."""
+
+    def __init__(self, n_pairs: int) -> None:
+        self.n_pairs = n_pairs
+        self.fields: dict[tuple[str, int], np.ndarray] = {}
+        self.order: list[tuple[str, int]] = []
+        self.completed = False
+
+    def write(self, direction: str, i: int, flow: np.ndarray) -> int:
+        assert not self.completed
+        self.fields[direction, i] = flow
+        self.order.append((direction, i))
+        return 0
+
+    def mark_complete(self) -> None:
+        self.completed = True
+
+
+def test_video_flow_writes_every_pair_both_ways_streaming() -> None:
+    video = make_video(3, n_frames=9, height=64, width=80)
+    engine = get_engine("dis-fast")
+    sink = MemorySink(8)
+    progress: list[float] = []
+
+    def frames() -> Iterator[np.ndarray]:
+        for t in range(video.n_frames):
+            # Streaming: the pipeline never runs more than two pairs ahead of the sink.
+            assert t - len(sink.order) // 2 <= 3
+            yield video.frame(t)
+
+    compute_video_flow(frames(), engine, sink, on_progress=progress.append)
+    assert sink.completed
+    assert sorted(sink.order) == sorted((d, i) for d in ("forward", "backward") for i in range(8))
+    for i in (0, 7):
+        a, b = video.frame(i), video.frame(i + 1)
+        assert np.array_equal(sink.fields["forward", i], engine.compute(a, b))
+        assert np.array_equal(sink.fields["backward", i], engine.compute(b, a))
+        assert not np.array_equal(sink.fields["forward", i], -sink.fields["backward", i])
+    assert progress == sorted(progress) and progress[-1] == 1.0 and len(progress) == 8
+
+
+@pytest.mark.parametrize("n_frames", [5, 7])
+def test_video_flow_rejects_a_frame_count_the_sink_does_not_expect(n_frames: int) -> None:
+    frames = make_video(3, n_frames=n_frames, height=32, width=32).frames
+    sink = MemorySink(5)
+    with pytest.raises(ValueError, match="6 frames"):
+        compute_video_flow(frames, get_engine("dis-ultrafast"), sink)
+    assert not sink.completed
