@@ -1,0 +1,70 @@
+// The HTTP API, one method per endpoint. Errors become ApiError with the server's detail.
+
+export class ApiError extends Error {
+  constructor(status, detail) {
+    super(detail);
+    this.status = status;
+    this.detail = detail;
+  }
+}
+
+export class Api {
+  constructor({ fetchImpl = (...a) => fetch(...a), token = null } = {}) {
+    this.fetch = fetchImpl;
+    this.token = token;
+    this.onUnauthorized = () => {};
+  }
+
+  headers(extra = {}) {
+    return this.token ? { Authorization: `Bearer ${this.token}`, ...extra } : extra;
+  }
+
+  async request(method, path, body, { signal } = {}) {
+    const init = { method, headers: this.headers(), signal };
+    if (body !== undefined) {
+      init.headers['Content-Type'] = 'application/json';
+      init.body = JSON.stringify(body);
+    }
+    let response;
+    try {
+      response = await this.fetch(`/api${path}`, init);
+    } catch (err) {
+      if (err.name === 'AbortError') throw err;
+      throw new ApiError(0, 'the server cannot be reached');
+    }
+    if (response.status === 204) return null;
+    const data = await response.json().catch(() => ({}));
+    if (!response.ok) {
+      if (response.status === 401 && this.token) this.onUnauthorized();
+      throw new ApiError(response.status, data.detail ?? `HTTP ${response.status}`);
+    }
+    return data;
+  }
+
+  login(username, password) { return this.request('POST', '/auth/login', { username, password }); }
+  logout() { return this.request('POST', '/auth/logout'); }
+  me() { return this.request('GET', '/me'); }
+  projects() { return this.request('GET', '/projects'); }
+  project(pid) { return this.request('GET', `/projects/${pid}`); }
+  videos(pid) { return this.request('GET', `/projects/${pid}/videos`); }
+  video(vid) { return this.request('GET', `/videos/${vid}`); }
+  tracks(vid) { return this.request('GET', `/videos/${vid}/tracks`); }
+  track(tid) { return this.request('GET', `/tracks/${tid}`); }
+  revisions(tid) { return this.request('GET', `/tracks/${tid}/revisions`); }
+  createTrack(vid, body) { return this.request('POST', `/videos/${vid}/tracks`, body); }
+  updateTrack(tid, body) { return this.request('PUT', `/tracks/${tid}`, body); }
+  interpolate(vid, body, opts) {
+    return this.request('POST', `/videos/${vid}/interpolate`, body, opts);
+  }
+  objects(vid) { return this.request('GET', `/videos/${vid}/objects`); }
+  createObject(vid, body) { return this.request('POST', `/videos/${vid}/objects`, body); }
+  updateObject(oid, body) { return this.request('PUT', `/objects/${oid}`, body); }
+
+  /** Frame t as an ImageBitmap (the endpoint needs the Authorization header). */
+  async frame(vid, t, { signal } = {}) {
+    const response = await this.fetch(`/api/videos/${vid}/frames/${t}`,
+      { headers: this.headers(), signal });
+    if (!response.ok) throw new ApiError(response.status, `frame ${t}: HTTP ${response.status}`);
+    return createImageBitmap(await response.blob());
+  }
+}

@@ -1,0 +1,193 @@
+// Composition root: builds the store, the API client, the saver and the views, wires them,
+// and routes by the URL hash (#/login, #/projects[/ID], #/videos/ID[/review/TRACK]).
+
+import { Api } from './api.js';
+import { $ } from './lib/dom.js';
+import { actionFor } from './lib/shortcuts.js';
+import { Store } from './store.js';
+import { Sync } from './sync.js';
+import { ChromeView } from './views/chrome.js';
+import { DocListView } from './views/doc-list.js';
+import { FrameView } from './views/frame-view.js';
+import { HelpView } from './views/help.js';
+import { InfoView } from './views/info.js';
+import { LoginView } from './views/login.js';
+import { PlayerView } from './views/player.js';
+import { ProjectsView } from './views/projects.js';
+import { TimelineView } from './views/timeline.js';
+import { Workspace } from './workspace.js';
+
+const store = new Store({ storage: window.localStorage });
+const api = new Api({ token: store.state.session?.token ?? null });
+const sync = new Sync({ store, api });
+const chrome = new ChromeView(document);
+const login = new LoginView($('#login-view'));
+const projects = new ProjectsView($('#projects-view'));
+const help = new HelpView($('#help-overlay'));
+const annotateRoot = $('#annotate-view');
+const workspace = new Workspace({
+  store, api, sync,
+  views: {
+    chrome,
+    frame: new FrameView({ canvas: $('#frame-canvas'), stage: $('#stage'), loupe: $('#loupe'),
+      hud: $('#hud') }),
+    player: new PlayerView($('#player').parentElement),
+    list: new DocListView({ list: $('#doc-list'), heading: $('#list-heading') }),
+    timeline: new TimelineView($('#timelines')),
+    info: new InfoView($('#info')),
+  },
+});
+
+// --- session ------------------------------------------------------------------------------
+api.onUnauthorized = () => {
+  store.setSession(null);
+  location.hash = '#/login';
+};
+login.bind('submit', async ({ username, password }) => {
+  login.render({ busy: true });
+  try {
+    const out = await api.login(username, password);
+    api.token = out.token;
+    store.setSession({ token: out.token, user: out.user, expires_at: out.expires_at });
+    login.render({});
+    location.hash = store.state.afterLogin ?? '#/projects';
+  } catch (err) {
+    login.render({ error: err.detail ?? String(err) });
+  }
+});
+chrome.bind('logout', async () => {
+  await sync.flushAll();
+  await api.logout().catch(() => {});
+  api.token = null;
+  store.setSession(null);
+  location.hash = '#/login';
+});
+store.on('session', (s) => chrome.renderSession(s.session));
+store.on('save', () => chrome.renderSave(store.saveSummary()));
+store.on('notice', (s) => chrome.toast(s.notice));
+store.on('help', (s) => help.render(s.help));
+store.on('review', (s) => chrome.renderReview(s.review));
+store.on('projects', (s) => projects.render(s));
+chrome.bind('help', () => store.setHelp(!store.state.help));
+help.bind('close', () => store.setHelp(false));
+
+// --- actions from buttons and keys ----------------------------------------------------------
+const actions = {
+  next: () => workspace.step(1),
+  prev: () => workspace.step(-1),
+  'next-step': () => workspace.step(store.state.step),
+  'prev-step': () => workspace.step(-store.state.step),
+  first: () => store.seek(0),
+  last: () => store.seek(Infinity),
+  play: () => workspace.togglePlay(),
+  'next-key': () => workspace.jumpKeyframe(1),
+  'prev-key': () => workspace.jumpKeyframe(-1),
+  new: () => (store.state.mode === 'objects' ? $('#object-label').focus() : workspace.newTrack()),
+  exit: () => workspace.exit(),
+  delete: () => workspace.deleteHere(),
+  linear: () => workspace.toggleLinear(),
+  'select-next': () => workspace.selectRelative(1),
+  'select-prev': () => workspace.selectRelative(-1),
+  tag: () => document.querySelector('#doc-list li.selected input')?.focus(),
+  'zoom-in': () => workspace.views.frame.zoomBy(1.25),
+  'zoom-out': () => workspace.views.frame.zoomBy(0.8),
+  'zoom-fit': () => workspace.views.frame.fit(),
+  follow: () => {
+    const p = store.selected('track')?.points[store.state.t];
+    if (p) workspace.views.frame.centreOn(p[0], p[1]);
+  },
+  magnifier: () => store.setDisplay({ magnifier: !store.state.display.magnifier }),
+  'stage-objects': () => store.setMode('objects'),
+  'stage-points': () => store.setMode('points'),
+  help: () => store.setHelp(!store.state.help),
+  escape: () => store.setHelp(false),
+};
+chrome.bind('mode', (mode) => store.setMode(mode));
+chrome.bind('new', actions.new);
+chrome.bind('exit', actions.exit);
+chrome.bind('delete', actions.delete);
+chrome.bind('linear', actions.linear);
+chrome.bind('newObject', (label) => workspace.newObject(label));
+chrome.bind('deleteBox', () => workspace.deleteBox());
+chrome.bind('nextDue', () => workspace.nextDueBox());
+
+document.addEventListener('keydown', (e) => {
+  if (store.state.route.name !== 'video') return;
+  const target = e.target;
+  if (target.matches?.('input:not([type=range]):not([type=checkbox]), select, textarea')) return;
+  const action = actionFor(e);
+  if (!action || (store.state.help && !['help', 'escape'].includes(action))) return;
+  e.preventDefault();
+  actions[action]();
+});
+window.addEventListener('beforeunload', (e) => {
+  if (store.saveSummary().state !== 'saved') e.preventDefault();
+});
+
+// --- routing ------------------------------------------------------------------------------
+function show(name) {
+  login.show(name === 'login');
+  projects.show(name === 'projects');
+  annotateRoot.hidden = name !== 'video';
+}
+
+async function route() {
+  const parts = location.hash.replace(/^#\/?/, '').split('/').filter(Boolean);
+  if (!store.state.session) {
+    if (parts[0] !== 'login') store.state.afterLogin = location.hash || '#/projects';
+    show('login');
+    store.setRoute('login');
+    chrome.renderCrumbs([]);
+    return;
+  }
+  try {
+    if (parts[0] === 'videos' && parts[1]) {
+      await openVideo(Number(parts[1]), parts[2] === 'review' ? Number(parts[3]) : null);
+    } else {
+      await openProjects(parts[0] === 'projects' && parts[1] ? Number(parts[1]) : null);
+    }
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+}
+
+async function openProjects(pid) {
+  workspace.close();
+  show('projects');
+  store.setRoute('projects', { pid });
+  const list = await api.projects();
+  store.setProjects(list);
+  const id = pid ?? list[0]?.id ?? null;
+  const project = list.find((p) => p.id === id) ?? null;
+  store.setProject(project, project ? await api.videos(project.id) : []);
+  chrome.renderCrumbs(project ? [['Projects', '#/projects'], [project.name, null]] : []);
+  pollVideos(project);
+}
+
+let videoPoll = null;
+function pollVideos(project) {
+  clearTimeout(videoPoll);
+  const busy = store.state.videos.some((v) => !['ready', 'failed'].includes(v.status)
+    || !['ready', 'failed'].includes(v.flow_status));
+  if (!project || !busy) return;
+  videoPoll = setTimeout(async () => {
+    if (store.state.route.name !== 'projects' || store.state.project?.id !== project.id) return;
+    store.setVideos(await api.videos(project.id).catch(() => store.state.videos));
+    pollVideos(project);
+  }, 1500);
+}
+
+async function openVideo(vid, reviewTrack) {
+  show('video');
+  store.setRoute('video', { vid, reviewTrack });
+  await workspace.open(vid, reviewTrack);
+  const { project, video } = store.state;
+  chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${project.id}`],
+    [reviewTrack ? `${video.name} · review` : video.name, null]]);
+  chrome.renderSave(store.saveSummary());
+}
+
+window.addEventListener('hashchange', route);
+chrome.renderSession(store.state.session);
+if (!location.hash) location.hash = store.state.session ? '#/projects' : '#/login';
+else route();

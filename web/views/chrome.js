@@ -1,0 +1,115 @@
+// Everything around the canvas: top bar (crumbs, save state, user), stage tabs and action
+// buttons, the review bar, the HUD and the toast. Events: logout, help, mode, new, exit,
+// delete, linear, newObject, deleteBox, nextDue, agree, correct.
+
+import { clear, h } from '../lib/dom.js';
+
+export class ChromeView {
+  constructor(doc) {
+    const q = (s) => doc.querySelector(s);
+    this.el = {
+      crumbs: q('#crumbs'), save: q('#save-state'), user: q('#user'), logout: q('#logout'),
+      tabObjects: q('#stage-objects'), tabPoints: q('#stage-points'),
+      pointActions: q('#point-actions'), objectActions: q('#object-actions'),
+      exit: q('#track-exit'), del: q('#track-delete'), submit: q('#track-submit'),
+      newTrack: q('#track-new'), linear: q('#track-linear'), label: q('#object-label'),
+      newObject: q('#object-new'), review: q('#review-bar'), hud: q('#hud'), toast: q('#toast'),
+    };
+    this.handlers = {};
+    const on = (el, ev, name, detail) => el.addEventListener(ev, () => this.fire(name, detail?.()));
+    on(this.el.logout, 'click', 'logout');
+    on(q('#help-button'), 'click', 'help');
+    on(this.el.tabObjects, 'click', 'mode', () => 'objects');
+    on(this.el.tabPoints, 'click', 'mode', () => 'points');
+    on(this.el.newTrack, 'click', 'new');
+    on(this.el.exit, 'click', 'exit');
+    on(this.el.del, 'click', 'delete');
+    on(this.el.linear, 'change', 'linear');
+    on(this.el.newObject, 'click', 'newObject', () => this.takeLabel());
+    on(q('#object-delete-box'), 'click', 'deleteBox');
+    on(q('#object-next-due'), 'click', 'nextDue');
+    this.el.label.addEventListener('keydown', (e) => {
+      e.stopPropagation();
+      if (e.key === 'Enter') this.fire('newObject', this.takeLabel());
+    });
+    // Buttons must not keep focus: Space and arrows belong to the player afterwards.
+    for (const b of doc.querySelectorAll('button')) b.addEventListener('mouseup', () => b.blur());
+    this.toastTimer = null;
+  }
+
+  bind(event, handler) { this.handlers[event] = handler; }
+
+  fire(event, detail) { this.handlers[event]?.(detail); }
+
+  takeLabel() {
+    const label = this.el.label.value.trim();
+    this.el.label.value = '';
+    return label;
+  }
+
+  renderSession(session) {
+    this.el.user.textContent = session ? `${session.user.username} (${session.user.role})` : '';
+    this.el.logout.hidden = !session;
+  }
+
+  /** crumbs: [[text, href|null], ...] */
+  renderCrumbs(crumbs) {
+    clear(this.el.crumbs).append(...crumbs.map(([text, href]) => (href
+      ? h('a', { href }, text) : h('span', {}, text))));
+  }
+
+  renderSave(summary) {
+    const text = {
+      saved: summary.conflicts ? `saved · ${summary.conflicts} conflict(s) resolved by merging`
+        : 'saved',
+      pending: 'changes pending…',
+      saving: 'saving…',
+      conflict: `conflict: ${summary.doc?.error ?? 'merging'}`,
+      error: `not stored: ${summary.doc?.error ?? 'error'}`,
+    }[summary.state];
+    this.el.save.textContent = text;
+    this.el.save.dataset.state = summary.state;
+    this.el.save.title = summary.doc?.error ?? text;
+  }
+
+  renderMode(mode, readOnly, track, state) {
+    this.el.tabObjects.setAttribute('aria-selected', String(mode === 'objects'));
+    this.el.tabPoints.setAttribute('aria-selected', String(mode === 'points'));
+    this.el.pointActions.hidden = mode !== 'points';
+    this.el.objectActions.hidden = mode !== 'objects' || readOnly;
+    for (const b of [this.el.newTrack, this.el.exit, this.el.del, this.el.linear]) {
+      b.disabled = readOnly;
+    }
+    this.el.linear.checked = track?.interpolation === 'linear';
+    const full = state.docs.object.length >= (state.project?.max_objects ?? Infinity);
+    this.el.newObject.disabled = full;
+    this.el.newObject.title = full ? `at most ${state.project.max_objects} objects` : 'NEW object (n)';
+  }
+
+  renderReview(review) {
+    this.el.review.hidden = !review;
+    if (!review) return;
+    const prev = review.previous
+      ? `previous revision r${review.previous.revision} overlaid (white, dashed)`
+      : 'no previous revision';
+    clear(this.el.review).append(
+      h('b', {}, `Review of track ${review.trackId} r${review.revision}`),
+      h('span', { class: 'muted' }, prev),
+      h('span', { class: 'spacer' }),
+      h('button', { type: 'button', disabled: true, title: 'needs the workflow API' }, 'Agree'),
+      h('button', { type: 'button', disabled: true, title: 'needs the workflow API' }, 'Correct'),
+      h('a', { href: `#/videos/${review.videoId}` }, 'Open for editing'));
+  }
+
+  renderHud(p, zoom) {
+    this.el.hud.textContent = p ? `x ${p.x.toFixed(2)}  y ${p.y.toFixed(2)}  ·  ${zoom.toFixed(1)}×`
+      : `${zoom.toFixed(1)}×`;
+  }
+
+  toast(text) {
+    clearTimeout(this.toastTimer);
+    this.el.toast.textContent = text ?? '';
+    this.el.toast.hidden = !text;
+    if (text) this.toastTimer = setTimeout(() => { this.el.toast.hidden = true; }, 3500);
+  }
+}

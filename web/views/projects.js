@@ -1,0 +1,51 @@
+// Projects and the selected project's videos, with ingest and flow progress bars.
+
+import { clear, h } from '../lib/dom.js';
+
+export class ProjectsView {
+  constructor(root) {
+    this.root = root;
+    this.projectList = root.querySelector('#project-list');
+    this.videoList = root.querySelector('#video-list');
+    this.heading = root.querySelector('#video-heading');
+  }
+
+  show(visible) { this.root.hidden = !visible; }
+
+  render({ projects, project, videos }) {
+    clear(this.projectList).append(...projects.map((p) => h('li', {},
+      h('a', { href: `#/projects/${p.id}`, class: p.id === project?.id ? 'current' : '' }, p.name))));
+    if (!projects.length) this.projectList.append(h('li', { class: 'muted' }, 'No projects yet.'));
+    this.heading.textContent = project ? `Videos of ${project.name}` : 'Videos';
+    clear(this.videoList);
+    if (!project) {
+      this.videoList.append(h('li', { class: 'muted' }, 'Choose a project.'));
+      return;
+    }
+    if (!videos.length) this.videoList.append(h('li', { class: 'muted' }, 'No videos yet.'));
+    for (const v of videos) this.videoList.append(videoRow(v));
+  }
+}
+
+function videoRow(v) {
+  const ready = v.status === 'ready';
+  const name = ready
+    ? h('a', { href: `#/videos/${v.id}`, dataset: { testid: 'video-link' } }, v.name)
+    : h('span', { dataset: { testid: 'video-link' }, title: 'not ready yet' }, v.name);
+  const size = v.width ? `${v.width}×${v.height} · ${v.n_frames} fr` : '';
+  return h('li', {}, name, h('span', { class: 'muted' }, size),
+    bar(`frames ${v.status}`, ready ? 1 : v.progress, v.status, v.error),
+    bar(`flow ${v.flow_status}`, v.flow_status === 'ready' ? 1 : v.flow_progress, v.flow_status,
+      v.flow_error));
+}
+
+function bar(text, fraction, status, error) {
+  const done = status === 'ready';
+  const failed = status === 'failed';
+  const pct = Math.round(Math.max(0, Math.min(1, fraction ?? 0)) * 100);
+  const fill = h('i');
+  fill.style.width = `${pct}%`;
+  return h('div', { class: `bar${done ? ' done' : ''}${failed ? ' failed' : ''}`,
+    role: 'progressbar', 'aria-valuenow': String(pct), title: error ?? '' },
+  fill, h('span', {}, done || failed ? text : `${text} ${pct}%`));
+}

@@ -1,0 +1,373 @@
+// The annotation screen's controller: opens a video, keeps the frame cache and playback
+// going, turns view events and shortcuts into store edits, and renders the views.
+
+import { boxAt, boxFrames, missingFrames } from './lib/boxes.js';
+import { colorOf } from './lib/dom.js';
+import { FrameCache } from './lib/frames.js';
+import { keyframeTimes, linearDense } from './lib/keyframes.js';
+import { cacheCapacity } from './lib/prefetch.js';
+
+export class Workspace {
+  constructor({ store, api, sync, views }) {
+    Object.assign(this, { store, api, sync, views });
+    this.frames = null;
+    this.image = null;
+    this.hover = null;
+    this.draftBox = null;
+    this.playTimer = null;
+    this.pollTimer = null;
+    this.bindViews();
+    const s = store;
+    s.on('frame', () => this.onFrame());
+    for (const topic of ['docs', 'selection', 'mode', 'display', 'review', 'video-info']) {
+      s.on(topic, () => this.renderAll());
+    }
+    s.on('playback', () => this.renderPlayer());
+  }
+
+  // --- opening ----------------------------------------------------------------------------
+  async open(videoId, reviewTrackId = null) {
+    this.close();
+    const video = await this.api.video(videoId);
+    const project = await this.api.project(video.project_id);
+    this.store.openVideo(video, project);
+    this.frames = new FrameCache({
+      load: (t, signal) => this.api.frame(video.id, t, { signal }),
+      nFrames: video.n_frames, capacity: cacheCapacity(video.width, video.height),
+    });
+    this.frames.onLoaded((t) => {
+      if (t === this.store.state.t) this.showFrame();
+      this.renderCache();
+    });
+    const [tracks, objects] = await Promise.all([this.api.tracks(video.id),
+      this.api.objects(video.id)]);
+    this.store.setDocs('track', tracks);
+    this.store.setDocs('object', objects);
+    this.store.setMode(reviewTrackId ? 'points' : 'points');
+    if (reviewTrackId) await this.openReview(reviewTrackId);
+    this.onFrame();
+    this.pollVideo();
+  }
+
+  async openReview(trackId) {
+    const doc = this.store.docs('track').find((d) => d.id === trackId);
+    if (!doc) throw new Error(`track ${trackId} is not a track of this video`);
+    this.store.select('track', doc.key);
+    const revisions = await this.api.revisions(trackId);
+    const previous = revisions.length > 1 ? revisions[revisions.length - 2] : null;
+    let compare = null;
+    if (previous) {
+      const dense = await this.api.interpolate(this.store.state.video.id,
+        { keyframes: previous.keyframes, interpolation: previous.interpolation })
+        .catch(() => linearDense(previous.keyframes, this.store.state.video.n_frames));
+      compare = { keyframes: previous.keyframes, points: dense.points, color: '#ffffff',
+        revision: previous.revision };
+    }
+    this.store.setReview({ trackId, videoId: this.store.state.video.id, revision: doc.revision,
+      previous: compare });
+    const first = doc.keyframes[0];
+    if (first) this.store.seek(first.t);
+  }
+
+  close() {
+    this.stopPlay();
+    clearTimeout(this.pollTimer);
+    this.frames?.close();
+    this.frames = null;
+    this.image = null;
+  }
+
+  /** Keep flow progress current while the assist is being prepared. */
+  pollVideo() {
+    clearTimeout(this.pollTimer);
+    const video = this.store.state.video;
+    if (!video || ['ready', 'failed'].includes(video.flow_status)) return;
+    this.pollTimer = setTimeout(async () => {
+      const fresh = await this.api.video(video.id).catch(() => null);
+      if (fresh && this.store.state.video?.id === fresh.id) this.store.setVideoInfo(fresh);
+      this.pollVideo();
+    }, 3000);
+  }
+
+  get readOnly() { return Boolean(this.store.state.review); }
+
+  // --- frames and playback ----------------------------------------------------------------
+  onFrame() {
+    if (!this.frames) return;
+    const { t, direction } = this.store.state;
+    this.frames.setFocus(t, direction);
+    this.showFrame();
+    this.renderPlayer();
+    this.renderTimeline();
+    this.renderInfo();
+    this.renderCache();
+  }
+
+  showFrame() {
+    const img = this.frames?.get(this.store.state.t);
+    if (img) this.image = img; // otherwise keep the last frame until this one arrives
+    this.renderCanvas();
+  }
+
+  step(delta) { this.store.seek(this.store.state.t + delta); }
+
+  togglePlay() {
+    if (this.store.state.playing) this.stopPlay();
+    else this.startPlay();
+  }
+
+  startPlay() {
+    const { video } = this.store.state;
+    if (!video) return;
+    if (this.store.state.t >= video.n_frames - 1) this.store.seek(0);
+    this.store.setPlaying(true);
+    let last = performance.now();
+    const tick = (now) => {
+      if (!this.store.state.playing) return;
+      const interval = 1000 / ((video.fps || 25) * this.store.state.speed);
+      const next = this.store.state.t + 1;
+      if (now - last >= interval && this.frames.has(next)) {
+        last = now;
+        this.store.seek(next);
+        if (next >= video.n_frames - 1) { this.stopPlay(); return; }
+      }
+      this.playTimer = requestAnimationFrame(tick);
+    };
+    this.playTimer = requestAnimationFrame(tick);
+  }
+
+  stopPlay() {
+    cancelAnimationFrame(this.playTimer);
+    if (this.store.state.playing) this.store.setPlaying(false);
+  }
+
+  jumpKeyframe(direction) {
+    const tr = this.store.selected('track');
+    if (!tr) return;
+    const { t } = this.store.state;
+    const times = keyframeTimes(tr.keyframes);
+    const target = direction > 0 ? times.find((f) => f > t) : [...times].reverse().find((f) => f < t);
+    if (target !== undefined) this.store.seek(target);
+  }
+
+  // --- stage 2: points --------------------------------------------------------------------
+  newTrack() {
+    if (this.readOnly) return;
+    const obj = this.store.selected('object');
+    const n = this.store.docs('track').length;
+    this.store.addDoc('track', { tag: obj ? `${obj.label} ${n + 1}` : '', interpolation: 'assist',
+      keyframes: [], state: 'draft', objectId: obj?.id ?? null, colorIndex: n });
+    this.store.notify('NEW track: click the point where it first appears');
+    this.store.setMode('points');
+  }
+
+  trackForEdit() {
+    if (this.readOnly) return null;
+    const tr = this.store.selected('track');
+    if (!tr) this.store.notify('Press NEW to start a track first');
+    return tr;
+  }
+
+  click({ x, y }) {
+    const tr = this.store.selected('track') ?? (this.readOnly ? null : this.newTrackNow());
+    if (!tr || this.readOnly) return;
+    this.store.edit('track', tr.key, { type: 'click', t: this.store.state.t, x, y });
+  }
+
+  newTrackNow() {
+    this.newTrack();
+    return this.store.selected('track');
+  }
+
+  exit() {
+    const tr = this.trackForEdit();
+    if (!tr) return;
+    const { t } = this.store.state;
+    const p = tr.points[t];
+    this.store.edit('track', tr.key, { type: 'exit', t, x: p?.[0] ?? 0, y: p?.[1] ?? 0 });
+  }
+
+  deleteHere() {
+    if (this.store.state.mode === 'objects') { this.deleteBox(); return; }
+    const tr = this.trackForEdit();
+    if (tr) this.store.edit('track', tr.key, { type: 'delete', t: this.store.state.t });
+  }
+
+  deleteAt(t) {
+    const tr = this.trackForEdit();
+    if (tr) this.store.edit('track', tr.key, { type: 'delete', t });
+  }
+
+  dragKey({ t, x, y, done }) {
+    const tr = this.trackForEdit();
+    if (!tr) return;
+    if (done) this.store.edit('track', tr.key, { type: 'click', t, x, y });
+    else this.store.setDrag(tr.key, { t, x, y });
+  }
+
+  toggleLinear() {
+    const tr = this.trackForEdit();
+    if (!tr) return;
+    const interpolation = tr.interpolation === 'linear' ? 'assist' : 'linear';
+    this.store.edit('track', tr.key, { type: 'interpolation', interpolation });
+  }
+
+  setTag(key, tag) {
+    if (!this.readOnly) this.store.edit('track', key, { type: 'tag', tag });
+  }
+
+  selectRelative(delta) {
+    const kind = this.store.state.mode === 'objects' ? 'object' : 'track';
+    const docs = this.store.docs(kind);
+    if (!docs.length) return;
+    const i = docs.findIndex((d) => d.key === this.store.state.selected[kind]);
+    this.store.select(kind, docs[(i + delta + docs.length) % docs.length].key);
+  }
+
+  // --- stage 1: objects -------------------------------------------------------------------
+  async newObject(label) {
+    const { project } = this.store.state;
+    const count = this.store.docs('object').length;
+    if (count >= project.max_objects) {
+      this.store.notify(`This project allows at most ${project.max_objects} objects per video`);
+      return;
+    }
+    const key = this.store.addDoc('object', { label: label || `object ${count + 1}`, boxes: {},
+      colorIndex: count });
+    this.store.setMode('objects');
+    await this.sync.flush('object', key);
+    this.store.notify('Drag on the frame to draw its box');
+  }
+
+  box({ box, done }) {
+    const obj = this.store.selected('object');
+    if (!obj) { this.store.notify('Create an object first (NEW object)'); return; }
+    if (!done) { this.draftBox = { box: { box, drawn: true }, label: obj.label }; this.renderCanvas(); return; }
+    this.draftBox = null;
+    this.store.edit('object', obj.key, { type: 'box', t: this.store.state.t, box });
+  }
+
+  pick({ x, y }) {
+    const { t } = this.store.state;
+    const hit = this.store.docs('object').find((o) => {
+      const b = boxAt(o.boxes, t)?.box;
+      return b && x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3];
+    });
+    if (hit) this.store.select('object', hit.key);
+  }
+
+  deleteBox() {
+    const obj = this.store.selected('object');
+    if (obj) this.store.edit('object', obj.key, { type: 'unbox', t: this.store.state.t });
+  }
+
+  nextDueBox() {
+    const obj = this.store.selected('object');
+    const { video, project, t } = this.store.state;
+    if (!obj) return;
+    const missing = missingFrames(obj.boxes, video.n_frames, project.box_interval);
+    const target = missing.find((f) => f > t) ?? missing[0];
+    if (target === undefined) this.store.notify('Every due frame of this object has a box');
+    else this.store.seek(target);
+  }
+
+  boxInfo(o) {
+    const { video, project } = this.store.state;
+    return { drawn: boxFrames(o.boxes).length,
+      due: missingFrames(o.boxes, video.n_frames, project.box_interval).length };
+  }
+
+  // --- rendering --------------------------------------------------------------------------
+  renderAll() {
+    if (!this.store.state.video) return;
+    this.renderCanvas();
+    this.renderLists();
+    this.renderTimeline();
+    this.renderInfo();
+    this.renderPlayer();
+  }
+
+  scene() {
+    const { video, t, mode, display, selected, review } = this.store.state;
+    const objects = this.store.docs('object');
+    const labels = new Map(objects.map((o) => [o.id, o.label]));
+    return {
+      image: this.image, width: video.width, height: video.height, t, mode, display,
+      readOnly: this.readOnly, draftBox: this.draftBox,
+      tracks: this.store.docs('track').map((tr) => ({ ...tr, color: colorOf(tr.colorIndex ?? 0),
+        selected: tr.key === selected.track, label: tr.tag || labels.get(tr.objectId) || '' })),
+      objects: objects.map((o) => ({ ...o, color: colorOf(o.colorIndex ?? 0),
+        selected: o.key === selected.object, box: boxAt(o.boxes, t) })),
+      compare: review?.previous ?? null,
+    };
+  }
+
+  renderCanvas() {
+    if (this.store.state.video) this.views.frame.render(this.scene());
+  }
+
+  renderLists() {
+    const { mode, selected } = this.store.state;
+    const objects = this.store.docs('object');
+    const labels = new Map(objects.map((o) => [o.id, o.label]));
+    this.views.list.render({ mode, objects, selectedObject: selected.object,
+      tracks: this.store.docs('track').map((tr) => ({ ...tr, objectLabel: labels.get(tr.objectId) })),
+      selectedTrack: selected.track, readOnly: this.readOnly, boxInfo: (o) => this.boxInfo(o) });
+    this.views.chrome.renderMode(mode, this.readOnly, this.store.selected('track'), this.store.state);
+  }
+
+  renderTimeline() {
+    const { video, t, selected } = this.store.state;
+    if (video) {
+      this.views.timeline.render({ tracks: this.store.docs('track'), selected: selected.track, t,
+        n: video.n_frames });
+    }
+  }
+
+  renderInfo() {
+    const { video, t } = this.store.state;
+    this.views.info.render({ video, t, track: this.store.selected('track'), hover: this.hover,
+      readOnly: this.readOnly });
+  }
+
+  renderPlayer() {
+    const { video, t, playing, speed, step, display } = this.store.state;
+    if (video) this.views.player.render({ t, n: video.n_frames, playing, speed, step, display });
+  }
+
+  renderCache() {
+    const { video, t } = this.store.state;
+    if (this.frames && video) this.views.player.renderCache(this.frames.cachedRuns(), video.n_frames, t);
+  }
+
+  // --- wiring -----------------------------------------------------------------------------
+  bindViews() {
+    const { frame, player, list, timeline, info } = this.views;
+    frame.bind('click', (p) => this.click(p));
+    frame.bind('dragkey', (d) => this.dragKey(d));
+    frame.bind('box', (b) => this.box(b));
+    frame.bind('pick', (p) => this.pick(p));
+    frame.bind('zoom', (z) => player.renderZoom(z));
+    frame.bind('hover', (p) => {
+      this.hover = p;
+      this.views.chrome.renderHud(p, frame.zoom());
+    });
+    player.bind('seek', (t) => this.store.seek(t));
+    player.bind('step', (d) => this.step(d));
+    player.bind('first', () => this.store.seek(0));
+    player.bind('last', () => this.store.seek(Infinity));
+    player.bind('play', () => this.togglePlay());
+    player.bind('speed', (v) => this.store.setSpeed(v));
+    player.bind('stepSize', (v) => this.store.setStep(v));
+    player.bind('display', (d) => this.store.setDisplay(d));
+    player.bind('fit', () => frame.fit());
+    list.bind('select', (key) => this.store.select(
+      this.store.state.mode === 'objects' ? 'object' : 'track', key));
+    list.bind('tag', ({ key, tag }) => this.setTag(key, tag));
+    list.bind('label', ({ key, label }) => this.store.edit('object', key, { type: 'label', label }));
+    timeline.bind('select', (key) => this.store.select('track', key));
+    timeline.bind('seek', (t) => this.store.seek(t));
+    info.bind('seek', (t) => this.store.seek(t));
+    info.bind('delete', (t) => this.deleteAt(t));
+  }
+}
