@@ -1,8 +1,8 @@
 // Coordinate mapping between the frame canvas (CSS pixels) and image pixels.
 //
 // Image coordinates follow DESIGN.md: origin at the top-left corner of the top-left pixel,
-// so pixel (col, row) covers [col, col+1) x [row, row+1). A view is {scale, ox, oy}:
-// canvas = image * scale + offset. At "fit" the canvas box is exactly the image, so a click
+// so pixel (col, row) covers [col, col+1) x [row, row+1). A view is {sx, sy, ox, oy}:
+// canvas = image * (sx, sy) + offset. At "fit" the canvas box is exactly the image, so a click
 // at a fraction of the canvas box is the same fraction of the image.
 
 export const MIN_ZOOM = 1; // relative to fit
@@ -14,25 +14,31 @@ export function fitBox(containerW, containerH, w, h) {
   return { width: Math.max(1, Math.floor(w * s)), height: Math.max(1, Math.floor(h * s)) };
 }
 
+/**
+ * The fitted view. The canvas box is rounded to whole CSS pixels, so x and y get their own
+ * scale (they differ by well under 0.1%) and the box edges stay exactly the image edges.
+ */
 export function fitView(canvasW, canvasH, w, h) {
-  const scale = Math.min(canvasW / w, canvasH / h);
-  return { scale, ox: (canvasW - w * scale) / 2, oy: (canvasH - h * scale) / 2, fit: scale };
+  const sx = canvasW / w;
+  const sy = canvasH / h;
+  return { sx, sy, ox: 0, oy: 0, fit: { sx, sy } };
 }
 
 export function toImage(view, cx, cy) {
-  return { x: (cx - view.ox) / view.scale, y: (cy - view.oy) / view.scale };
+  return { x: (cx - view.ox) / view.sx, y: (cy - view.oy) / view.sy };
 }
 
 export function toCanvas(view, x, y) {
-  return { x: x * view.scale + view.ox, y: y * view.scale + view.oy };
+  return { x: x * view.sx + view.ox, y: y * view.sy + view.oy };
 }
 
 /** Zoom by `factor` keeping the image point under canvas point (cx, cy) where it is. */
 export function zoomAt(view, factor, cx, cy, canvasW, canvasH) {
-  const zoom = clamp((view.scale * factor) / view.fit, MIN_ZOOM, MAX_ZOOM);
-  const scale = zoom * view.fit;
+  const zoom = clamp(zoomLevel(view) * factor, MIN_ZOOM, MAX_ZOOM);
+  const sx = zoom * view.fit.sx;
+  const sy = zoom * view.fit.sy;
   const p = toImage(view, cx, cy);
-  return clampPan({ ...view, scale, ox: cx - p.x * scale, oy: cy - p.y * scale }, canvasW, canvasH);
+  return clampPan({ ...view, sx, sy, ox: cx - p.x * sx, oy: cy - p.y * sy }, canvasW, canvasH);
 }
 
 export function pan(view, dx, dy, canvasW, canvasH) {
@@ -41,25 +47,15 @@ export function pan(view, dx, dy, canvasW, canvasH) {
 
 /** Keep the image covering the canvas when zoomed in (no empty margins to get lost in). */
 export function clampPan(view, canvasW, canvasH) {
-  const iw = canvasW * (view.scale / view.fit);
-  const ih = canvasH * (view.scale / view.fit);
+  const iw = canvasW * zoomLevel(view);
+  const ih = canvasH * zoomLevel(view);
   const ox = iw <= canvasW ? (canvasW - iw) / 2 : clamp(view.ox, canvasW - iw, 0);
   const oy = ih <= canvasH ? (canvasH - ih) / 2 : clamp(view.oy, canvasH - ih, 0);
   return { ...view, ox, oy };
 }
 
-/** Centre the view on image point (x, y) if it is outside the middle of the canvas. */
-export function follow(view, x, y, canvasW, canvasH, margin = 0.2) {
-  const c = toCanvas(view, x, y);
-  const inside = c.x > canvasW * margin && c.x < canvasW * (1 - margin)
-    && c.y > canvasH * margin && c.y < canvasH * (1 - margin);
-  if (inside) return view;
-  return clampPan({ ...view, ox: canvasW / 2 - x * view.scale, oy: canvasH / 2 - y * view.scale },
-    canvasW, canvasH);
-}
-
 export function zoomLevel(view) {
-  return view.scale / view.fit;
+  return view.sx / view.fit.sx;
 }
 
 export function clamp(v, lo, hi) {

@@ -224,9 +224,9 @@ export class FrameView {
     ctx.fillStyle = '#0b0c0e';
     ctx.fillRect(0, 0, this.canvas.width, this.canvas.height);
     if (s.image) {
-      const { scale, ox, oy } = this.view;
-      ctx.setTransform(dpr * scale, 0, 0, dpr * scale, dpr * ox, dpr * oy);
-      ctx.imageSmoothingEnabled = scale < 3;
+      const { sx, sy, ox, oy } = this.view;
+      ctx.setTransform(dpr * sx, 0, 0, dpr * sy, dpr * ox, dpr * oy);
+      ctx.imageSmoothingEnabled = sx < 3;
       ctx.filter = `brightness(${s.display.brightness}) contrast(${s.display.contrast})`;
       ctx.drawImage(s.image, 0, 0, s.width, s.height);
       ctx.filter = 'none';
@@ -251,7 +251,7 @@ export class FrameView {
     if (!show) return;
     const ctx = this.loupe.getContext('2d');
     const size = this.loupe.width;
-    const zoom = Math.max(8, this.view.scale * 4);
+    const zoom = Math.max(8, this.view.sx * 4);
     const { x, y } = this.hover;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = '#000';

@@ -49,7 +49,9 @@ export class PlayerView {
     this.el.contrast.value = String(display.contrast);
   }
 
-  renderZoom(zoom) { this.el.zoom.textContent = zoom > 1.001 ? `${Math.round(zoom * 100)}% · fit` : 'fit'; }
+  renderZoom(zoom) {
+    this.el.zoom.textContent = zoom > 1.001 ? `${Math.round(zoom * 100)}% · fit` : 'fit';
+  }
 
   /** Cached frames as a thin bar above the scrubber. */
   renderCache(runs, n, t) {
