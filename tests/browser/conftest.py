@@ -77,10 +77,19 @@ class PageErrors:
 
     def __init__(self) -> None:
         self.errors: list[str] = []
+        self.allowed_statuses: set[int] = set()
+
+    def allow_http(self, status: int) -> None:
+        """A test that provokes an HTTP error on purpose (a 409) says so; Chromium logs it."""
+        self.allowed_statuses.add(status)
 
     def console(self, message: ConsoleMessage) -> None:
-        if message.type == "error":
-            self.errors.append(f"console: {message.text} ({message.location})")
+        if message.type != "error":
+            return
+        for status in self.allowed_statuses:
+            if f"the server responded with a status of {status}" in message.text:
+                return
+        self.errors.append(f"console: {message.text} ({message.location})")
 
     def page_error(self, error: Exception) -> None:
         self.errors.append(f"page error: {error}")

@@ -30,7 +30,7 @@ export const SHORTCUTS = [
   { group: 'View', keys: ['1'], action: 'stage-objects', help: 'Stage 1: objects' },
   { group: 'View', keys: ['2'], action: 'stage-points', help: 'Stage 2: points' },
   { group: 'View', keys: ['?'], action: 'help', help: 'This help' },
-  { group: 'View', keys: ['Escape'], action: 'escape', help: 'Close help / cancel a drag' },
+  { group: 'View', keys: ['Escape'], action: 'escape', help: 'Close the help' },
 ];
 
 /** The binding string of a keyboard event, e.g. "Shift+ArrowRight" or "n". */

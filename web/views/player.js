@@ -26,7 +26,12 @@ export class PlayerView {
     on('#step', 'change', (e) => this.fire('stepSize', Number(e.target.value)));
     on('#brightness', 'input', (e) => this.fire('display', { brightness: Number(e.target.value) }));
     on('#contrast', 'input', (e) => this.fire('display', { contrast: Number(e.target.value) }));
+    // Controls hand the keyboard back to the shortcuts once used.
     for (const b of root.querySelectorAll('button')) b.addEventListener('mouseup', () => b.blur());
+    on('#step', 'keydown', (e) => { if (e.key === 'Enter' || e.key === 'Escape') e.target.blur(); });
+    for (const sel of ['#speed', '#scrubber', '#brightness', '#contrast']) {
+      on(sel, 'change', (e) => e.target.blur());
+    }
     this.stepSize = 10;
   }
 
