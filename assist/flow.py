@@ -17,15 +17,14 @@ of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
 
 :func:`compute_video_flow` streams a video's frames through an engine and writes forward
 (``i -> i + 1``) and backward (``i + 1 -> i``) flow for every consecutive pair into a
-:class:`FlowSink` (``assist.flow_store.FlowStore`` is one), holding only two frames and two
-pairs of flow at a time, so memory stays bounded for long 1080p videos.
+:class:`FlowSink` (``assist.flow_store.FlowStore`` is one), holding only two frames and one
+pair of flow at a time, so memory stays bounded for long 1080p videos.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterable
-from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, Literal, Protocol
 
 import cv2
@@ -165,38 +164,27 @@ def compute_video_flow(
     """Forward and backward flow of every consecutive pair of ``frames``, into ``sink``.
 
     ``frames`` may be any iterable (a decoder's generator is fine) and must yield exactly
-    ``sink.n_pairs + 1`` frames. Pair ``i`` is written while pair ``i + 1`` is computed (one
-    writer thread), so at most two frames and two pairs of flow are held. ``on_progress``
-    gets the fraction of pairs written, ending with 1.0 after ``sink.mark_complete()``. If
-    anything fails the sink is left incomplete and the error propagates.
+    ``sink.n_pairs + 1`` frames; only two prepared frames and one pair of flow are held at a
+    time. Pairs are computed and written in turn: a writer thread beside OpenCV's own threads
+    made the whole slower on two cores (``benchmarks/flow_speed.py``). ``on_progress`` gets
+    the fraction of pairs written after each pair, 1.0 only after ``sink.mark_complete()``.
+    If anything fails the sink is left incomplete and the error propagates.
     """
     n_pairs = sink.n_pairs
-
-    def write_pair(i: int, forward: np.ndarray, backward: np.ndarray) -> None:
-        sink.write("forward", i, forward)
-        sink.write("backward", i, backward)
-
     previous = None
     n_frames = 0
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flow-writer") as writer:
-        pending: Future[None] | None = None
-        for frame in frames:
-            current = engine.prepare(frame)
-            n_frames += 1
-            if previous is not None:
-                i = n_frames - 2
-                if i >= n_pairs:
-                    break
-                forward = engine.compute_prepared(previous, current)
-                backward = engine.compute_prepared(current, previous)
-                if pending is not None:
-                    pending.result()
-                    if on_progress is not None:
-                        on_progress(i / n_pairs)
-                pending = writer.submit(write_pair, i, forward, backward)
-            previous = current
-        if pending is not None:
-            pending.result()
+    for frame in frames:
+        n_frames += 1
+        if n_frames > n_pairs + 1:
+            break
+        current = engine.prepare(frame)
+        if previous is not None:
+            i = n_frames - 2
+            sink.write("forward", i, engine.compute_prepared(previous, current))
+            sink.write("backward", i, engine.compute_prepared(current, previous))
+            if on_progress is not None and i + 1 < n_pairs:
+                on_progress((i + 1) / n_pairs)
+        previous = current
     if n_frames != n_pairs + 1:
         more = "more than" if n_frames > n_pairs + 1 else f"only {n_frames}, not"
         raise ValueError(f"the video has {more} the {n_pairs + 1} frames the flow sink expects")

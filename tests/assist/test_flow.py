@@ -119,8 +119,8 @@ def test_video_flow_writes_every_pair_both_ways_streaming() -> None:
 
     def frames() -> Iterator[np.ndarray]:
         for t in range(video.n_frames):
-            # Streaming: the pipeline never runs more than two pairs ahead of the sink.
-            assert t - len(sink.order) // 2 <= 3
+            # Streaming: frame t is requested only once pairs 0..t-2 are written.
+            assert t - len(sink.order) // 2 <= 1
             yield video.frame(t)
 
     compute_video_flow(frames(), engine, sink, on_progress=progress.append)
