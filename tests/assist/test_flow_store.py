@@ -1,0 +1,165 @@
+"""The flow store: the quantisation bound, window reads, clipping, size, and crash detection."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from assist.flow import compute_video_flow, get_engine
+from assist.flow_store import (
+    MAX_ERROR,
+    MAX_FLOW,
+    MISSING,
+    SCALE,
+    Delta2D,
+    FlowStore,
+    IncompleteFlowStoreError,
+)
+from assist.synthetic import make_video
+
+H, W, TILE = 50, 70, 16  # edge tiles are partial on purpose
+
+
+def _random_flow(rng: np.random.Generator, n: int) -> np.ndarray:
+    flow = rng.uniform(-MAX_FLOW, MAX_FLOW, (n, H, W, 2)).astype(np.float32)
+    flow[:, : H // 2] = rng.normal(0, 4, (n, H // 2, W, 2))  # typical small motion too
+    # Worst cases for rounding: exactly half-way between two codes, in both components.
+    ties = (rng.integers(-30000, 30000, (n, 5, W, 2)) + 0.5) / SCALE
+    flow[:, -5:] = ties.astype(np.float32)
+    return flow
+
+
+def test_round_trip_error_is_within_one_32nd_of_a_pixel(tmp_path: Path) -> None:
+    assert MAX_ERROR <= 1 / 32
+    rng = np.random.default_rng(0)
+    forward, backward = _random_flow(rng, 3), _random_flow(rng, 3)
+    store = FlowStore.create(tmp_path / "flow.zarr", 3, H, W, tile=TILE)
+    for i in range(3):
+        assert store.write("forward", i, forward[i]) == 0
+        assert store.write("backward", i, backward[i]) == 0
+    store.mark_complete()
+    store = FlowStore.open(tmp_path / "flow.zarr")
+    for stored, original in ((store.forward, forward), (store.backward, backward)):
+        for i in range(3):
+            got = stored[i]
+            assert got.dtype == np.float32 and got.shape == (H, W, 2)
+            component = np.abs(got.astype(np.float64) - original[i])
+            assert component.max() <= 1 / (2 * SCALE) + 1e-4  # rounding, plus float32 ulps
+            assert np.linalg.norm(got.astype(np.float64) - original[i], axis=-1).max() <= 1 / 32
+            assert component.max() > 0.9 / (2 * SCALE)  # the ties really were worst cases
+    # Stored as int16 codes, not floats.
+    meta = json.loads((tmp_path / "flow.zarr" / "forward" / "zarr.json").read_text())
+    assert meta["data_type"] == "int16"
+
+
+def test_window_reads_match_whole_frames_and_read_only_their_tiles(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    flow = rng.normal(0, 5, (4, H, W, 2)).astype(np.float32)
+    store = FlowStore.create(tmp_path / "flow.zarr", 4, H, W, tile=TILE)
+    for i in range(4):
+        store.write("forward", i, flow[i])
+        store.write("backward", i, -flow[i])
+    store.mark_complete()
+    store = FlowStore.open(tmp_path / "flow.zarr")
+    assert store.forward.shape == store.backward.shape == (4, H, W, 2) and len(store.forward) == 4
+    whole = store.forward[2]
+    assert np.array_equal(store.forward[2, 10:37, 5:60], whole[10:37, 5:60])  # spans tiles
+    assert np.array_equal(store.forward[2, 49, 69], whole[49, 69])
+    assert np.array_equal(store.forward[1:3], np.stack([store.forward[1], whole]))
+    assert np.allclose(store.backward[3], -store.forward[3])
+    # Remove one tile (pair 2, rows 16..31, cols 32..47): reads elsewhere never touch it, and
+    # it reads back as missing (NaN), not as zero flow.
+    (tmp_path / "flow.zarr" / "forward" / "c" / "2" / "1" / "2" / "0").unlink()
+    assert np.array_equal(store.forward[2, 0:16, :], whole[0:16])
+    assert np.array_equal(store.forward[2, :, 0:32], whole[:, 0:32])
+    hole = store.forward[2, 16:32, 32:48]
+    assert np.isnan(hole).all()
+    assert np.isnan(store.forward[2]).sum() == 16 * 16 * 2
+
+
+def test_clipping_and_missing_values(tmp_path: Path) -> None:
+    store = FlowStore.create(tmp_path / "flow.zarr", 1, H, W, tile=TILE)
+    flow = np.zeros((H, W, 2), np.float32)
+    flow[0, 0] = (MAX_FLOW + 10, -(MAX_FLOW + 0.04))  # beyond the range both ways
+    flow[0, 1] = (np.inf, -np.inf)
+    flow[0, 2] = (MAX_FLOW, -MAX_FLOW)  # the extremes themselves are not clipped
+    flow[0, 3] = (np.nan, 1.0)
+    assert store.write("forward", 0, flow) == 4
+    got = store.forward[0]
+    assert np.allclose(got[0, :3], [[MAX_FLOW, -MAX_FLOW]] * 3, atol=1e-3)
+    assert np.isnan(got[0, 3, 0]) and got[0, 3, 1] == 1.0
+    assert not np.isnan(got[1:]).any() and (got[1:] == 0).all()
+    assert np.isclose(MAX_FLOW, 32767 / SCALE) and MAX_FLOW > 1365
+
+
+def test_a_store_its_writer_never_finished_is_detected(tmp_path: Path) -> None:
+    path = tmp_path / "flow.zarr"
+    store = FlowStore.create(path, 3, H, W, tile=TILE)
+    store.write("forward", 0, np.ones((H, W, 2)))
+    store.write("backward", 0, np.ones((H, W, 2)))
+    del store  # the worker process dies here
+    with pytest.raises(IncompleteFlowStoreError, match="never completed"):
+        FlowStore.open(path)
+    partial = FlowStore.open(path, require_complete=False)
+    assert not partial.complete
+    assert np.allclose(partial.forward[0], 1.0) and np.isnan(partial.forward[1]).all()
+    # A restarted writer starts over; it cannot mark the store complete with pairs missing.
+    store = FlowStore.create(path, 3, H, W, tile=TILE, overwrite=True)
+    for i in range(3):
+        store.write("forward", i, np.zeros((H, W, 2)))
+    with pytest.raises(IncompleteFlowStoreError, match="3 flow fields were not written"):
+        store.mark_complete()
+    for i in range(3):
+        store.write("backward", i, np.zeros((H, W, 2)))
+    store.mark_complete()
+    assert FlowStore.open(path).complete
+
+
+def test_bad_writes_and_paths_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "flow.zarr"
+    store = FlowStore.create(path, 2, H, W, tile=TILE)
+    with pytest.raises(ValueError, match="direction"):
+        store.write("sideways", 0, np.zeros((H, W, 2)))  # type: ignore[arg-type]
+    with pytest.raises(IndexError):
+        store.write("forward", 2, np.zeros((H, W, 2)))
+    with pytest.raises(ValueError, match=r"\(50, 70, 2\)"):
+        store.write("forward", 0, np.zeros((W, H, 2)))
+    with pytest.raises(Exception, match="exist|contain"):
+        FlowStore.create(path, 2, H, W)
+    with pytest.raises(ValueError, match="positive"):
+        FlowStore.create(tmp_path / "other.zarr", 0, H, W)
+
+
+def test_delta2d_is_lossless_including_wraparound() -> None:
+    rng = np.random.default_rng(2)
+    x = rng.integers(-32768, 32768, (2, 2, 33, 17), dtype=np.int16)
+    x[0, 0, :3, 0] = [32767, -32768, 32767]
+    r = Delta2D.encode_array(x)
+    assert r.dtype == np.int16
+    assert np.array_equal(Delta2D.decode_array(r), x)
+    smooth = (np.add.outer(np.arange(40), 2 * np.arange(30)) * 3).astype(np.int16)
+    assert (Delta2D.encode_array(smooth)[1:, 1:] == 0).all()  # a plane costs nothing
+    assert MISSING == -32768
+
+
+def test_video_flow_into_a_store_is_complete_and_compact(tmp_path: Path) -> None:
+    # One 1080p pair of synthetic video through the default engine: within the bound of the
+    # engine's own output, and small enough for 249 pairs to stay under 0.5 GB.
+    video = make_video(0, n_frames=2, height=1080, width=1920, exiting_objects=0)
+    engine = get_engine()
+    store = FlowStore.create(tmp_path / "flow.zarr", 1, 1080, 1920)
+    compute_video_flow(video.iter_frames(), engine, store)
+    store = FlowStore.open(tmp_path / "flow.zarr")
+    a, b = video.frame(0), video.frame(1)
+    for stored, direct in (
+        (store.forward[0], engine.compute(a, b)),
+        (store.backward[0], engine.compute(b, a)),
+    ):
+        assert np.linalg.norm(stored - direct, axis=-1).max() <= MAX_ERROR + 1e-4
+    size = store.nbytes_stored()
+    files = sum(p.stat().st_size for p in (tmp_path / "flow.zarr").rglob("*") if p.is_file())
+    assert size <= files < size + 1000  # nbytes_stored counts what is on disk
+    assert size * 249 < 0.5e9
