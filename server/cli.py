@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from server.config import Settings, describe_settings
+from server.config import Settings, describe_settings, settings_markdown
 from server.errors import AppError
 
 
@@ -93,7 +93,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return cmd_serve(args)
 
 
-def cmd_settings(_: argparse.Namespace) -> int:
+def cmd_settings(args: argparse.Namespace) -> int:
+    if args.markdown:
+        print(settings_markdown(), end="")
+        return 0
     for _, variable, default, help_text in describe_settings():
         print(f"{variable:32s} {str(default):12s} {help_text}")
     return 0
@@ -147,7 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--project", type=int, required=True, help="project id")
     sub.add_argument("paths", nargs="+")
 
-    add("settings", cmd_settings, "list the TAPVID_* settings with their defaults")
+    sub = add("settings", cmd_settings, "list the TAPVID_* settings with their defaults")
+    sub.add_argument("--markdown", action="store_true", help="print docs/settings.md")
     return parser
 
 

@@ -82,3 +82,20 @@ def describe_settings() -> list[tuple[str, str, object, str]]:
         (f.name, f"TAPVID_{f.name.upper()}", f.default, f.metadata["help"])
         for f in fields(Settings)
     ]
+
+
+def settings_markdown() -> str:
+    """``docs/settings.md``, generated from the table above (a test keeps the file in step)."""
+    lines = [
+        "# Settings",
+        "",
+        "Every setting is a `TAPVID_*` environment variable; the CLI's `--data-dir` sets the",
+        "data folder. `tapvid-annotator settings --markdown` prints this page.",
+        "",
+        "| variable | default | what it does |",
+        "|---|---|---|",
+    ]
+    for _, variable, default, help_text in describe_settings():
+        shown = f"`{default}`" if default not in (None, "") else "(empty)"
+        lines.append(f"| `{variable}` | {shown} | {help_text} |")
+    return "\n".join(lines) + "\n"

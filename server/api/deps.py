@@ -1,17 +1,15 @@
 """Typed dependencies, so a handler's signature reads as its requirements.
 
 ``CurrentUser`` authenticates the bearer token; ``require(role)`` adds the role check.
-``ReadSession`` / ``WriteSession`` follow the storage layer's session policy.
+``Db`` is the database; handlers open short sessions on it (see the note at ``Db``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, Request
-from sqlalchemy.orm import Session
 
 from server.auth import Passwords, has_role
 from server.config import Settings
@@ -39,18 +37,15 @@ def get_state(request: Request) -> AppState:
 State = Annotated[AppState, Depends(get_state)]
 
 
-def read_session(state: State) -> Iterator[Session]:
-    with state.db.read() as session:
-        yield session
+def get_db(state: State) -> Database:
+    return state.db
 
 
-def write_session(state: State) -> Iterator[Session]:
-    with state.db.write() as session:
-        yield session
-
-
-ReadSession = Annotated[Session, Depends(read_session)]
-WriteSession = Annotated[Session, Depends(write_session)]
+# Handlers open sessions themselves (``with db.read() as session``) for as short a time as
+# they need them. Generator dependencies would hold a connection until the response has been
+# sent; under load, requests holding a reader while waiting for the single SQLite writer then
+# starve the pool (measured with benchmarks/api_load.py).
+Db = Annotated[Database, Depends(get_db)]
 
 
 def bearer_token(request: Request) -> str:

@@ -78,7 +78,10 @@ def _sqlite_engine(url: str, *, writer: bool) -> Engine:
         )
     else:
         engine = create_engine(
-            url, connect_args={"check_same_thread": False, "timeout": 60}, pool_size=8
+            url,
+            connect_args={"check_same_thread": False, "timeout": 60},
+            pool_size=8,
+            max_overflow=40,
         )
 
     @event.listens_for(engine, "connect")

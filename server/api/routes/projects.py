@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from server.api.deps import CurrentUser, Lead, ReadSession, WriteSession
+from server.api.deps import CurrentUser, Db, Lead
 from server.schemas import ProjectCreate, ProjectPublic
 from server.services import projects
 
@@ -10,18 +10,21 @@ router = APIRouter(tags=["projects"])
 
 
 @router.post("/projects", response_model=ProjectPublic, status_code=201)
-def create_project(body: ProjectCreate, user: Lead, writes: WriteSession) -> ProjectPublic:
+def create_project(body: ProjectCreate, user: Lead, db: Db) -> ProjectPublic:
     """Create a project."""
-    return ProjectPublic.model_validate(projects.create_project(writes, data=body, user=user))
+    with db.write() as session:
+        return ProjectPublic.model_validate(projects.create_project(session, data=body, user=user))
 
 
 @router.get("/projects", response_model=list[ProjectPublic])
-def list_projects(_: CurrentUser, reads: ReadSession) -> list[ProjectPublic]:
+def list_projects(_: CurrentUser, db: Db) -> list[ProjectPublic]:
     """Every project."""
-    return [ProjectPublic.model_validate(p) for p in projects.list_projects(reads)]
+    with db.read() as session:
+        return [ProjectPublic.model_validate(p) for p in projects.list_projects(session)]
 
 
 @router.get("/projects/{project_id}", response_model=ProjectPublic)
-def get_project(project_id: int, _: CurrentUser, reads: ReadSession) -> ProjectPublic:
+def get_project(project_id: int, _: CurrentUser, db: Db) -> ProjectPublic:
     """One project."""
-    return ProjectPublic.model_validate(projects.get_project(reads, project_id=project_id))
+    with db.read() as session:
+        return ProjectPublic.model_validate(projects.get_project(session, project_id=project_id))

@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from server.api.deps import CurrentUser, ReadSession, WriteSession
+from server.api.deps import CurrentUser, Db
 from server.schemas import (
     InterpolateIn,
     InterpolateOut,
@@ -17,54 +17,56 @@ router = APIRouter(tags=["tracks"])
 
 
 @router.post("/videos/{video_id}/tracks", response_model=TrackPublic, status_code=201)
-def create_track(
-    video_id: int, body: TrackCreate, user: CurrentUser, writes: WriteSession
-) -> TrackPublic:
+def create_track(video_id: int, body: TrackCreate, user: CurrentUser, db: Db) -> TrackPublic:
     """Create a track from keyframes; the dense track is computed and stored."""
-    return TrackPublic.model_validate(
-        tracks.create_track(writes, video_id=video_id, data=body, user=user)
-    )
+    with db.write() as session:
+        return TrackPublic.model_validate(
+            tracks.create_track(session, video_id=video_id, data=body, user=user)
+        )
 
 
 @router.get("/videos/{video_id}/tracks", response_model=list[TrackPublic])
-def list_tracks(video_id: int, _: CurrentUser, reads: ReadSession) -> list[TrackPublic]:
+def list_tracks(video_id: int, _: CurrentUser, db: Db) -> list[TrackPublic]:
     """Every track of a video."""
-    return [TrackPublic.model_validate(t) for t in tracks.list_tracks(reads, video_id=video_id)]
+    with db.read() as session:
+        return [
+            TrackPublic.model_validate(t) for t in tracks.list_tracks(session, video_id=video_id)
+        ]
 
 
 @router.get("/tracks/{track_id}", response_model=TrackPublic)
-def get_track(track_id: int, _: CurrentUser, reads: ReadSession) -> TrackPublic:
+def get_track(track_id: int, _: CurrentUser, db: Db) -> TrackPublic:
     """One track."""
-    return TrackPublic.model_validate(tracks.get_track(reads, track_id=track_id))
+    with db.read() as session:
+        return TrackPublic.model_validate(tracks.get_track(session, track_id=track_id))
 
 
 @router.put("/tracks/{track_id}", response_model=TrackPublic)
-def update_track(
-    track_id: int, body: TrackUpdate, user: CurrentUser, writes: WriteSession
-) -> TrackPublic:
+def update_track(track_id: int, body: TrackUpdate, user: CurrentUser, db: Db) -> TrackPublic:
     """Save a new revision; 409 when ``base_revision`` is not the current revision."""
-    return TrackPublic.model_validate(
-        tracks.update_track(writes, track_id=track_id, data=body, user=user)
-    )
+    with db.write() as session:
+        return TrackPublic.model_validate(
+            tracks.update_track(session, track_id=track_id, data=body, user=user)
+        )
 
 
 @router.get("/tracks/{track_id}/revisions", response_model=list[TrackRevisionPublic])
-def list_revisions(track_id: int, _: CurrentUser, reads: ReadSession) -> list[TrackRevisionPublic]:
+def list_revisions(track_id: int, _: CurrentUser, db: Db) -> list[TrackRevisionPublic]:
     """Every saved revision of a track, oldest first."""
-    return [
-        TrackRevisionPublic.model_validate(r)
-        for r in tracks.list_revisions(reads, track_id=track_id)
-    ]
+    with db.read() as session:
+        return [
+            TrackRevisionPublic.model_validate(r)
+            for r in tracks.list_revisions(session, track_id=track_id)
+        ]
 
 
 @router.post("/videos/{video_id}/interpolate", response_model=InterpolateOut)
-def interpolate(
-    video_id: int, body: InterpolateIn, _: CurrentUser, reads: ReadSession
-) -> InterpolateOut:
+def interpolate(video_id: int, body: InterpolateIn, _: CurrentUser, db: Db) -> InterpolateOut:
     """Preview the dense track for keyframes without saving anything."""
-    dense = tracks.interpolate(
-        reads, video_id=video_id, keyframes=body.keyframes, interpolation=body.interpolation
-    )
+    with db.read() as session:
+        dense = tracks.interpolate(
+            session, video_id=video_id, keyframes=body.keyframes, interpolation=body.interpolation
+        )
     return InterpolateOut(
         points=dense.points_json(),
         occluded=[bool(o) for o in dense.occluded],

@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from server.api.deps import Lead, ReadSession, State, WriteSession
+from server.api.deps import Db, Lead, State
 from server.schemas import UserCreate, UserPublic
 from server.services import users
 
@@ -10,19 +10,21 @@ router = APIRouter(tags=["users"])
 
 
 @router.post("/users", response_model=UserPublic, status_code=201)
-def create_user(body: UserCreate, _: Lead, state: State, writes: WriteSession) -> UserPublic:
+def create_user(body: UserCreate, _: Lead, state: State) -> UserPublic:
     """Add a user with a role."""
-    user = users.create_user(
-        writes,
-        passwords=state.passwords,
-        username=body.username,
-        password=body.password,
-        role=body.role,
-    )
+    with state.db.write() as session:
+        user = users.create_user(
+            session,
+            passwords=state.passwords,
+            username=body.username,
+            password=body.password,
+            role=body.role,
+        )
     return UserPublic.model_validate(user)
 
 
 @router.get("/users", response_model=list[UserPublic])
-def list_users(_: Lead, reads: ReadSession) -> list[UserPublic]:
+def list_users(_: Lead, db: Db) -> list[UserPublic]:
     """Every user."""
-    return [UserPublic.model_validate(u) for u in users.list_users(reads)]
+    with db.read() as session:
+        return [UserPublic.model_validate(u) for u in users.list_users(session)]

@@ -5,7 +5,7 @@ from typing import Annotated
 from fastapi import APIRouter, File, Request, Response, UploadFile
 from fastapi.responses import FileResponse
 
-from server.api.deps import CurrentUser, Lead, ReadSession, State, WriteSession
+from server.api.deps import CurrentUser, Db, Lead, State
 from server.errors import PayloadTooLarge
 from server.schemas import VideoPublic
 from server.services import videos
@@ -19,7 +19,7 @@ def upload_video(
     project_id: int,
     user: Lead,
     state: State,
-    writes: WriteSession,
+    db: Db,
     file: Annotated[UploadFile, File(description="A video file, or a zip of numbered images")],
 ) -> VideoPublic:
     """Upload a video; it is checked now and decoded in the background (poll its status)."""
@@ -38,30 +38,36 @@ def upload_video(
     except BaseException:
         target.unlink(missing_ok=True)
         raise
-    video, _ = videos.add_video(
-        writes,
-        media=state.media,
-        settings=state.settings,
-        project_id=project_id,
-        upload=target,
-        filename=file.filename or "video",
-        user=user,
-    )
+    with db.write() as session:
+        video, _ = videos.add_video(
+            session,
+            media=state.media,
+            settings=state.settings,
+            project_id=project_id,
+            upload=target,
+            filename=file.filename or "video",
+            user=user,
+        )
     if state.workers is not None:
         state.workers.wake()
     return VideoPublic.model_validate(video)
 
 
 @router.get("/projects/{project_id}/videos", response_model=list[VideoPublic])
-def list_videos(project_id: int, _: CurrentUser, reads: ReadSession) -> list[VideoPublic]:
+def list_videos(project_id: int, _: CurrentUser, db: Db) -> list[VideoPublic]:
     """The project's videos with their processing state."""
-    return [VideoPublic.model_validate(v) for v in videos.list_videos(reads, project_id=project_id)]
+    with db.read() as session:
+        return [
+            VideoPublic.model_validate(v)
+            for v in videos.list_videos(session, project_id=project_id)
+        ]
 
 
 @router.get("/videos/{video_id}", response_model=VideoPublic)
-def get_video(video_id: int, _: CurrentUser, reads: ReadSession) -> VideoPublic:
+def get_video(video_id: int, _: CurrentUser, db: Db) -> VideoPublic:
     """One video: size, frame count, ingest and flow progress."""
-    return VideoPublic.model_validate(videos.get_video(reads, video_id=video_id))
+    with db.read() as session:
+        return VideoPublic.model_validate(videos.get_video(session, video_id=video_id))
 
 
 @router.get(
@@ -70,10 +76,11 @@ def get_video(video_id: int, _: CurrentUser, reads: ReadSession) -> VideoPublic:
     responses={200: {"content": {"image/jpeg": {}}}, 304: {"description": "Not modified"}},
 )
 def get_frame(
-    video_id: int, t: int, request: Request, _: CurrentUser, state: State, reads: ReadSession
+    video_id: int, t: int, request: Request, _: CurrentUser, state: State, db: Db
 ) -> Response:
     """Frame ``t`` (decode order, from 0) as JPEG at the stored resolution; immutable."""
-    path = videos.frame_file(reads, media=state.media, video_id=video_id, t=t)
+    with db.read() as session:
+        path = videos.frame_file(session, media=state.media, video_id=video_id, t=t)
     stat = path.stat()
     etag = f'"v{video_id}-f{t}-{stat.st_size}-{stat.st_mtime_ns}"'
     headers = {"ETag": etag, "Cache-Control": "private, max-age=31536000, immutable"}
