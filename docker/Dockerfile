@@ -6,8 +6,10 @@ ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 \
     TAPVID_DATA_DIR=/data
 WORKDIR /app
 
-# PyTorch's CPU wheel first, from its own index, so the pinned torch is not a CUDA build.
-RUN pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
+# The pinned torch from PyPI is a CUDA build; pass TORCH_INDEX (PyTorch's CPU wheel index)
+# as a build argument for a much smaller image.
+ARG TORCH_INDEX=""
+RUN pip install torch==2.13.0 ${TORCH_INDEX:+--index-url "$TORCH_INDEX"}
 
 COPY pyproject.toml README.md ./
 COPY server ./server
