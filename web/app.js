@@ -132,6 +132,7 @@ function show(name) {
 }
 
 async function route() {
+  if (store.state.route.name === 'video') await sync.flushAll();
   const parts = location.hash.replace(/^#\/?/, '').split('/').filter(Boolean);
   if (!store.state.session) {
     if (parts[0] !== 'login') store.state.afterLogin = location.hash || '#/projects';
@@ -179,8 +180,10 @@ function pollVideos(project) {
 
 async function openVideo(vid, reviewTrack) {
   show('video');
+  delete annotateRoot.dataset.ready;
   store.setRoute('video', { vid, reviewTrack });
   await workspace.open(vid, reviewTrack);
+  annotateRoot.dataset.ready = String(vid); // everything loaded: tests and users may start
   const { project, video } = store.state;
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${project.id}`],
     [reviewTrack ? `${video.name} · review` : video.name, null]]);

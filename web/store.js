@@ -79,10 +79,12 @@ export class Store {
 
   // --- the open video ---------------------------------------------------------------------
   openVideo(video, project) {
-    Object.assign(this.state, { video, project, t: 0, playing: false, review: null });
+    Object.assign(this.state, { video, project, t: 0, playing: false, review: null,
+      mode: 'points' });
     this.state.docs = { track: [], object: [] };
     this.state.selected = { track: null, object: null };
     this.emit('video');
+    this.emit('review');
   }
 
   setVideoInfo(video) { this.state.video = video; this.emit('video-info'); }

@@ -43,7 +43,6 @@ export class Workspace {
       this.api.objects(video.id)]);
     this.store.setDocs('track', tracks);
     this.store.setDocs('object', objects);
-    this.store.setMode(reviewTrackId ? 'points' : 'points');
     if (reviewTrackId) await this.openReview(reviewTrackId);
     this.onFrame();
     this.pollVideo();
@@ -326,7 +325,7 @@ export class Workspace {
 
   renderInfo() {
     const { video, t } = this.store.state;
-    this.views.info.render({ video, t, track: this.store.selected('track'), hover: this.hover,
+    this.views.info.render({ video, t, track: this.store.selected('track'),
       readOnly: this.readOnly });
   }
 

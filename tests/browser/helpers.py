@@ -19,6 +19,7 @@ def sign_in(page: Page, live: LiveServer, user: str = "annotator") -> None:
 
 def open_video(page: Page, video: dict[str, Any]) -> None:
     page.get_by_test_id("video-link").filter(has_text=video["name"]).last.click()
+    expect(page.locator("#annotate-view")).to_have_attribute("data-ready", str(video["id"]))
     expect(page.locator("#frame-last-index")).to_have_text(str(video["n_frames"] - 1))
     expect(page.get_by_test_id("frame-index")).to_have_text("0")
     expect(page.get_by_test_id("frame-canvas")).to_be_visible()

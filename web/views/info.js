@@ -11,7 +11,7 @@ export class InfoView {
 
   bind(event, handler) { this.handlers[event] = handler; }
 
-  render({ video, t, track, hover, readOnly }) {
+  render({ video, t, track, readOnly }) {
     clear(this.root);
     if (!video) return;
     const p = track?.points?.[t];
@@ -21,7 +21,6 @@ export class InfoView {
       ['flow', video.flow_status === 'running'
         ? `running ${Math.round(video.flow_progress * 100)}%` : video.flow_status],
       ['frame', `${t} / ${video.n_frames - 1}`],
-      ['cursor', hover ? `${hover.x.toFixed(1)}, ${hover.y.toFixed(1)}` : '–'],
     ];
     if (track) {
       rows.push(['point', p ? `${p[0].toFixed(1)}, ${p[1].toFixed(1)}` : 'occluded']);
