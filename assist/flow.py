@@ -24,6 +24,7 @@ pair of flow at a time, so memory stays bounded for long 1080p videos.
 from __future__ import annotations
 
 import functools
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable
 from typing import Any, Literal, Protocol
 
@@ -37,7 +38,7 @@ class FlowEngineUnavailable(RuntimeError):
     """The requested engine cannot be built here (unknown, or missing what it needs)."""
 
 
-class FlowEngine:
+class FlowEngine(ABC):
     """Base of the engines: ``compute(frame_a, frame_b) -> [H, W, 2]`` float32.
 
     Frames are uint8 RGB ``[H, W, 3]`` or grey ``[H, W]``. :meth:`prepare` turns a frame into
@@ -57,8 +58,9 @@ class FlowEngine:
             return cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2GRAY)
         return np.ascontiguousarray(frame)
 
+    @abstractmethod
     def compute_prepared(self, a: Any, b: Any) -> np.ndarray:
-        raise NotImplementedError
+        """Flow between two :meth:`prepare` results."""
 
     def compute(self, frame_a: np.ndarray, frame_b: np.ndarray) -> np.ndarray:
         """Flow from ``frame_a`` to ``frame_b``, float32 ``[H, W, 2]`` as ``(dx, dy)``."""

@@ -31,7 +31,7 @@ from __future__ import annotations
 import asyncio
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Self
+from typing import Any, Self
 
 import numpy as np
 import zarr
@@ -41,7 +41,8 @@ from zarr.core.array_spec import ArraySpec
 from zarr.core.buffer import NDBuffer
 from zarr.registry import register_codec
 
-Direction = Literal["forward", "backward"]
+from assist.flow import Direction
+
 DIRECTIONS: tuple[Direction, ...] = ("forward", "backward")
 
 SCALE = 24  # int16 units per pixel
