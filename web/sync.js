@@ -36,7 +36,8 @@ export class Sync {
     const id = this.id(kind, key);
     const doc = this.store.doc(kind, key);
     if (!doc || this.busy.has(id)) return;
-    if (doc.pending.length === 0 && doc.id !== null) return;
+    // Nothing to store; a NEW track is created on its first click, an object at once.
+    if (doc.pending.length === 0 && (doc.id !== null || kind === 'track')) return;
     const n = doc.pending.length;
     const adapter = KINDS[kind];
     this.busy.add(id);

@@ -7,7 +7,15 @@ from typing import Any
 from playwright.sync_api import Browser, Page, expect
 
 from tests.browser.conftest import HEIGHT, WIDTH, PageErrors, open_page, screenshot
-from tests.browser.helpers import click_at, go_to, open_video, sign_in, tracks, wait_saved
+from tests.browser.helpers import (
+    canvas_point,
+    click_at,
+    go_to,
+    open_video,
+    sign_in,
+    tracks,
+    wait_saved,
+)
 from tests.live import LiveServer
 
 
@@ -152,3 +160,19 @@ def test_keyboard_shortcuts(page: Page, live: LiveServer, video: dict[str, Any])
     expect(index).to_have_text("20")
     elapsed = page.evaluate("performance.now()") - started
     print(f"20 steps in {elapsed:.0f} ms ({20000 / max(elapsed, 1):.0f} steps/s)")
+
+
+def test_drag_a_keyframe(page: Page, live: LiveServer, video: dict[str, Any]) -> None:
+    sign_in(page, live)
+    open_video(page, video)
+    page.get_by_test_id("track-new").click()
+    click_at(page, 0.5, 0.5)
+    wait_saved(page)
+    page.mouse.move(*canvas_point(page, 0.5, 0.5))
+    page.mouse.down()
+    page.mouse.move(*canvas_point(page, 0.3, 0.6), steps=8)
+    page.mouse.up()
+    wait_saved(page)
+    [track] = tracks(live, video["id"])
+    assert [k["kind"] for k in track["keyframes"]] == ["ENTER"]
+    assert near(track["keyframes"][0], 0.3 * WIDTH, 0.6 * HEIGHT), track["keyframes"]
