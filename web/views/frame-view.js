@@ -55,12 +55,15 @@ export class FrameView {
     this.canvas.style.height = `${box.height}px`;
     this.canvas.width = Math.round(box.width * dpr);
     this.canvas.height = Math.round(box.height * dpr);
+    // Keep the zoom and the image point at the centre when the window changes size.
     const zoom = this.view ? zoomLevel(this.view) : 1;
-    const old = this.view && this.size;
+    const centre = this.view && toImage(this.view, this.size.width / 2, this.size.height / 2);
     this.size = box;
     this.view = fitView(box.width, box.height, width, height);
-    if (old && zoom > 1) {
+    if (centre && zoom > 1) {
       this.view = zoomAt(this.view, zoom, box.width / 2, box.height / 2, box.width, box.height);
+      const c = toCanvas(this.view, centre.x, centre.y);
+      this.view = pan(this.view, box.width / 2 - c.x, box.height / 2 - c.y, box.width, box.height);
     }
     this.invalidate();
     this.fire('zoom', this.zoom());
