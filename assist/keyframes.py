@@ -124,7 +124,8 @@ def _coerce(index: int, item: Mapping[str, Any]) -> Keyframe:
     if isinstance(t, bool) or not isinstance(t, int):
         raise KeyframeError(index, f"t must be an integer frame index, got {t!r}")
     for name, value in (("x", x), ("y", y)):
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        is_number = isinstance(value, int | float) and not isinstance(value, bool)
+        if not is_number or not math.isfinite(value):
             raise KeyframeError(index, f"{name} must be a finite number, got {value!r}")
     if kind not in KINDS:
         raise KeyframeError(index, f"kind must be one of ENTER, MOVE, EXIT, got {kind!r}")
