@@ -47,6 +47,7 @@ COLOR_PHOTOS: tuple[str, ...] = (
 GRAY_TEXTURES: tuple[str, ...] = ("brick", "grass", "gravel", "camera", "moon")
 
 _COVER = 0.5  # alpha above which a layer hides what lies behind it
+_MOSAIC_CELL = 256  # px; every picture above is at least 300 px on its short side
 
 
 @functools.cache
@@ -87,6 +88,28 @@ def _crop(
         size,
         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_CUBIC,
     )
+
+
+def _backdrop(rng: np.random.Generator, size: tuple[int, int]) -> np.ndarray:
+    """A background texture of ``size`` ``(w, h)``: one picture where that needs little
+    enlarging, else a mosaic of pictures at their own resolution, so that large frames have
+    the fine detail of real footage rather than the blur of a 4x enlargement (which makes the
+    flow presets look alike at 1080p)."""
+    picture = _picture(rng)
+    ph, pw = picture.shape[:2]
+    if min(pw / size[0], ph / size[1]) >= 1 / 1.5:
+        return _crop(rng, picture, size, rng.uniform(0.7, 1.0))
+    cell = _MOSAIC_CELL
+    w, h = size
+    mosaic = np.empty((h, w, 3), np.float32)
+    for y in range(0, h, cell):
+        for x in range(0, w, cell):
+            tile = _picture(rng)
+            native = cell / min(tile.shape[:2])  # crop fill that keeps the picture's scale
+            mosaic[y : y + cell, x : x + cell] = _crop(rng, tile, (cell, cell), native)[
+                : h - y, : w - x
+            ]
+    return mosaic
 
 
 def _translation(tx: float, ty: float) -> np.ndarray:
@@ -570,7 +593,7 @@ def _background(
     low = seen.min(axis=0) - margin
     size = np.ceil(seen.max(axis=0) + margin - low).astype(int)
     shift = _translation(*low)
-    texture = _crop(rng, _picture(rng), (int(size[0]), int(size[1])), rng.uniform(0.7, 1.0))
+    texture = _backdrop(rng, (int(size[0]), int(size[1])))
     return Layer(texture=texture, alpha=None, homographies=cams @ shift), shift
 
 
