@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sqlalchemy import func, select, update
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server.db.models import Project, User, VideoObject, utcnow
@@ -61,28 +61,24 @@ def list_objects(session: Session, *, video_id: int) -> list[VideoObject]:
 def update_object(
     session: Session, *, object_id: int, data: ObjectUpdate, user: User
 ) -> VideoObject:
-    obj = session.get(VideoObject, object_id)
+    """Change label or boxes if ``data.base_revision`` is current (row locked); 409 otherwise."""
+    obj = session.scalars(
+        select(VideoObject).where(VideoObject.id == object_id).with_for_update()
+    ).one_or_none()
     if obj is None:
         raise NotFound(f"object {object_id} does not exist")
     video = ready_video(session, video_id=obj.video_id)
     assert video.n_frames and video.width and video.height
-    values: dict[str, object] = {"revision": data.base_revision + 1, "updated_at": utcnow()}
-    if data.label is not None:
-        values["label"] = data.label
-    if data.boxes is not None:
-        values["boxes"] = _checked_boxes(data.boxes, video.n_frames, video.width, video.height)
-    changed = session.execute(
-        update(VideoObject)
-        .where(VideoObject.id == object_id, VideoObject.revision == data.base_revision)
-        .values(**values)
-        .execution_options(synchronize_session=False)
-    ).rowcount
-    if changed != 1:
-        session.rollback()
+    if obj.revision != data.base_revision:
         raise Conflict(
             f"object {object_id} is at revision {obj.revision}, but this edit was based on "
             f"revision {data.base_revision}; reload it and apply your change again"
         )
+    if data.label is not None:
+        obj.label = data.label
+    if data.boxes is not None:
+        obj.boxes = _checked_boxes(data.boxes, video.n_frames, video.width, video.height)
+    obj.revision += 1
+    obj.updated_at = utcnow()
     session.commit()
-    session.refresh(obj)
     return obj

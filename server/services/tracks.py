@@ -7,9 +7,10 @@ An edit names the revision it was based on; a stale one is a 409 and changes not
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import select, update
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from assist.keyframes import Keyframe, KeyframeError, parse_keyframes
@@ -29,57 +30,82 @@ def _checked(video: Video, raw: list[dict[str, Any]]) -> list[Keyframe]:
         raise Unprocessable(str(exc)) from exc
 
 
-def interpolate(
+@dataclass(frozen=True)
+class PreparedTrack:
+    """Checked keyframes and their dense track, computed before any write transaction so
+    that the assist's work never holds the database's write lock."""
+
+    video_id: int
+    keyframes: list[Keyframe]
+    interpolation: str
+    dense: DenseTrack
+
+    def columns(self) -> dict[str, Any]:
+        return {
+            "keyframes": [kf.as_dict() for kf in self.keyframes],
+            "interpolation": self.interpolation,
+            "points": self.dense.points_json(),
+            "occluded": [bool(o) for o in self.dense.occluded],
+            "method": self.dense.method,
+            "note": self.dense.note,
+        }
+
+
+def prepare(
     session: Session, *, video_id: int, keyframes: list[dict[str, Any]], interpolation: str
-) -> DenseTrack:
+) -> PreparedTrack:
+    """Validate ``keyframes`` against the video and compute the dense track (reads only)."""
     video = ready_video(session, video_id=video_id)
+    checked = _checked(video, keyframes)
     assert video.n_frames is not None
-    return dense_track(_checked(video, keyframes), video.n_frames, interpolation)  # type: ignore[arg-type]
+    dense = dense_track(checked, video.n_frames, interpolation)  # type: ignore[arg-type]
+    return PreparedTrack(video_id, checked, interpolation, dense)
 
 
-def _dense_fields(dense: DenseTrack, keyframes: list[Keyframe]) -> dict[str, Any]:
-    return {
-        "keyframes": [kf.as_dict() for kf in keyframes],
-        "points": dense.points_json(),
-        "occluded": [bool(o) for o in dense.occluded],
-        "method": dense.method,
-        "note": dense.note,
-    }
+def prepare_update(session: Session, *, track_id: int, data: TrackUpdate) -> PreparedTrack:
+    track = get_track(session, track_id=track_id)
+    return prepare(
+        session,
+        video_id=track.video_id,
+        keyframes=data.keyframes,
+        interpolation=data.interpolation or track.interpolation,
+    )
 
 
-def create_track(session: Session, *, video_id: int, data: TrackCreate, user: User) -> Track:
-    video = ready_video(session, video_id=video_id)
+def create_track(
+    session: Session, *, prepared: PreparedTrack, data: TrackCreate, user: User
+) -> Track:
     if data.object_id is not None:
         obj = session.get(VideoObject, data.object_id)
-        if obj is None or obj.video_id != video_id:
-            raise Unprocessable(f"object {data.object_id} is not an object of video {video_id}")
-    keyframes = _checked(video, data.keyframes)
-    assert video.n_frames is not None
-    dense = dense_track(keyframes, video.n_frames, data.interpolation)
+        if obj is None or obj.video_id != prepared.video_id:
+            raise Unprocessable(
+                f"object {data.object_id} is not an object of video {prepared.video_id}"
+            )
     track = Track(
-        video_id=video_id,
+        video_id=prepared.video_id,
         object_id=data.object_id,
         revision=1,
         tag=data.tag,
-        interpolation=data.interpolation,
         created_by=user.id,
         updated_by=user.id,
-        **_dense_fields(dense, keyframes),
+        **prepared.columns(),
     )
     session.add(track)
     session.flush()
-    session.add(
-        TrackRevision(
-            track_id=track.id,
-            revision=1,
-            keyframes=track.keyframes,
-            tag=track.tag,
-            interpolation=track.interpolation,
-            author_id=user.id,
-        )
-    )
+    session.add(_revision(track, user))
     session.commit()
     return track
+
+
+def _revision(track: Track, user: User) -> TrackRevision:
+    return TrackRevision(
+        track_id=track.id,
+        revision=track.revision,
+        keyframes=track.keyframes,
+        tag=track.tag,
+        interpolation=track.interpolation,
+        author_id=user.id,
+    )
 
 
 def get_track(session: Session, *, track_id: int) -> Track:
@@ -105,48 +131,32 @@ def list_revisions(session: Session, *, track_id: int) -> list[TrackRevision]:
     )
 
 
-def update_track(session: Session, *, track_id: int, data: TrackUpdate, user: User) -> Track:
-    """Save a new revision if ``data.base_revision`` is current; 409 otherwise."""
-    track = get_track(session, track_id=track_id)
+def update_track(
+    session: Session, *, track_id: int, data: TrackUpdate, prepared: PreparedTrack, user: User
+) -> Track:
+    """Save a new revision if ``data.base_revision`` is current; 409 otherwise.
+
+    The row is locked (``FOR UPDATE`` on PostgreSQL; SQLite's write transaction is exclusive
+    already), so the revision check and the write are one step.
+    """
+    track = session.scalars(
+        select(Track).where(Track.id == track_id).with_for_update()
+    ).one_or_none()
+    if track is None:
+        raise NotFound(f"track {track_id} does not exist")
     if track.created_by != user.id and not has_role(user.role, "reviewer"):
         raise Forbidden("annotators may edit only their own tracks")
-    video = ready_video(session, video_id=track.video_id)
-    keyframes = _checked(video, data.keyframes)
-    interpolation = data.interpolation or track.interpolation
-    tag = data.tag if data.tag is not None else track.tag
-    assert video.n_frames is not None
-    dense = dense_track(keyframes, video.n_frames, interpolation)  # type: ignore[arg-type]
-    new_revision = data.base_revision + 1
-    changed = session.execute(
-        update(Track)
-        .where(Track.id == track_id, Track.revision == data.base_revision)
-        .values(
-            revision=new_revision,
-            tag=tag,
-            interpolation=interpolation,
-            updated_by=user.id,
-            updated_at=utcnow(),
-            **_dense_fields(dense, keyframes),
-        )
-        .execution_options(synchronize_session=False)
-    ).rowcount
-    if changed != 1:
-        session.rollback()
-        current = session.scalar(select(Track.revision).where(Track.id == track_id))
+    if track.revision != data.base_revision:
         raise Conflict(
-            f"track {track_id} is at revision {current}, but this edit was based on revision "
-            f"{data.base_revision}; reload it and apply your change again"
+            f"track {track_id} is at revision {track.revision}, but this edit was based on "
+            f"revision {data.base_revision}; reload it and apply your change again"
         )
-    session.add(
-        TrackRevision(
-            track_id=track_id,
-            revision=new_revision,
-            keyframes=[kf.as_dict() for kf in keyframes],
-            tag=tag,
-            interpolation=interpolation,
-            author_id=user.id,
-        )
-    )
+    for name, value in prepared.columns().items():
+        setattr(track, name, value)
+    track.revision += 1
+    if data.tag is not None:
+        track.tag = data.tag
+    track.updated_by, track.updated_at = user.id, utcnow()
+    session.add(_revision(track, user))
     session.commit()
-    session.refresh(track)
     return track

@@ -19,10 +19,16 @@ router = APIRouter(tags=["tracks"])
 @router.post("/videos/{video_id}/tracks", response_model=TrackPublic, status_code=201)
 def create_track(video_id: int, body: TrackCreate, user: CurrentUser, db: Db) -> TrackPublic:
     """Create a track from keyframes; the dense track is computed and stored."""
-    with db.write() as session:
-        return TrackPublic.model_validate(
-            tracks.create_track(session, video_id=video_id, data=body, user=user)
+    with db.read() as session:
+        prepared = tracks.prepare(
+            session,
+            video_id=video_id,
+            keyframes=body.keyframes,
+            interpolation=body.interpolation,
         )
+    with db.write() as session:
+        track = tracks.create_track(session, prepared=prepared, data=body, user=user)
+    return TrackPublic.model_validate(track)
 
 
 @router.get("/videos/{video_id}/tracks", response_model=list[TrackPublic])
@@ -44,10 +50,13 @@ def get_track(track_id: int, _: CurrentUser, db: Db) -> TrackPublic:
 @router.put("/tracks/{track_id}", response_model=TrackPublic)
 def update_track(track_id: int, body: TrackUpdate, user: CurrentUser, db: Db) -> TrackPublic:
     """Save a new revision; 409 when ``base_revision`` is not the current revision."""
+    with db.read() as session:
+        prepared = tracks.prepare_update(session, track_id=track_id, data=body)
     with db.write() as session:
-        return TrackPublic.model_validate(
-            tracks.update_track(session, track_id=track_id, data=body, user=user)
+        track = tracks.update_track(
+            session, track_id=track_id, data=body, prepared=prepared, user=user
         )
+    return TrackPublic.model_validate(track)
 
 
 @router.get("/tracks/{track_id}/revisions", response_model=list[TrackRevisionPublic])
@@ -64,9 +73,9 @@ def list_revisions(track_id: int, _: CurrentUser, db: Db) -> list[TrackRevisionP
 def interpolate(video_id: int, body: InterpolateIn, _: CurrentUser, db: Db) -> InterpolateOut:
     """Preview the dense track for keyframes without saving anything."""
     with db.read() as session:
-        dense = tracks.interpolate(
+        dense = tracks.prepare(
             session, video_id=video_id, keyframes=body.keyframes, interpolation=body.interpolation
-        )
+        ).dense
     return InterpolateOut(
         points=dense.points_json(),
         occluded=[bool(o) for o in dense.occluded],
