@@ -6,7 +6,9 @@ every ``--interval`` seconds (with jitter) for ``--duration`` seconds, always ba
 revision it last saw. Then it reads every track back and counts lost writes (the stored
 revision or keyframes differ from the annotator's last successful save) and conflicts
 (409s, which should be zero when everyone edits their own track). Prints requests/s and
-p50/p99 latency per database.
+p50/p99 latency of the saves per database, and separately how long it took all annotators to
+log in and open their track at the same moment (the saves start after that). The load
+generator runs on the same machine as the server.
 
     .venv/bin/python benchmarks/api_load.py --annotators 100 --interval 2 --duration 30
 """
@@ -47,22 +49,40 @@ def _run(args: list[str], env: dict[str, str]) -> None:
     subprocess.run([*CLI, *args], env=env, check=True, capture_output=True)
 
 
-async def _annotator(
-    client: httpx.AsyncClient, i: int, video: dict, interval: float, until: float, stats: dict
-) -> None:
+async def _start_annotator(client: httpx.AsyncClient, i: int, video: dict) -> dict:
+    """Log annotator ``i`` in and create its track; return its state for the load phase."""
     token = (
         await client.post("/api/auth/login", json={"username": f"a{i}", "password": "load-test-pw"})
     ).json()["token"]
     headers = {"Authorization": f"Bearer {token}"}
     rng = random.Random(i)
+    keyframes = [
+        {
+            "t": 0,
+            "x": rng.uniform(0, video["width"]),
+            "y": rng.uniform(0, video["height"]),
+            "kind": "ENTER",
+        }
+    ]
+    response = await client.post(
+        f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes}, headers=headers
+    )
+    track = response.json()
+    return {
+        "headers": headers,
+        "rng": rng,
+        "keyframes": keyframes,
+        "track": track["id"],
+        "revision": track["revision"],
+    }
+
+
+async def _annotator(
+    client: httpx.AsyncClient, me: dict, video: dict, interval: float, until: float, stats: dict
+) -> None:
+    """Save an edit of my own track every ``interval`` s (with jitter) until ``until``."""
+    rng, keyframes = me["rng"], me["keyframes"]
     w, h, n = video["width"], video["height"], video["n_frames"]
-    keyframes = [{"t": 0, "x": rng.uniform(0, w), "y": rng.uniform(0, h), "kind": "ENTER"}]
-    track = (
-        await client.post(
-            f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes}, headers=headers
-        )
-    ).json()
-    revision = track["revision"]
     await asyncio.sleep(rng.uniform(0, interval))
     while time.monotonic() < until:
         t = rng.randrange(1, n)
@@ -70,32 +90,34 @@ async def _annotator(
             {"t": t, "x": rng.uniform(0, w), "y": rng.uniform(0, h), "kind": "MOVE"}
         ]
         keyframes.sort(key=lambda k: k["t"])
-        body = {"base_revision": revision, "keyframes": keyframes}
+        body = {"base_revision": me["revision"], "keyframes": keyframes}
         start = time.perf_counter()
-        response = await client.put(f"/api/tracks/{track['id']}", json=body, headers=headers)
+        response = await client.put(f"/api/tracks/{me['track']}", json=body, headers=me["headers"])
         stats["latency"].append(time.perf_counter() - start)
         if response.status_code == 200:
-            revision = response.json()["revision"]
+            me["revision"] = response.json()["revision"]
             stats["saved"] += 1
         elif response.status_code == 409:
             stats["conflicts"] += 1
         else:
             stats["errors"] += 1
         await asyncio.sleep(max(0.0, interval * rng.uniform(0.8, 1.2)))
-    stats["expected"][track["id"]] = (revision, keyframes)
+    stats["expected"][me["track"]] = (me["revision"], keyframes)
 
 
 async def _load(url: str, video: dict, args: argparse.Namespace) -> dict:
     stats: dict = {"latency": [], "saved": 0, "conflicts": 0, "errors": 0, "expected": {}}
     limits = httpx.Limits(max_connections=args.annotators + 10)
     async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as client:
+        start = time.monotonic()  # everyone logs in and opens a track at once
+        annotators = await asyncio.gather(
+            *(_start_annotator(client, i, video) for i in range(args.annotators))
+        )
+        stats["warmup"] = time.monotonic() - start
         start = time.monotonic()
         until = start + args.duration
         await asyncio.gather(
-            *(
-                _annotator(client, i, video, args.interval, until, stats)
-                for i in range(args.annotators)
-            )
+            *(_annotator(client, me, video, args.interval, until, stats) for me in annotators)
         )
         elapsed = time.monotonic() - start
         token = (
@@ -167,6 +189,7 @@ def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: 
         "conflicts": stats["conflicts"],
         "errors": stats["errors"],
         "lost": stats["lost"],
+        "warmup_s": stats["warmup"],
     }
 
 
@@ -210,7 +233,7 @@ def main() -> None:
         print(
             f"{r['database']:12s} {r['requests']:8d} {r['rps']:7.1f} {r['p50_ms']:7.1f} "
             f"{r['p99_ms']:7.1f} {r['saved']:6d} {r['conflicts']:5d} {r['errors']:6d} "
-            f"{r['lost']:5d}"
+            f"{r['lost']:5d} {r['warmup_s']:12.2f}"
         )
 
 
