@@ -16,7 +16,9 @@ import numpy as np
 
 from assist.keyframes import Keyframe, segments
 
-Interpolation = Literal["assist", "paper", "linear"]
+# "imported": a track from a TAP-Vid dataset. Its keyframes sit on every visible frame, so
+# they are its dense track; it is never re-interpolated from the flow (linear where edited).
+Interpolation = Literal["assist", "paper", "linear", "imported"]
 INTERPOLATIONS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
 
 
@@ -58,7 +60,7 @@ def dense_track(
         points[last.t : end + 1] = (last.x, last.y)
         occluded[segment.start : end + 1] = False
     note = None
-    if interpolation != "linear":
+    if interpolation not in ("linear", "imported"):
         note = f"{interpolation} needs optical flow, which is not available: interpolated linearly"
     return DenseTrack(points=points, occluded=occluded, method="linear", note=note)
 

@@ -80,8 +80,8 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
 class BodyLimitAndHeaders:
     """Refuse bodies over the limit before reading them (413); add security headers.
 
-    Uploads (``POST .../videos``) may be as large as the upload limit plus multipart framing;
-    every other body is limited to 32 MiB.
+    Uploads (``POST .../videos`` and ``POST .../imports``) may be as large as the upload limit
+    plus multipart framing; every other body is limited to 32 MiB.
     """
 
     def __init__(self, app: ASGIApp, upload_limit: int) -> None:
@@ -92,7 +92,7 @@ class BodyLimitAndHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        is_upload = scope["method"] == "POST" and scope["path"].endswith("/videos")
+        is_upload = scope["method"] == "POST" and scope["path"].endswith(("/videos", "/imports"))
         limit = self.upload_limit + 2**20 if is_upload else JSON_BODY_LIMIT
         declared = dict(scope["headers"]).get(b"content-length")
         if declared is not None and declared.isdigit() and int(declared) > limit:

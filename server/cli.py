@@ -12,6 +12,7 @@ import os
 import sys
 from pathlib import Path
 
+from server.cli_datasets import add_commands as add_dataset_commands
 from server.config import Settings, describe_settings, settings_markdown
 from server.errors import AppError
 
@@ -150,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--project", type=int, required=True, help="project id")
     sub.add_argument("paths", nargs="+")
 
+    add_dataset_commands(add)  # export, import, stats
     sub = add("settings", cmd_settings, "list the TAPVID_* settings with their defaults")
     sub.add_argument("--markdown", action="store_true", help="print docs/settings.md")
     return parser

@@ -5,8 +5,11 @@ reach outside it. Layout::
 
     uploads/<random>.<ext>          an upload being received or checked
     videos/<id>/source.<ext>        the uploaded file, kept for provenance
-    videos/<id>/frames/000000.jpg   decoded frames, by decode-order index
+    videos/<id>/frames/000000.jpg   decoded frames, by decode-order index (``.png`` for
+                                    imported videos, whose frames are kept losslessly)
     videos/<id>/frames.partial/     frames of an ingest in progress (removed on failure)
+    exports/<id>/                   a TAP-Vid export (a pickle, or a zip of shards)
+    imports/<id>/                   an uploaded TAP-Vid dataset and its frames being imported
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from __future__ import annotations
 import shutil
 import uuid
 from pathlib import Path
+
+FRAME_MEDIA_TYPES = {"jpg": "image/jpeg", "png": "image/png"}  # frame file suffix -> type
 
 
 class MediaStore:
@@ -41,12 +46,21 @@ class MediaStore:
     def partial_frames_dir(self, video_id: int) -> Path:
         return self.video_dir(video_id) / "frames.partial"
 
-    def frame_path(self, video_id: int, t: int) -> Path:
-        return self.frames_dir(video_id) / f"{int(t):06d}.jpg"
+    def frame_path(self, video_id: int, t: int, ext: str = "jpg") -> Path:
+        """Frame ``t`` of a video; ``ext`` is the video's ``frame_ext`` (``jpg`` or ``png``)."""
+        if ext not in FRAME_MEDIA_TYPES:
+            raise ValueError(f"unknown frame type {ext!r}")
+        return self.frames_dir(video_id) / f"{int(t):06d}.{ext}"
 
     def source_path(self, video_id: int) -> Path | None:
         found = sorted(self.video_dir(video_id).glob("source*"))
         return found[0] if found else None
+
+    def export_dir(self, export_id: int) -> Path:
+        return self._inside(self.root / "exports" / str(int(export_id)))
+
+    def import_dir(self, import_id: int) -> Path:
+        return self._inside(self.root / "imports" / str(int(import_id)))
 
     def remove_video(self, video_id: int) -> None:
         shutil.rmtree(self.video_dir(video_id), ignore_errors=True)

@@ -13,6 +13,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 Role = Literal["annotator", "reviewer", "lead"]
 InterpolationName = Literal["assist", "paper", "linear"]
+# What a stored track may show: also "imported" (a TAP-Vid import; its keyframes are its dense
+# track, never re-interpolated by the assist).
+TrackInterpolation = Literal["assist", "paper", "linear", "imported"]
 
 
 class LoginIn(BaseModel):
@@ -75,6 +78,7 @@ class VideoPublic(BaseModel):
     flow_status: Literal["pending", "running", "ready", "failed"]
     flow_progress: float
     flow_error: str | None
+    provenance: dict[str, Any] | None = None
     created_at: datetime
 
 
@@ -101,13 +105,14 @@ class TrackPublic(BaseModel):
     object_id: int | None
     revision: int
     tag: str
-    interpolation: InterpolationName
+    interpolation: TrackInterpolation
     state: Literal["draft", "in_review", "accepted"]
     keyframes: list[dict[str, Any]]
     points: list[list[float] | None]
     occluded: list[bool]
     method: str
     note: str | None
+    provenance: dict[str, Any] | None = None
     created_by: int | None
     updated_by: int | None
     created_at: datetime
@@ -119,7 +124,7 @@ class TrackRevisionPublic(BaseModel):
     revision: int
     keyframes: list[dict[str, Any]]
     tag: str
-    interpolation: InterpolationName
+    interpolation: TrackInterpolation
     author_id: int | None
     created_at: datetime
 
@@ -171,3 +176,79 @@ class JobPublic(BaseModel):
     status: Literal["queued", "running", "done", "failed"]
     progress: float
     error: str | None
+
+
+DatasetFormat = Literal["tapvid-davis", "tapvid-kinetics", "tapvid-rgb-stacking"]
+TrackSelection = Literal["accepted", "all"]
+
+
+class ExportCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    format: DatasetFormat
+    resolution: Literal[256, "native"] = 256
+    tracks: TrackSelection = "accepted"
+    videos: list[int] | None = Field(default=None, min_length=1, max_length=100000)
+    shards: int = Field(default=10, ge=1, le=9999, description="tapvid-kinetics shard count")
+
+
+class ExportPublic(BaseModel):
+    id: int
+    project_id: int
+    format: DatasetFormat
+    resolution: Literal[256, "native"]
+    tracks: TrackSelection
+    videos: list[int] | None
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float
+    error: str | None
+    summary: dict[str, Any] | None
+    download: str | None
+    created_at: datetime
+
+
+class ImportPublic(BaseModel):
+    id: int
+    project_id: int
+    format: DatasetFormat
+    filename: str
+    track_state: Literal["draft", "accepted"]
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float
+    error: str | None
+    summary: dict[str, Any] | None
+    created_at: datetime
+
+
+class Distribution(BaseModel):
+    count: int
+    mean: float | None
+    median: float | None
+    min: float | None
+    max: float | None
+
+
+class VideoStatsPublic(BaseModel):
+    video_id: int
+    name: str
+    points: int
+    clusters: int
+    track_ids: list[int]
+    diameter: list[float | None]
+    segments: list[int]
+    occluded_fraction: list[float]
+    cluster: list[int]
+
+
+class ProjectStatsPublic(BaseModel):
+    project_id: int
+    tracks: TrackSelection
+    note: str | None
+    videos: int
+    points: int
+    points_per_video: Distribution
+    diameter: Distribution
+    segments: Distribution
+    occluded_fraction: Distribution
+    clusters_per_video: Distribution
+    skipped: list[dict[str, Any]]
+    per_video: list[VideoStatsPublic]

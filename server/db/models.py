@@ -19,7 +19,7 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
 ROLES = ("annotator", "reviewer", "lead")
@@ -120,6 +120,8 @@ class Video(Base):
     flow_status: Mapped[str] = mapped_column(String(16), default="pending")
     flow_progress: Mapped[float] = mapped_column(Float, default=0.0)
     flow_error: Mapped[str | None] = mapped_column(Text, default=None)
+    frame_ext: Mapped[str] = mapped_column(String(8), default="jpg", server_default="jpg")
+    provenance: Mapped[dict[str, Any] | None] = mapped_column(default=None)  # imported videos
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
@@ -156,6 +158,7 @@ class Track(Base):
     occluded: Mapped[list[Any]] = mapped_column(default=list)
     method: Mapped[str] = mapped_column(String(16), default="linear")
     note: Mapped[str | None] = mapped_column(Text, default=None)
+    provenance: Mapped[dict[str, Any] | None] = mapped_column(default=None)  # imported tracks
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     updated_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
@@ -193,3 +196,44 @@ class Job(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(default=None)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class Export(Base):
+    """A TAP-Vid export of a project; its state and progress are its job's."""
+
+    __tablename__ = "exports"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    project_id: Mapped[int] = mapped_column(
+        ForeignKey("projects.id", ondelete="CASCADE"), index=True
+    )
+    job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
+    format: Mapped[str] = mapped_column(String(32))
+    resolution: Mapped[str] = mapped_column(String(8))  # "256" | "native"
+    tracks: Mapped[str] = mapped_column(String(16))  # "accepted" | "all"
+    video_ids: Mapped[list[Any] | None] = mapped_column(default=None)  # None: every video
+    shards: Mapped[int] = mapped_column(Integer, default=10)
+    filename: Mapped[str] = mapped_column(String(255))
+    summary: Mapped[dict[str, Any] | None] = mapped_column(default=None)  # set when written
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    job: Mapped[Job | None] = relationship(lazy="joined")
+
+
+class Import(Base):
+    """A TAP-Vid dataset imported into a project; its state and progress are its job's."""
+
+    __tablename__ = "imports"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    project_id: Mapped[int] = mapped_column(
+        ForeignKey("projects.id", ondelete="CASCADE"), index=True
+    )
+    job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
+    format: Mapped[str] = mapped_column(String(32))
+    filename: Mapped[str] = mapped_column(String(255))
+    track_state: Mapped[str] = mapped_column(String(16))  # the state imported tracks get
+    summary: Mapped[dict[str, Any] | None] = mapped_column(default=None)  # set when stored
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    job: Mapped[Job | None] = relationship(lazy="joined")

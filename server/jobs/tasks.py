@@ -6,6 +6,7 @@ from typing import Any
 
 from sqlalchemy import update
 
+from server.datasets import fail_export, fail_import, run_export, run_import
 from server.db.models import Video
 from server.ingest import decode_to_frames
 from server.jobs.queue import JobContext, JobKind, register
@@ -61,3 +62,5 @@ def fail_ingest(context: JobContext, payload: dict[str, Any], error: str) -> Non
 
 
 register("ingest", JobKind(run=run_ingest, on_failed=fail_ingest))
+register("export", JobKind(run=run_export, on_failed=fail_export))
+register("import", JobKind(run=run_import, on_failed=fail_import))

@@ -14,7 +14,7 @@ from server.db.models import Job, User, Video
 from server.errors import Conflict, NotFound, error_with_status
 from server.ingest import IngestError, probe
 from server.jobs.queue import enqueue
-from server.media import MediaStore
+from server.media import FRAME_MEDIA_TYPES, MediaStore
 from server.services.projects import get_project
 
 
@@ -91,9 +91,10 @@ def ready_video(session: Session, *, video_id: int) -> Video:
     return video
 
 
-def frame_file(session: Session, *, media: MediaStore, video_id: int, t: int) -> Path:
+def frame_file(session: Session, *, media: MediaStore, video_id: int, t: int) -> tuple[Path, str]:
+    """Frame ``t``'s file and its media type (JPEG, or PNG for imported videos)."""
     video = ready_video(session, video_id=video_id)
     assert video.n_frames is not None
     if not 0 <= t < video.n_frames:
         raise NotFound(f"frame {t} is outside video {video_id} (0..{video.n_frames - 1})")
-    return media.frame_path(video_id, t)
+    return media.frame_path(video_id, t, video.frame_ext), FRAME_MEDIA_TYPES[video.frame_ext]

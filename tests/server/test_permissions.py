@@ -32,6 +32,13 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("PUT", "/api/tracks/{track_id}"): ANY,
     ("GET", "/api/tracks/{track_id}/revisions"): ANY,
     ("POST", "/api/videos/{video_id}/interpolate"): ANY,
+    ("POST", "/api/projects/{project_id}/exports"): LEAD,
+    ("GET", "/api/exports/{export_id}"): LEAD,
+    ("GET", "/api/exports/{export_id}/download"): LEAD,
+    ("POST", "/api/projects/{project_id}/imports"): LEAD,
+    ("GET", "/api/imports/{import_id}"): LEAD,
+    ("GET", "/api/projects/{project_id}/stats"): LEAD,
+    ("GET", "/api/projects/{project_id}/stats/plot"): LEAD,
 }
 RANK = {"annotator": 0, "reviewer": 1, "lead": 2}
 
@@ -50,6 +57,8 @@ def test_every_endpoint_checks_authentication_and_role(service: LiveServer, vide
         "t": 0,
         "track_id": track["id"],
         "object_id": obj["id"],
+        "export_id": 0,  # none exists: a lead gets 404, the others still 401/403
+        "import_id": 0,
     }
     operations = {(method.upper(), path) for path, item in spec["paths"].items() for method in item}
     assert operations == set(MATRIX), "update MATRIX for new or removed endpoints"

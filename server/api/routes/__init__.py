@@ -1,6 +1,17 @@
 """One router per resource; ``ROUTERS`` is what the app mounts under ``/api``."""
 
-from server.api.routes import auth, health, objects, projects, tracks, users, videos
+from server.api.routes import (
+    auth,
+    exports,
+    health,
+    imports,
+    objects,
+    projects,
+    stats,
+    tracks,
+    users,
+    videos,
+)
 
 ROUTERS = [
     health.router,
@@ -10,4 +21,7 @@ ROUTERS = [
     videos.router,
     objects.router,
     tracks.router,
+    exports.router,
+    imports.router,
+    stats.router,
 ]

@@ -73,17 +73,21 @@ def get_video(video_id: int, _: CurrentUser, db: Db) -> VideoPublic:
 @router.get(
     "/videos/{video_id}/frames/{t}",
     response_class=FileResponse,
-    responses={200: {"content": {"image/jpeg": {}}}, 304: {"description": "Not modified"}},
+    responses={
+        200: {"content": {"image/jpeg": {}, "image/png": {}}},
+        304: {"description": "Not modified"},
+    },
 )
 def get_frame(
     video_id: int, t: int, request: Request, _: CurrentUser, state: State, db: Db
 ) -> Response:
-    """Frame ``t`` (decode order, from 0) as JPEG at the stored resolution; immutable."""
+    """Frame ``t`` (decode order, from 0) at the stored resolution; immutable. JPEG, or PNG
+    for videos imported from TAP-Vid datasets (their frames are kept losslessly)."""
     with db.read() as session:
-        path = videos.frame_file(session, media=state.media, video_id=video_id, t=t)
+        path, media_type = videos.frame_file(session, media=state.media, video_id=video_id, t=t)
     stat = path.stat()
     etag = f'"v{video_id}-f{t}-{stat.st_size}-{stat.st_mtime_ns}"'
     headers = {"ETag": etag, "Cache-Control": "private, max-age=31536000, immutable"}
     if request.headers.get("If-None-Match") == etag:
         return Response(status_code=304, headers=headers)
-    return FileResponse(path, media_type="image/jpeg", headers=headers)
+    return FileResponse(path, media_type=media_type, headers=headers)

@@ -1,0 +1,65 @@
+"""TAP-Vid exports of a project (lead only): queue one, poll it, download the file."""
+
+from fastapi import APIRouter
+from fastapi.responses import FileResponse
+
+from server.api.deps import Db, Lead, State
+from server.db.models import Export
+from server.schemas import ExportCreate, ExportPublic
+from server.services import datasets
+
+router = APIRouter(tags=["exports"])
+
+
+def export_public(export: Export) -> ExportPublic:
+    job = export.job
+    done = job is not None and job.status == "done"
+    return ExportPublic(
+        id=export.id,
+        project_id=export.project_id,
+        format=export.format,  # type: ignore[arg-type]
+        resolution=256 if export.resolution == "256" else "native",
+        tracks=export.tracks,  # type: ignore[arg-type]
+        videos=export.video_ids,
+        status=job.status if job is not None else "failed",  # type: ignore[arg-type]
+        progress=job.progress if job is not None else 0.0,
+        error=job.error if job is not None else "the export's job is gone",
+        summary=export.summary,
+        download=f"/api/exports/{export.id}/download" if done else None,
+        created_at=export.created_at,
+    )
+
+
+@router.post("/projects/{project_id}/exports", response_model=ExportPublic, status_code=202)
+def create_export(
+    project_id: int, body: ExportCreate, user: Lead, state: State, db: Db
+) -> ExportPublic:
+    """Queue an export as a TAP-Vid dataset (``tapvid-davis``, ``tapvid-kinetics`` or
+    ``tapvid-rgb-stacking``); poll ``GET /api/exports/{id}``, then download it."""
+    with db.write() as session:
+        export = export_public(
+            datasets.create_export(session, project_id=project_id, data=body, user=user)
+        )
+    if state.workers is not None:
+        state.workers.wake()
+    return export
+
+
+@router.get("/exports/{export_id}", response_model=ExportPublic)
+def get_export(export_id: int, _: Lead, db: Db) -> ExportPublic:
+    """An export's status, progress, error and, once written, its summary."""
+    with db.read() as session:
+        return export_public(datasets.get_export(session, export_id=export_id))
+
+
+@router.get(
+    "/exports/{export_id}/download",
+    response_class=FileResponse,
+    responses={200: {"content": {"application/octet-stream": {}, "application/zip": {}}}},
+)
+def download_export(export_id: int, _: Lead, state: State, db: Db) -> FileResponse:
+    """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards."""
+    with db.read() as session:
+        path = datasets.export_file(session, media=state.media, export_id=export_id)
+    media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
+    return FileResponse(path, media_type=media_type, filename=path.name)

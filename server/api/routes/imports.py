@@ -1,0 +1,86 @@
+"""TAP-Vid dataset imports into a project (lead only: pickles are trusted input, since
+unpickling runs code; an upload from anyone else is refused before it is stored or unpickled)."""
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, File, Form, UploadFile
+
+from server.api.deps import Db, Lead, State
+from server.db.models import Import
+from server.errors import PayloadTooLarge
+from server.schemas import DatasetFormat, ImportPublic
+from server.services import datasets
+
+router = APIRouter(tags=["imports"])
+CHUNK = 1 << 20
+
+
+def import_public(row: Import) -> ImportPublic:
+    job = row.job
+    return ImportPublic(
+        id=row.id,
+        project_id=row.project_id,
+        format=row.format,  # type: ignore[arg-type]
+        filename=row.filename,
+        track_state=row.track_state,  # type: ignore[arg-type]
+        status=job.status if job is not None else "failed",  # type: ignore[arg-type]
+        progress=job.progress if job is not None else 0.0,
+        error=job.error if job is not None else "the import's job is gone",
+        summary=row.summary,
+        created_at=row.created_at,
+    )
+
+
+@router.post("/projects/{project_id}/imports", response_model=ImportPublic, status_code=202)
+def create_import(
+    project_id: int,
+    user: Lead,
+    state: State,
+    db: Db,
+    file: Annotated[
+        UploadFile, File(description="A pickle; for tapvid-kinetics a zip of the shard files")
+    ],
+    fmt: Annotated[DatasetFormat, Form(alias="format")],
+    track_state: Annotated[Literal["accepted", "draft"], Form()] = "accepted",
+) -> ImportPublic:
+    """Import a TAP-Vid dataset: its videos become videos, its tracks imported tracks (in
+    ``track_state``). Checked in the background: poll ``GET /api/imports/{id}``; a bad
+    dataset ends ``failed`` with the problem in ``error`` and stores nothing."""
+    limit = state.settings.max_upload_mb * 2**20
+    target = state.media.new_upload_path(".zip" if fmt == "tapvid-kinetics" else ".pkl")
+    received = 0
+    try:
+        with target.open("wb") as out:
+            while chunk := file.file.read(CHUNK):
+                received += len(chunk)
+                if received > limit:
+                    raise PayloadTooLarge(
+                        f"upload is larger than the limit of {state.settings.max_upload_mb} MiB"
+                    )
+                out.write(chunk)
+    except BaseException:
+        target.unlink(missing_ok=True)
+        raise
+    with db.write() as session:
+        row = import_public(
+            datasets.create_import(
+                session,
+                media=state.media,
+                project_id=project_id,
+                fmt=fmt,
+                upload=target,
+                filename=file.filename or "dataset",
+                track_state=track_state,
+                user=user,
+            )
+        )
+    if state.workers is not None:
+        state.workers.wake()
+    return row
+
+
+@router.get("/imports/{import_id}", response_model=ImportPublic)
+def get_import(import_id: int, _: Lead, db: Db) -> ImportPublic:
+    """An import's status, progress, error and, once stored, ``summary`` (video ids, tracks)."""
+    with db.read() as session:
+        return import_public(datasets.get_import(session, import_id=import_id))
