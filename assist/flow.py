@@ -4,14 +4,16 @@ The track assist follows precomputed flow (DESIGN.md, "Track assist"), so every 
 produces the same thing: ``flow[row, col] = (dx, dy)`` float32 ``[H, W, 2]``, where the centre
 of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
 
-- ``dis-medium`` (the default, also ``dis``), ``dis-fast``, ``dis-ultrafast``: OpenCV's Dense
-  Inverse Search at its three presets. MEDIUM is the default because it is the most accurate
-  (end-point error on synthetic ground truth, 256x256 to 1080p, about 0.25-0.3 px against
-  0.35 for FAST and 0.5 for ULTRAFAST) and still computes both directions of a 250-frame
-  1080p video in under two minutes on two cores; ``benchmarks/flow_speed.py`` prints the
-  measurements.
-- ``farneback``: OpenCV's polynomial-expansion flow, parameters tuned on the same data
-  (less accurate than DIS, much worse on large motion at 1080p).
+- ``dis`` (the default), ``dis-medium``, ``dis-fast``, ``dis-ultrafast``: OpenCV's Dense
+  Inverse Search. Of its presets MEDIUM is clearly the most accurate (mean end-point error on
+  synthetic ground truth of 0.24 / 0.20 / 0.16 px at 256x256 / 480p / 1080p, against 0.32 /
+  0.33 / 0.28 for FAST and 0.44 / 0.42 / 0.40 for ULTRAFAST) but about five times slower
+  than FAST: both directions of a 250-frame 1080p video, stored, take 135-147 s with MEDIUM
+  on this two-core machine, over the two-minute target, and 38-48 s with FAST. So ``dis``
+  runs MEDIUM on frames up to 720p and FAST above (:func:`auto_dis_preset`); the explicit
+  presets stay available. ``benchmarks/flow_speed.py`` prints these measurements.
+- ``farneback``: OpenCV's polynomial-expansion flow, with parameters tuned on the same data.
+  It is less accurate than every DIS preset (0.58 / 0.61 / 1.19 px) and slower than MEDIUM.
 - ``raft``: reserved for a learned engine that loads a *local* checkpoint; not implemented
   yet, so :func:`get_engine` says so instead of returning something that only looks like it.
 
@@ -74,25 +76,34 @@ DIS_PRESETS: dict[str, int] = {
     "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
     "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM,
 }
-DEFAULT_DIS_PRESET = "medium"
+MEDIUM_MAX_PIXELS = 1280 * 720  # largest frame on which the default engine runs MEDIUM
+
+
+def auto_dis_preset(height: int, width: int) -> str:
+    """The preset of the default engine for frames of this size: MEDIUM, the most accurate,
+    up to 720p; FAST above, where MEDIUM would take more than two minutes for a 250-frame
+    1080p video on two cores (FAST: well under one)."""
+    return "medium" if height * width <= MEDIUM_MAX_PIXELS else "fast"
 
 
 class DISFlow(FlowEngine):
-    """OpenCV Dense Inverse Search at one of :data:`DIS_PRESETS`.
+    """OpenCV Dense Inverse Search at one of :data:`DIS_PRESETS`, or, without a preset, at
+    :func:`auto_dis_preset` of the frame size (the default engine, ``dis``).
 
     A fresh OpenCV object per pair: a reused one can return different flow for the same
     frames depending on earlier calls (up to 0.15 px at 64x80, 3 px after a call at another
     size), while a fresh one costs only its buffer allocation.
     """
 
-    def __init__(self, preset: str = DEFAULT_DIS_PRESET) -> None:
-        if preset not in DIS_PRESETS:
+    def __init__(self, preset: str | None = None) -> None:
+        if preset is not None and preset not in DIS_PRESETS:
             raise ValueError(f"DIS preset must be one of {sorted(DIS_PRESETS)}, not {preset!r}")
-        self.name = f"dis-{preset}"
-        self._preset = DIS_PRESETS[preset]
+        self.name = "dis" if preset is None else f"dis-{preset}"
+        self._preset = preset
 
     def compute_prepared(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return cv2.DISOpticalFlow_create(self._preset).calc(a, b, None)
+        preset = self._preset or auto_dis_preset(*a.shape[:2])
+        return cv2.DISOpticalFlow_create(DIS_PRESETS[preset]).calc(a, b, None)
 
 
 class FarnebackFlow(FlowEngine):
@@ -123,7 +134,7 @@ def _raft(checkpoint: str | None = None) -> FlowEngine:
             "checkpoint='/path/to/raft.pth'); nothing is ever downloaded"
         )
     raise FlowEngineUnavailable(
-        f"loading a RAFT checkpoint ({checkpoint}) is not supported yet; use 'dis-medium'"
+        f"loading a RAFT checkpoint ({checkpoint}) is not supported yet; use 'dis'"
     )
 
 
@@ -133,7 +144,7 @@ ENGINES: dict[str, Callable[..., FlowEngine]] = {
     "farneback": FarnebackFlow,
     "raft": _raft,
 }
-DEFAULT_ENGINE = f"dis-{DEFAULT_DIS_PRESET}"
+DEFAULT_ENGINE = "dis"
 
 
 def get_engine(name: str = DEFAULT_ENGINE, **options: Any) -> FlowEngine:

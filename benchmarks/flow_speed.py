@@ -4,10 +4,10 @@ For 256x256, 480p (854x480) and 1080p synthetic video (``assist.synthetic``, exa
 truth) it prints, per engine and DIS preset, flow fields per second (one direction, frames
 already decoded and converted; fastest of three repeats) and the mean end-point error over
 pixels visible in both frames. It then runs the real pipeline (``compute_video_flow`` into a
-``FlowStore``) on 1080p video and prints the median time and the bytes stored per frame pair
-(both directions), the projected size and time for a 250-frame 1080p video, and the preset
-the measurements choose: the most accurate DIS preset whose projected time fits the
-two-minute target.
+``FlowStore``) at each resolution and prints the time and the bytes stored per frame pair
+(both directions), the projected size and time for a 250-frame video, and per resolution the
+preset the measurements choose, the most accurate DIS preset whose projected time fits the
+two-minute target, next to what the default engine uses.
 
     .venv/bin/python benchmarks/flow_speed.py            # a few minutes on two cores
     .venv/bin/python benchmarks/flow_speed.py --pairs 2  # quicker, noisier
@@ -23,7 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from assist.flow import DEFAULT_ENGINE, DIS_PRESETS, compute_video_flow, get_engine
+from assist.flow import (
+    DEFAULT_ENGINE,
+    DIS_PRESETS,
+    auto_dis_preset,
+    compute_video_flow,
+    get_engine,
+)
 from assist.flow_store import FlowStore
 from assist.synthetic import make_video
 
@@ -69,13 +75,18 @@ def _engine_table(n_pairs: int, seeds: int) -> dict[tuple[str, str], tuple[float
     return results
 
 
-def _pipeline(engine_name: str, n_frames: int, **options: object) -> tuple[float, float, float]:
-    """Wall seconds (median over pairs), CPU seconds (all threads, mean) and stored bytes per
-    1080p frame pair (both directions) through the pipeline."""
-    video = make_video(1, n_frames=n_frames, height=1080, width=1920, **options)
-    frames = list(video.iter_frames())  # rendered up front: only flow and storage are timed
+def _frames(height: int, width: int, n_frames: int, **options: object) -> list[np.ndarray]:
+    # Rendered up front: only flow and storage are timed.
+    return list(make_video(1, n_frames=n_frames, height=height, width=width, **options).frames)
+
+
+def _pipeline(frames: list[np.ndarray], engine_name: str) -> dict[str, float]:
+    """Per frame pair (both directions) through the pipeline: wall seconds (median and
+    fastest pair), CPU seconds (all threads, mean) and stored bytes."""
+    height, width = frames[0].shape[:2]
+    n = len(frames) - 1
     with tempfile.TemporaryDirectory() as tmp:
-        store = FlowStore.create(Path(tmp) / "flow.zarr", n_frames - 1, 1080, 1920)
+        store = FlowStore.create(Path(tmp) / "flow.zarr", n, height, width)
         stamps = [time.perf_counter()]
         cpu = time.process_time()
         compute_video_flow(
@@ -83,9 +94,22 @@ def _pipeline(engine_name: str, n_frames: int, **options: object) -> tuple[float
         )
         cpu = time.process_time() - cpu
         size = store.nbytes_stored()
-    n = n_frames - 1
-    # One progress call per pair (the last after mark_complete): per-pair wall times.
-    return float(np.median(np.diff(stamps))), cpu / n, size / n
+    per_pair = np.diff(stamps)  # one progress call per pair, the last after mark_complete
+    return {
+        "median": float(np.median(per_pair)),
+        "fastest": float(per_pair.min()),
+        "cpu": cpu / n,
+        "bytes": size / n,
+    }
+
+
+def _row(name: str, label: str, m: dict[str, float]) -> str:
+    return (
+        f"{name:<14} {label:<13} {m['median']:7.3f} {m['fastest']:7.3f} {m['cpu']:6.3f} "
+        f"{m['bytes'] / 1e6:8.3f} {m['bytes'] * FULL_PAIRS / 1e9:9.3f} "
+        f"{m['median'] * FULL_PAIRS:8.1f} {m['fastest'] * FULL_PAIRS:8.1f} "
+        f"{m['cpu'] * FULL_PAIRS / 2:6.1f}"
+    )
 
 
 def _load() -> str:
@@ -96,48 +120,47 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--pairs", type=int, default=3, help="frame pairs per video")
     parser.add_argument("--seeds", type=int, default=2, help="synthetic videos per resolution")
-    parser.add_argument("--pipeline-frames", type=int, default=9, help="1080p frames to store")
+    parser.add_argument("--pipeline-frames", type=int, default=9, help="frames to store")
     args = parser.parse_args()
 
     print(f"{_load()} (other work on the machine inflates wall times)\n")
     print("== Engines: speed (one direction) and end-point error vs synthetic ground truth ==")
     results = _engine_table(args.pairs, args.seeds)
 
+    print(f"\n== Pipeline: compute_video_flow -> FlowStore, projected to {FULL_PAIRS} pairs ==")
     print(
-        f"\n== Pipeline: compute_video_flow -> FlowStore, 1080p, projected to {FULL_PAIRS} pairs =="
+        f"{'engine':<14} {'video':<13} {'s/pair':>7} {'fastest':>7} {'cpu s':>6} "
+        f"{'MB/pair':>8} {'proj. GB':>9} {'proj. s':>8} {'fastest':>8} {'cpu/2':>6}"
     )
+    choices = {}
+    presets = [name for name in ENGINES if name.startswith("dis-")]
+    for label, (height, width) in RESOLUTIONS.items():
+        frames = _frames(height, width, args.pipeline_frames)
+        fitting = []
+        for name in presets:
+            m = _pipeline(frames, name)
+            print(_row(name, label, m))
+            if m["fastest"] * FULL_PAIRS <= TARGET_S:
+                fitting.append(name)
+        choices[label] = min(fitting, key=lambda n: results[n, label][1], default=None)
+    hard = _frames(1080, 1920, args.pipeline_frames, noise_sigma=5.0, jpeg_quality=60)
+    print(_row(DEFAULT_ENGINE, "1080p noisy", _pipeline(hard, DEFAULT_ENGINE)))
     print(
-        f"{'engine':<14} {'video':<13} {'s/pair':>7} {'cpu s':>6} {'MB/pair':>8} "
-        f"{'proj. GB':>9} {'proj. s':>8}"
+        "(per pair: both directions, flow and storage, median and fastest pair; cpu s: all "
+        f"threads; proj.: {FULL_PAIRS} pairs, a 250-frame video, from the median and the "
+        "fastest pair; cpu/2: its CPU time spread over two cores, what two idle cores would "
+        "take at best; 1080p noisy: sensor noise 5 and JPEG quality 60)"
     )
-    projected = {}
-    cases = [(name, "synthetic", {}) for name in ENGINES if name.startswith("dis-")]
-    cases.append((DEFAULT_ENGINE, "noisy+JPEG60", {"noise_sigma": 5.0, "jpeg_quality": 60}))
-    for name, label, options in cases:
-        seconds, cpu, size = _pipeline(name, args.pipeline_frames, **options)
-        if not options:
-            projected[name] = seconds * FULL_PAIRS
-        print(
-            f"{name:<14} {label:<13} {seconds:7.3f} {cpu:6.3f} {size / 1e6:8.3f} "
-            f"{size * FULL_PAIRS / 1e9:9.3f} {seconds * FULL_PAIRS:8.1f}"
-        )
-    print(
-        "(per pair: both directions, flow and storage; cpu s: all threads; proj.: "
-        f"{FULL_PAIRS} pairs, a 250-frame 1080p video)\n{_load()}"
-    )
+    print(_load())
 
-    fits = [name for name in projected if projected[name] <= TARGET_S]
-    if fits:
-        mean_epe = {n: np.mean([results[n, r][1] for r in RESOLUTIONS]) for n in fits}
-        chosen = min(fits, key=mean_epe.__getitem__)
+    print(
+        f"\n== Preset choice: the most accurate whose fastest-pair projection fits "
+        f"{TARGET_S:.0f} s =="
+    )
+    for label, (height, width) in RESOLUTIONS.items():
         print(
-            f"\nMost accurate DIS preset within {TARGET_S:.0f} s for 250 frames of 1080p: "
-            f"{chosen} (mean EPE {mean_epe[chosen]:.3f} px over the three resolutions); "
-            f"the default engine is {DEFAULT_ENGINE}."
-        )
-    else:
-        print(
-            f"\nNo DIS preset fits {TARGET_S:.0f} s on this machine now; default {DEFAULT_ENGINE}."
+            f"{label:<9} measured: {choices[label] or 'none'}, "
+            f"default engine '{DEFAULT_ENGINE}' uses: dis-{auto_dis_preset(height, width)}"
         )
 
 

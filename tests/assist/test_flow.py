@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import cv2
 import numpy as np
 import pytest
 
@@ -12,6 +13,7 @@ from assist.flow import (
     ENGINES,
     DISFlow,
     FlowEngineUnavailable,
+    auto_dis_preset,
     compute_video_flow,
     get_engine,
 )
@@ -77,9 +79,10 @@ def test_flow_depends_on_the_frames_only_and_grey_equals_rgb(translation) -> Non
 
 
 def test_registry_names_engines_and_refuses_what_it_cannot_build() -> None:
-    assert DEFAULT_ENGINE == "dis-medium"
-    assert get_engine().name == "dis-medium" and get_engine("dis").name == "dis-medium"
+    assert DEFAULT_ENGINE == "dis" and get_engine().name == "dis"
     assert get_engine("dis", preset="ultrafast").name == "dis-ultrafast"
+    for name in ENGINES.keys() - {"raft"}:
+        assert get_engine(name).name == name  # a recorded engine name builds the same engine
     assert get_engine("farneback").name == "farneback"
     assert {"dis-ultrafast", "dis-fast", "dis-medium", "farneback", "raft"} <= set(ENGINES)
     with pytest.raises(FlowEngineUnavailable, match="unknown flow engine 'pwc'"):
@@ -90,6 +93,19 @@ def test_registry_names_engines_and_refuses_what_it_cannot_build() -> None:
         get_engine("raft", checkpoint="/models/raft-things.pth")
     with pytest.raises(ValueError, match="preset"):
         DISFlow("slow")
+
+
+def test_default_engine_runs_medium_up_to_720p_and_fast_above() -> None:
+    assert auto_dis_preset(720, 1280) == auto_dis_preset(480, 854) == "medium"
+    assert auto_dis_preset(1080, 1920) == auto_dis_preset(721, 1280) == "fast"
+    rng = np.random.default_rng(0)
+    for (height, width), preset in (((96, 128), "medium"), ((1080, 1920), "fast")):
+        small = cv2.GaussianBlur(rng.uniform(0, 255, (height // 4, width // 4)), (0, 0), 1.5)
+        a = cv2.resize(small, (width, height), interpolation=cv2.INTER_CUBIC).astype(np.uint8)
+        b = np.roll(a, (1, 2), axis=(0, 1))
+        flow = get_engine().compute(a, b)
+        assert np.array_equal(flow, DISFlow(preset).compute(a, b))
+        assert not np.array_equal(flow, DISFlow("ultrafast").compute(a, b))
 
 
 class MemorySink:
