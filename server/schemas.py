@@ -48,6 +48,22 @@ class ProjectCreate(BaseModel):
     max_objects: int = Field(default=10, ge=1, le=100)
     points_per_object: int = Field(default=3, ge=1, le=100)
     box_interval: int = Field(default=30, ge=1, le=10000)
+    min_review_rounds: int = Field(default=1, ge=1, le=100)
+    lease_minutes: int = Field(default=30, ge=1, le=10080)
+    idle_seconds: int = Field(default=120, ge=1, le=86400)
+
+
+class ProjectUpdate(BaseModel):
+    """Workflow settings a lead may change; fields left out stay as they are."""
+
+    model_config = ConfigDict(extra="forbid")
+    description: str | None = Field(default=None, max_length=10000)
+    max_objects: int | None = Field(default=None, ge=1, le=100)
+    points_per_object: int | None = Field(default=None, ge=1, le=100)
+    box_interval: int | None = Field(default=None, ge=1, le=10000)
+    min_review_rounds: int | None = Field(default=None, ge=1, le=100)
+    lease_minutes: int | None = Field(default=None, ge=1, le=10080)
+    idle_seconds: int | None = Field(default=None, ge=1, le=86400)
 
 
 class ProjectPublic(BaseModel):
@@ -58,6 +74,9 @@ class ProjectPublic(BaseModel):
     max_objects: int
     points_per_object: int
     box_interval: int
+    min_review_rounds: int
+    lease_minutes: int
+    idle_seconds: int
     created_at: datetime
 
 

@@ -27,6 +27,8 @@ VIDEO_STATUSES = ("queued", "processing", "ready", "failed")
 FLOW_STATUSES = ("pending", "running", "ready", "failed")
 JOB_STATUSES = ("queued", "running", "done", "failed")
 TRACK_STATES = ("draft", "in_review", "accepted")
+TASK_KINDS = ("objects", "points", "review")
+TASK_STATUSES = ("open", "claimed", "done")
 
 
 def utcnow() -> datetime:
@@ -95,6 +97,9 @@ class Project(Base):
     max_objects: Mapped[int] = mapped_column(Integer, default=10)
     points_per_object: Mapped[int] = mapped_column(Integer, default=3)
     box_interval: Mapped[int] = mapped_column(Integer, default=30)
+    min_review_rounds: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
+    lease_minutes: Mapped[int] = mapped_column(Integer, default=30, server_default="30")
+    idle_seconds: Mapped[int] = mapped_column(Integer, default=120, server_default="120")
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
@@ -237,3 +242,93 @@ class Import(Base):
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     job: Mapped[Job | None] = relationship(lazy="joined")
+
+
+class ReviewRound(Base):
+    """One round of a track: the edits since the last round, submitted, then one verdict.
+
+    ``diff`` compares ``submitted_revision`` with ``start_revision`` (keyframes moved, added
+    and deleted; per-frame displacement of the dense track, kept in ``points``).
+    """
+
+    __tablename__ = "review_rounds"
+    __table_args__ = (UniqueConstraint("track_id", "number"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    track_id: Mapped[int] = mapped_column(ForeignKey("tracks.id", ondelete="CASCADE"), index=True)
+    number: Mapped[int] = mapped_column(Integer)
+    start_revision: Mapped[int] = mapped_column(Integer)  # 0: the round that created the track
+    submitted_revision: Mapped[int] = mapped_column(Integer)
+    submitted_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    submitted_at: Mapped[datetime] = mapped_column(default=utcnow)
+    editors: Mapped[list[Any]] = mapped_column(default=list)  # user ids, in order of first edit
+    excluded: Mapped[list[Any]] = mapped_column(default=list)  # who may not review this round
+    points: Mapped[list[Any]] = mapped_column(default=list)  # dense track of submitted_revision
+    diff: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    reviewer_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    verdict: Mapped[str | None] = mapped_column(String(16), default=None)  # agree | correct
+    result_revision: Mapped[int | None] = mapped_column(Integer, default=None)
+    comment: Mapped[str | None] = mapped_column(Text, default=None)
+    reviewed_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class Task(Base):
+    """A unit of queued work: a video's objects, an object's points, or a round's review.
+
+    ``key`` makes creation idempotent (``objects:v7``, ``points:o3``, ``review:r12``). A claim
+    holds the task until ``lease_expires_at``; after that the next claim may take it.
+    """
+
+    __tablename__ = "tasks"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    key: Mapped[str] = mapped_column(String(64), unique=True)
+    project_id: Mapped[int] = mapped_column(
+        ForeignKey("projects.id", ondelete="CASCADE"), index=True
+    )
+    video_id: Mapped[int] = mapped_column(ForeignKey("videos.id", ondelete="CASCADE"), index=True)
+    kind: Mapped[str] = mapped_column(String(16))
+    object_id: Mapped[int | None] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
+    track_id: Mapped[int | None] = mapped_column(ForeignKey("tracks.id", ondelete="CASCADE"))
+    round_id: Mapped[int | None] = mapped_column(
+        ForeignKey("review_rounds.id", ondelete="CASCADE")
+    )
+    status: Mapped[str] = mapped_column(String(16), default="open", index=True)
+    assignee_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
+    claimed_at: Mapped[datetime | None] = mapped_column(default=None)
+    completed_at: Mapped[datetime | None] = mapped_column(default=None)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class TrackComment(Base):
+    """A note pinned to one frame of a track (plain text, shown as text)."""
+
+    __tablename__ = "track_comments"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    track_id: Mapped[int] = mapped_column(ForeignKey("tracks.id", ondelete="CASCADE"), index=True)
+    t: Mapped[int] = mapped_column(Integer)
+    text: Mapped[str] = mapped_column(Text)
+    author_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Activity(Base):
+    """A moment a user was working (claim, heartbeat, submit, review, ...), for accounting.
+
+    Track edits count too; they are read from ``track_revisions`` rather than copied here.
+    """
+
+    __tablename__ = "activity"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), index=True)
+    project_id: Mapped[int] = mapped_column(
+        ForeignKey("projects.id", ondelete="CASCADE"), index=True
+    )
+    video_id: Mapped[int] = mapped_column(ForeignKey("videos.id", ondelete="CASCADE"))
+    task_id: Mapped[int | None] = mapped_column(ForeignKey("tasks.id", ondelete="SET NULL"))
+    stage: Mapped[str] = mapped_column(String(16))  # objects | points | review
+    action: Mapped[str] = mapped_column(String(16))
+    at: Mapped[datetime] = mapped_column(default=utcnow)

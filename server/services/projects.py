@@ -7,7 +7,7 @@ from sqlalchemy.orm import Session
 
 from server.db.models import Project, User
 from server.errors import Conflict, NotFound
-from server.schemas import ProjectCreate
+from server.schemas import ProjectCreate, ProjectUpdate
 
 
 def create_project(session: Session, *, data: ProjectCreate, user: User | None) -> Project:
@@ -27,4 +27,13 @@ def get_project(session: Session, *, project_id: int) -> Project:
     project = session.get(Project, project_id)
     if project is None:
         raise NotFound(f"project {project_id} does not exist")
+    return project
+
+
+def update_project(session: Session, *, project_id: int, data: ProjectUpdate) -> Project:
+    """Change the settings given in ``data``; the others stay."""
+    project = get_project(session, project_id=project_id)
+    for name, value in data.model_dump(exclude_none=True).items():
+        setattr(project, name, value)
+    session.commit()
     return project

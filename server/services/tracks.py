@@ -132,12 +132,20 @@ def list_revisions(session: Session, *, track_id: int) -> list[TrackRevision]:
 
 
 def update_track(
-    session: Session, *, track_id: int, data: TrackUpdate, prepared: PreparedTrack, user: User
+    session: Session,
+    *,
+    track_id: int,
+    data: TrackUpdate,
+    prepared: PreparedTrack,
+    user: User,
+    reviewing: bool = False,
 ) -> Track:
     """Save a new revision if ``data.base_revision`` is current; 409 otherwise.
 
     The row is locked (``FOR UPDATE`` on PostgreSQL; SQLite's write transaction is exclusive
-    already), so the revision check and the write are one step.
+    already), so the revision check and the write are one step. A track in review changes
+    only as its reviewer's correction (``reviewing``: ``services.workflow`` checks the review
+    task and commits the round with the revision).
     """
     track = session.scalars(
         select(Track).where(Track.id == track_id).with_for_update()
@@ -146,6 +154,11 @@ def update_track(
         raise NotFound(f"track {track_id} does not exist")
     if track.created_by != user.id and not has_role(user.role, "reviewer"):
         raise Forbidden("annotators may edit only their own tracks")
+    if track.state == "in_review" and not reviewing:
+        raise Conflict(
+            f"track {track_id} is in review; only its reviewer changes it now "
+            f"(POST /api/tracks/{track_id}/review)"
+        )
     if track.revision != data.base_revision:
         raise Conflict(
             f"track {track_id} is at revision {track.revision}, but this edit was based on "
@@ -158,5 +171,8 @@ def update_track(
         track.tag = data.tag
     track.updated_by, track.updated_at = user.id, utcnow()
     session.add(_revision(track, user))
-    session.commit()
+    if reviewing:
+        session.flush()
+    else:
+        session.commit()
     return track

@@ -39,6 +39,21 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("GET", "/api/imports/{import_id}"): LEAD,
     ("GET", "/api/projects/{project_id}/stats"): LEAD,
     ("GET", "/api/projects/{project_id}/stats/plot"): LEAD,
+    ("PATCH", "/api/projects/{project_id}"): LEAD,
+    ("GET", "/api/tasks/next"): ANY,
+    ("GET", "/api/tasks/{task_id}"): ANY,
+    ("POST", "/api/tasks/{task_id}/heartbeat"): ANY,
+    ("POST", "/api/tasks/{task_id}/release"): ANY,
+    ("POST", "/api/tasks/{task_id}/complete"): ANY,
+    ("POST", "/api/tasks/{task_id}/assign"): LEAD,
+    ("GET", "/api/projects/{project_id}/tasks"): LEAD,
+    ("POST", "/api/tracks/{track_id}/submit"): ANY,
+    ("POST", "/api/tracks/{track_id}/review"): "reviewer",
+    ("GET", "/api/tracks/{track_id}/rounds"): ANY,
+    ("POST", "/api/tracks/{track_id}/comments"): ANY,
+    ("GET", "/api/tracks/{track_id}/comments"): ANY,
+    ("GET", "/api/projects/{project_id}/dashboard"): LEAD,
+    ("GET", "/api/projects/{project_id}/dashboard.csv"): LEAD,
 }
 RANK = {"annotator": 0, "reviewer": 1, "lead": 2}
 
@@ -59,6 +74,7 @@ def test_every_endpoint_checks_authentication_and_role(service: LiveServer, vide
         "object_id": obj["id"],
         "export_id": 0,  # none exists: a lead gets 404, the others still 401/403
         "import_id": 0,
+        "task_id": 0,  # none exists: 404 for those allowed
     }
     operations = {(method.upper(), path) for path, item in spec["paths"].items() for method in item}
     assert operations == set(MATRIX), "update MATRIX for new or removed endpoints"

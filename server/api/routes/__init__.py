@@ -2,12 +2,15 @@
 
 from server.api.routes import (
     auth,
+    dashboard,
     exports,
     health,
     imports,
     objects,
     projects,
+    reviews,
     stats,
+    tasks,
     tracks,
     users,
     videos,
@@ -24,4 +27,7 @@ ROUTERS = [
     exports.router,
     imports.router,
     stats.router,
+    tasks.router,
+    reviews.router,
+    dashboard.router,
 ]

@@ -3,7 +3,7 @@
 from fastapi import APIRouter
 
 from server.api.deps import CurrentUser, Db, Lead
-from server.schemas import ProjectCreate, ProjectPublic
+from server.schemas import ProjectCreate, ProjectPublic, ProjectUpdate
 from server.services import projects
 
 router = APIRouter(tags=["projects"])
@@ -28,3 +28,12 @@ def get_project(project_id: int, _: CurrentUser, db: Db) -> ProjectPublic:
     """One project."""
     with db.read() as session:
         return ProjectPublic.model_validate(projects.get_project(session, project_id=project_id))
+
+
+@router.patch("/projects/{project_id}", response_model=ProjectPublic)
+def update_project(project_id: int, body: ProjectUpdate, _: Lead, db: Db) -> ProjectPublic:
+    """Change the project's settings (K, M, box interval, review rounds, lease, idle time)."""
+    with db.write() as session:
+        return ProjectPublic.model_validate(
+            projects.update_project(session, project_id=project_id, data=body)
+        )

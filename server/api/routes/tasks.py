@@ -1,0 +1,71 @@
+"""Task queues: claim the next task, hold it with heartbeats, release or complete it."""
+
+from fastapi import APIRouter, Response
+
+from server.api.deps import CurrentUser, Db, Lead
+from server.services import tasks
+from server.workflow_schemas import TaskAssign, TaskKind, TaskPublic
+
+router = APIRouter(tags=["tasks"])
+
+
+@router.get(
+    "/tasks/next",
+    response_model=TaskPublic,
+    responses={204: {"description": "no task you may take"}},
+)
+def next_task(
+    user: CurrentUser, db: Db, kind: TaskKind, project_id: int | None = None
+) -> TaskPublic | Response:
+    """Your held task of this kind, else claim the oldest one you may take (204 when none)."""
+    with db.write() as session:
+        task = tasks.claim_next(session, user=user, kind=kind, project_id=project_id)
+        if task is None:
+            return Response(status_code=204)
+        return TaskPublic.of(tasks.view(session, task=task))
+
+
+@router.get("/tasks/{task_id}", response_model=TaskPublic)
+def get_task(task_id: int, _: CurrentUser, db: Db) -> TaskPublic:
+    """One task."""
+    with db.read() as session:
+        return TaskPublic.of(tasks.view(session, task=tasks.get_task(session, task_id=task_id)))
+
+
+@router.post("/tasks/{task_id}/heartbeat", response_model=TaskPublic)
+def heartbeat(task_id: int, user: CurrentUser, db: Db) -> TaskPublic:
+    """Extend your lease (and count the time as active)."""
+    with db.write() as session:
+        task = tasks.heartbeat(session, task_id=task_id, user=user)
+        return TaskPublic.of(tasks.view(session, task=task))
+
+
+@router.post("/tasks/{task_id}/release", response_model=TaskPublic)
+def release(task_id: int, user: CurrentUser, db: Db) -> TaskPublic:
+    """Give the task back to the queue (its holder, or a lead)."""
+    with db.write() as session:
+        task = tasks.release(session, task_id=task_id, user=user)
+        return TaskPublic.of(tasks.view(session, task=task))
+
+
+@router.post("/tasks/{task_id}/complete", response_model=TaskPublic)
+def complete(task_id: int, user: CurrentUser, db: Db) -> TaskPublic:
+    """Finish an objects or points task; 409 says what is still missing."""
+    with db.write() as session:
+        task = tasks.complete(session, task_id=task_id, user=user)
+        return TaskPublic.of(tasks.view(session, task=task))
+
+
+@router.post("/tasks/{task_id}/assign", response_model=TaskPublic)
+def assign(task_id: int, body: TaskAssign, _: Lead, db: Db) -> TaskPublic:
+    """Give the task to a user (a fresh lease), or back to the queue with ``user_id: null``."""
+    with db.write() as session:
+        task = tasks.assign(session, task_id=task_id, user_id=body.user_id)
+        return TaskPublic.of(tasks.view(session, task=task))
+
+
+@router.get("/projects/{project_id}/tasks", response_model=list[TaskPublic])
+def list_tasks(project_id: int, _: Lead, db: Db) -> list[TaskPublic]:
+    """Every task of the project with state, assignee and why a waiting task waits."""
+    with db.write() as session:
+        return [TaskPublic.of(v) for v in tasks.list_tasks(session, project_id=project_id)]

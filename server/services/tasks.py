@@ -1,0 +1,400 @@
+"""Task queues: objects per video, points per object, review per round, claimed with leases.
+
+- Tasks are made deterministically whenever a queue is read or claimed from: an ``objects``
+  task for every ready video, a ``points`` task for every object of a video whose objects
+  task is done. Review tasks come from ``services.workflow`` (one per round). A unique
+  ``key`` per task and ``INSERT ... ON CONFLICT DO NOTHING`` keep concurrent callers from
+  making one twice.
+- ``claim_next`` hands out the oldest task the caller may take, with a lease of the project's
+  ``lease_minutes``. The claim is a compare-and-set ``UPDATE ... WHERE status = 'open' OR the
+  lease has expired``; only a row count of one wins, so one task never goes to two people.
+  An expired lease is noticed at the next claim: no timers.
+- The holder extends the lease with heartbeats (which also count as active time), releases
+  the task, or completes it (objects and points; a review completes with its verdict).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Any
+
+from sqlalchemy import and_, or_, select, update
+from sqlalchemy.dialects.postgresql import insert as postgresql_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.orm import Session
+from sqlalchemy.sql.elements import ColumnElement
+
+from server.auth import has_role
+from server.db.models import (
+    Project,
+    ReviewRound,
+    Task,
+    Track,
+    User,
+    Video,
+    VideoObject,
+    utcnow,
+)
+from server.errors import Conflict, Forbidden, NotFound, Unprocessable
+from server.services import workflow
+from server.services.projects import get_project
+
+KINDS = ("objects", "points", "review")
+
+
+@dataclass(frozen=True)
+class TaskView:
+    """A task with what a person needs to see about it (``state`` shows expired leases as
+    ``open`` and reviews nobody may take as ``waiting``, with the ``reason``)."""
+
+    task: Task
+    state: str
+    reason: str | None
+    assignee: str | None
+    round_number: int | None
+    excluded: list[int]
+
+
+# --- making tasks -------------------------------------------------------------------------
+def ensure_tasks(session: Session, *, project_id: int | None = None) -> None:
+    """Add the objects and points tasks that are due (idempotent; the caller commits)."""
+    videos = select(Video.id, Video.project_id).where(Video.status == "ready")
+    if project_id is not None:
+        videos = videos.where(Video.project_id == project_id)
+    rows: list[dict[str, Any]] = [
+        _row(f"objects:v{vid}", pid, vid, "objects") for vid, pid in session.execute(videos)
+    ]
+    objects_done = (
+        select(VideoObject.id, VideoObject.video_id, Task.project_id)
+        .join(Task, and_(Task.video_id == VideoObject.video_id, Task.kind == "objects"))
+        .where(Task.status == "done")
+    )
+    if project_id is not None:
+        objects_done = objects_done.where(Task.project_id == project_id)
+    rows += [
+        _row(f"points:o{oid}", pid, vid, "points", object_id=oid)
+        for oid, vid, pid in session.execute(objects_done)
+    ]
+    existing = set(session.scalars(select(Task.key).where(Task.kind != "review")))
+    missing = [r for r in rows if r["key"] not in existing]
+    if missing:
+        insert = (
+            postgresql_insert
+            if session.get_bind().dialect.name == "postgresql"
+            else (sqlite_insert)
+        )
+        session.execute(insert(Task).values(missing).on_conflict_do_nothing(index_elements=["key"]))
+
+
+def _row(key: str, project_id: int, video_id: int, kind: str, **extra: Any) -> dict[str, Any]:
+    return {
+        "key": key,
+        "project_id": project_id,
+        "video_id": video_id,
+        "kind": kind,
+        "status": "open",
+        "created_at": utcnow(),
+        "object_id": extra.get("object_id"),
+    }
+
+
+# --- claiming -----------------------------------------------------------------------------
+def _available(now: datetime) -> ColumnElement[bool]:
+    return or_(Task.status == "open", and_(Task.status == "claimed", Task.lease_expires_at <= now))
+
+
+def claim_next(
+    session: Session, *, user: User, kind: str, project_id: int | None = None
+) -> Task | None:
+    """The caller's held task of ``kind``, else the oldest one they may take (claimed now),
+    else None."""
+    if kind not in KINDS:
+        raise Unprocessable(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "review" and not has_role(user.role, "reviewer"):
+        raise Forbidden(f"review tasks need the reviewer role; you are {user.role}")
+    if project_id is not None:
+        get_project(session, project_id=project_id)
+    ensure_tasks(session, project_id=project_id)
+    now = utcnow()
+    scope = [Task.kind == kind] + ([Task.project_id == project_id] if project_id else [])
+    held = session.scalars(
+        select(Task)
+        .where(
+            *scope,
+            Task.status == "claimed",
+            Task.assignee_id == user.id,
+            Task.lease_expires_at > now,
+        )
+        .order_by(Task.id)
+        .limit(1)
+    ).first()
+    if held is not None:
+        session.commit()
+        return held
+    candidates = session.execute(
+        select(Task.id, ReviewRound.excluded, Project.lease_minutes)
+        .join(Project, Project.id == Task.project_id)
+        .outerjoin(ReviewRound, ReviewRound.id == Task.round_id)
+        .where(*scope, _available(now))
+        .order_by(Task.id)
+    ).all()
+    for task_id, excluded, lease_minutes in candidates:
+        if excluded and user.id in excluded:
+            continue
+        claimed = session.execute(
+            update(Task)
+            .where(Task.id == task_id, _available(now))
+            .values(
+                status="claimed",
+                assignee_id=user.id,
+                claimed_at=now,
+                lease_expires_at=now + timedelta(minutes=lease_minutes),
+            )
+            .execution_options(synchronize_session=False)
+        )
+        if claimed.rowcount == 1:  # type: ignore[attr-defined]
+            task = session.get(Task, task_id, populate_existing=True)
+            assert task is not None
+            workflow.record(
+                session,
+                user=user,
+                video=_video(session, task),
+                stage=kind,
+                action="claim",
+                task=task,
+            )
+            session.commit()
+            return task
+    session.commit()
+    return None
+
+
+def _video(session: Session, task: Task) -> Video:
+    video = session.get(Video, task.video_id)
+    assert video is not None
+    return video
+
+
+def locked_task(session: Session, *, task_id: int) -> Task:
+    task = session.scalars(select(Task).where(Task.id == task_id).with_for_update()).one_or_none()
+    if task is None:
+        raise NotFound(f"task {task_id} does not exist")
+    return task
+
+
+def get_task(session: Session, *, task_id: int) -> Task:
+    task = session.get(Task, task_id)
+    if task is None:
+        raise NotFound(f"task {task_id} does not exist")
+    return task
+
+
+def heartbeat(session: Session, *, task_id: int, user: User) -> Task:
+    """Extend the holder's lease by the project's lease time; counts as active time."""
+    task = locked_task(session, task_id=task_id)
+    workflow.check_holder(task, user)
+    project = session.get(Project, task.project_id)
+    assert project is not None
+    task.lease_expires_at = utcnow() + timedelta(minutes=project.lease_minutes)
+    workflow.record(
+        session,
+        user=user,
+        video=_video(session, task),
+        stage=task.kind,
+        action="heartbeat",
+        task=task,
+    )
+    session.commit()
+    return task
+
+
+def release(session: Session, *, task_id: int, user: User) -> Task:
+    """Give the task back to the queue (its holder, or a lead)."""
+    task = locked_task(session, task_id=task_id)
+    if not has_role(user.role, "lead"):
+        workflow.check_holder(task, user)
+    elif task.status == "done":
+        raise Conflict(f"task {task.id} is done already")
+    if task.assignee_id is not None:
+        holder = session.get(User, task.assignee_id)
+        if holder is not None:
+            workflow.record(
+                session,
+                user=holder,
+                video=_video(session, task),
+                stage=task.kind,
+                action="release",
+                task=task,
+            )
+    task.status, task.assignee_id, task.lease_expires_at, task.claimed_at = (
+        "open",
+        None,
+        None,
+        None,
+    )
+    session.commit()
+    return task
+
+
+def assign(session: Session, *, task_id: int, user_id: int | None) -> Task:
+    """A lead gives the task to ``user_id`` (a fresh lease), or back to the queue (None)."""
+    task = locked_task(session, task_id=task_id)
+    if task.status == "done":
+        raise Conflict(f"task {task.id} is done already")
+    if user_id is None:
+        task.status, task.assignee_id, task.lease_expires_at, task.claimed_at = (
+            "open",
+            None,
+            None,
+            None,
+        )
+        session.commit()
+        return task
+    target = session.get(User, user_id)
+    if target is None or not target.active:
+        raise Unprocessable(f"user {user_id} does not exist or is not active")
+    if task.kind == "review":
+        if not has_role(target.role, "reviewer"):
+            raise Conflict(f"{target.username} is {target.role}; reviews need the reviewer role")
+        round_ = session.get(ReviewRound, task.round_id)
+        if round_ is not None and target.id in round_.excluded:
+            raise Conflict(
+                f"{target.username} may not review round {round_.number} of track "
+                f"{task.track_id}: they edited it, edited it last, or agreed with it already"
+            )
+    project = session.get(Project, task.project_id)
+    assert project is not None
+    now = utcnow()
+    task.status, task.assignee_id, task.claimed_at = "claimed", target.id, now
+    task.lease_expires_at = now + timedelta(minutes=project.lease_minutes)
+    session.commit()
+    return task
+
+
+# --- completing ---------------------------------------------------------------------------
+def complete(session: Session, *, task_id: int, user: User) -> Task:
+    """Finish an objects task (then its points tasks are due) or a points task (its tracks go
+    to review); 409 with what is missing otherwise."""
+    task = locked_task(session, task_id=task_id)
+    workflow.check_holder(task, user)
+    video = _video(session, task)
+    project = session.get(Project, task.project_id)
+    assert project is not None and video.n_frames is not None
+    if task.kind == "review":
+        raise Conflict(
+            f"a review task ends with its verdict: POST /api/tracks/{task.track_id}/review"
+        )
+    if task.kind == "objects":
+        _check_objects(session, video=video, project=project)
+    else:
+        _submit_points(session, task=task, project=project, user=user)
+    task.status, task.completed_at, task.lease_expires_at = "done", utcnow(), None
+    workflow.record(session, user=user, video=video, stage=task.kind, action="complete", task=task)
+    session.flush()
+    ensure_tasks(session, project_id=task.project_id)
+    session.commit()
+    return task
+
+
+def due_frames(n_frames: int, interval: int) -> list[int]:
+    """Frames that need a drawn box: 0, interval, 2*interval, ... and the last frame."""
+    frames = list(range(0, n_frames, interval))
+    return frames if frames[-1] == n_frames - 1 else [*frames, n_frames - 1]
+
+
+def _check_objects(session: Session, *, video: Video, project: Project) -> None:
+    assert video.n_frames is not None
+    objects = list(session.scalars(select(VideoObject).where(VideoObject.video_id == video.id)))
+    if not objects:
+        raise Conflict(
+            f"video {video.id} has no objects yet: add 1 to {project.max_objects} before completing"
+        )
+    due = due_frames(video.n_frames, project.box_interval)
+    for obj in objects:
+        missing = [t for t in due if str(t) not in obj.boxes]
+        if missing:
+            raise Conflict(
+                f"object {obj.label!r} needs a box on frames {', '.join(map(str, missing))} "
+                f"(one every {project.box_interval} frames and on the last)"
+            )
+
+
+def _submit_points(session: Session, *, task: Task, project: Project, user: User) -> None:
+    obj = session.get(VideoObject, task.object_id)
+    assert obj is not None
+    tracks = list(
+        session.scalars(
+            select(Track).where(Track.object_id == obj.id).order_by(Track.id).with_for_update()
+        )
+    )
+    if len(tracks) < project.points_per_object:
+        raise Conflict(
+            f"object {obj.label!r} has {len(tracks)} of its {project.points_per_object} "
+            "point tracks"
+        )
+    for track in tracks:
+        if track.state == "draft":
+            workflow.submit_locked(session, track=track, user=user)
+
+
+# --- the lead's view ----------------------------------------------------------------------
+def list_tasks(session: Session, *, project_id: int) -> list[TaskView]:
+    """Every task of the project, oldest first, with state, assignee and why it waits."""
+    get_project(session, project_id=project_id)
+    ensure_tasks(session, project_id=project_id)
+    session.commit()
+    users = {u.id: u for u in session.scalars(select(User))}
+    rounds = {
+        r.id: r
+        for r in session.scalars(
+            select(ReviewRound)
+            .join(Task, Task.round_id == ReviewRound.id)
+            .where(Task.project_id == project_id)
+        )
+    }
+    now = utcnow()
+    tasks = session.scalars(select(Task).where(Task.project_id == project_id).order_by(Task.id))
+    return [describe(t, users=users, round_=rounds.get(t.round_id or 0), now=now) for t in tasks]
+
+
+def view(session: Session, *, task: Task) -> TaskView:
+    users = {u.id: u for u in session.scalars(select(User))}
+    round_ = session.get(ReviewRound, task.round_id) if task.round_id else None
+    return describe(task, users=users, round_=round_, now=utcnow())
+
+
+def describe(
+    task: Task, *, users: dict[int, User], round_: ReviewRound | None, now: datetime
+) -> TaskView:
+    excluded = list(round_.excluded) if round_ is not None else []
+    holder = users.get(task.assignee_id) if task.assignee_id else None
+    state, reason = task.status, None
+    if task.status == "claimed" and task.lease_expires_at and task.lease_expires_at <= now:
+        state = "open"
+        reason = (
+            f"the lease of {holder.username if holder else 'a deleted user'} expired at "
+            f"{task.lease_expires_at:%Y-%m-%d %H:%M} UTC; back in the queue"
+        )
+    if state == "open" and task.kind == "review":
+        reviewers = [u for u in users.values() if u.active and has_role(u.role, "reviewer")]
+        if not any(u.id not in excluded for u in reviewers):
+            state = "waiting"
+            names = [users[i].username for i in excluded if i in users]
+            reason = (
+                f"needs a reviewer other than {_and(names)}"
+                if names
+                else "needs a user with the reviewer role"
+            )
+    return TaskView(
+        task=task,
+        state=state,
+        reason=reason,
+        assignee=holder.username if holder and task.status != "open" else None,
+        round_number=round_.number if round_ is not None else None,
+        excluded=excluded,
+    )
+
+
+def _and(names: list[str]) -> str:
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
