@@ -59,6 +59,15 @@ export class Api {
   objects(vid) { return this.request('GET', `/videos/${vid}/objects`); }
   createObject(vid, body) { return this.request('POST', `/videos/${vid}/objects`, body); }
   updateObject(oid, body) { return this.request('PUT', `/objects/${oid}`, body); }
+  submitTrack(tid) { return this.request('POST', `/tracks/${tid}/submit`); }
+  review(tid, body) { return this.request('POST', `/tracks/${tid}/review`, body); }
+  comments(tid) { return this.request('GET', `/tracks/${tid}/comments`); }
+  addComment(tid, body) { return this.request('POST', `/tracks/${tid}/comments`, body); }
+  /** Claim (or resume) a task of `kind`; null when there is none for you (204). */
+  nextTask(kind, pid) {
+    return this.request('GET', `/tasks/next?kind=${kind}${pid ? `&project_id=${pid}` : ''}`);
+  }
+  heartbeat(taskId) { return this.request('POST', `/tasks/${taskId}/heartbeat`); }
 
   /** Frame t as an ImageBitmap (the endpoint needs the Authorization header). */
   async frame(vid, t, { signal } = {}) {

@@ -110,6 +110,35 @@ chrome.bind('linear', actions.linear);
 chrome.bind('newObject', (label) => workspace.newObject(label));
 chrome.bind('deleteBox', () => workspace.deleteBox());
 chrome.bind('nextDue', () => workspace.nextDueBox());
+chrome.bind('submit', () => workspace.submit());
+chrome.bind('agree', () => workspace.agree());
+chrome.bind('correct', () => workspace.startCorrection());
+chrome.bind('send', () => workspace.sendCorrection());
+chrome.bind('cancel', () => workspace.cancelCorrection());
+chrome.bind('comment', (text) => workspace.addComment(text));
+chrome.bind('seek', (t) => store.seek(t));
+chrome.bind('nextReview', () => nextReview());
+$('#next-review').addEventListener('click', () => nextReview());
+for (const type of ['pointerdown', 'keydown']) {
+  document.addEventListener(type, () => workspace.noteInput(), { capture: true });
+}
+
+/** Claim (or resume) a review task and open it. */
+async function nextReview() {
+  try {
+    const task = await api.nextTask('review', store.state.project?.id);
+    if (!task) {
+      store.notify('No review task for you now');
+      return;
+    }
+    store.setTask(task);
+    const target = `#/videos/${task.video_id}/review/${task.track_id}`;
+    if (location.hash === target) route();
+    else location.hash = target;
+  } catch (err) {
+    store.notify(err.detail ?? String(err));
+  }
+}
 
 document.addEventListener('keydown', (e) => {
   if (store.state.route.name !== 'video') return;
@@ -162,6 +191,7 @@ async function openProjects(pid) {
   const project = list.find((p) => p.id === id) ?? null;
   store.setProject(project, project ? await api.videos(project.id) : []);
   chrome.renderCrumbs(project ? [['Projects', '#/projects'], [project.name, null]] : []);
+  $('#next-review').hidden = !project || store.state.session.user.role === 'annotator';
   pollVideos(project);
 }
 

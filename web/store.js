@@ -23,7 +23,7 @@ export class Store {
       mode: 'points', help: false, notice: null,
       docs: { track: [], object: [] },
       selected: { track: null, object: null },
-      review: null,
+      review: null, task: null,
     };
   }
 
@@ -119,6 +119,9 @@ export class Store {
   setHelp(open) { this.state.help = open; this.emit('help'); }
 
   setReview(review) { this.state.review = review; this.emit('review'); }
+
+  /** The workflow task this session holds (a claimed review), or null. */
+  setTask(task) { this.state.task = task; this.emit('task'); }
 
   // --- docs (tracks and objects) ----------------------------------------------------------
   docs(kind) { return this.state.docs[kind]; }

@@ -36,6 +36,8 @@ export class Sync {
     const id = this.id(kind, key);
     const doc = this.store.doc(kind, key);
     if (!doc || this.busy.has(id)) return;
+    // A reviewer's correction is sent with the verdict (POST .../review), never autosaved.
+    if (kind === 'track' && doc.id !== null && doc.id === this.store.state.review?.trackId) return;
     // Nothing to store; a NEW track is created on its first click, an object at once.
     if (doc.pending.length === 0 && (doc.id !== null || kind === 'track')) return;
     const n = doc.pending.length;

@@ -7,6 +7,8 @@ import { FrameCache } from './lib/frames.js';
 import { keyframeTimes, linearDense } from './lib/keyframes.js';
 import { cacheCapacity } from './lib/prefetch.js';
 
+const HEARTBEAT_MS = 60_000; // while a held task is open and the user is active
+
 export class Workspace {
   constructor({ store, api, sync, views }) {
     Object.assign(this, { store, api, sync, views });
@@ -16,6 +18,8 @@ export class Workspace {
     this.draftBox = null;
     this.playTimer = null;
     this.pollTimer = null;
+    this.beatTimer = null;
+    this.lastInput = 0;
     this.bindViews();
     const s = store;
     s.on('frame', () => this.onFrame());
@@ -62,8 +66,12 @@ export class Workspace {
       compare = { keyframes: previous.keyframes, points: dense.points, color: '#ffffff',
         revision: previous.revision };
     }
+    const held = this.store.state.task;
+    const task = held?.track_id === trackId ? held : null;
+    const comments = await this.api.comments(trackId).catch(() => []);
     this.store.setReview({ trackId, videoId: this.store.state.video.id, revision: doc.revision,
-      previous: compare });
+      previous: compare, task, comments, correcting: false, outcome: null });
+    if (task) this.startHeartbeat(task.id);
     const first = doc.keyframes[0];
     if (first) this.store.seek(first.t);
   }
@@ -71,6 +79,7 @@ export class Workspace {
   close() {
     this.stopPlay();
     clearTimeout(this.pollTimer);
+    clearInterval(this.beatTimer);
     this.frames?.close();
     this.frames = null;
     this.image = null;
@@ -88,7 +97,107 @@ export class Workspace {
     }, 3000);
   }
 
-  get readOnly() { return Boolean(this.store.state.review); }
+  get readOnly() {
+    const review = this.store.state.review;
+    return Boolean(review) && !review.correcting;
+  }
+
+  /** May this track be edited here? In review only the reviewed track, while correcting;
+   * elsewhere every track but those in review. */
+  editable(tr) {
+    const review = this.store.state.review;
+    if (review) return Boolean(review.correcting) && tr?.id === review.trackId;
+    if (tr?.state !== 'in_review') return true;
+    this.store.notify(`Track ${tr.id} is in review: only its reviewer changes it now`);
+    return false;
+  }
+
+  // --- workflow: submit, review verdicts, comments, heartbeats ----------------------------
+  async submit() {
+    const tr = this.store.selected('track');
+    if (!tr || this.readOnly) return;
+    await this.sync.flush('track', tr.key);
+    const doc = this.store.doc('track', tr.key);
+    if (doc.id === null || doc.pending.length) {
+      this.store.notify('Wait until the track is saved, then submit it');
+      return;
+    }
+    try {
+      this.store.docSaved('track', doc.key, await this.api.submitTrack(doc.id), 0);
+      this.store.notify(`Track ${doc.id} submitted: another annotator reviews it next`);
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+    }
+  }
+
+  reviewedDoc() {
+    const review = this.store.state.review;
+    return this.store.docs('track').find((d) => d.id === review?.trackId) ?? null;
+  }
+
+  async verdict(body) {
+    const review = this.store.state.review;
+    const doc = this.reviewedDoc();
+    try {
+      const out = await this.api.review(review.trackId, { ...body,
+        base_revision: review.revision });
+      this.store.docSaved('track', doc.key, out.track, doc.pending.length);
+      clearInterval(this.beatTimer);
+      const done = body.verdict === 'agree' ? 'Agreed' : 'Corrected';
+      const outcome = out.next_round
+        ? `${done}: round ${out.next_round} goes to another reviewer`
+        : `${done}: track accepted`;
+      this.store.setReview({ ...review, revision: out.track.revision, correcting: false,
+        outcome });
+      this.store.setTask(null);
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+    }
+  }
+
+  agree() { return this.verdict({ verdict: 'agree' }); }
+
+  startCorrection() {
+    const doc = this.reviewedDoc();
+    if (!doc) return;
+    this.store.select('track', doc.key);
+    this.store.setReview({ ...this.store.state.review, correcting: true });
+    this.store.notify('Correct the keyframes, then press Send correction');
+  }
+
+  sendCorrection() {
+    const doc = this.reviewedDoc();
+    return this.verdict({ verdict: 'correct', keyframes: doc.keyframes,
+      interpolation: doc.interpolation });
+  }
+
+  cancelCorrection() {
+    const doc = this.reviewedDoc();
+    this.store.docSaved('track', doc.key, doc.server, doc.pending.length);
+    this.store.setReview({ ...this.store.state.review, correcting: false });
+  }
+
+  async addComment(text) {
+    const review = this.store.state.review;
+    try {
+      const comment = await this.api.addComment(review.trackId, { t: this.store.state.t, text });
+      const comments = [...review.comments, comment].sort((a, b) => a.t - b.t || a.id - b.id);
+      this.store.setReview({ ...this.store.state.review, comments });
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+    }
+  }
+
+  /** Keep the lease of a held task while the user works (and count that time). */
+  startHeartbeat(taskId) {
+    clearInterval(this.beatTimer);
+    this.lastInput = Date.now();
+    this.beatTimer = setInterval(() => {
+      if (Date.now() - this.lastInput < HEARTBEAT_MS) this.api.heartbeat(taskId).catch(() => {});
+    }, HEARTBEAT_MS);
+  }
+
+  noteInput() { this.lastInput = Date.now(); }
 
   // --- frames and playback ----------------------------------------------------------------
   onFrame() {
@@ -151,7 +260,7 @@ export class Workspace {
 
   // --- stage 2: points --------------------------------------------------------------------
   newTrack() {
-    if (this.readOnly) return;
+    if (this.readOnly || this.store.state.review) return;
     const obj = this.store.selected('object');
     const n = this.store.docs('track').length;
     this.store.addDoc('track', { tag: obj ? `${obj.label} ${n + 1}` : '', interpolation: 'assist',
@@ -164,12 +273,12 @@ export class Workspace {
     if (this.readOnly) return null;
     const tr = this.store.selected('track');
     if (!tr) this.store.notify('Press NEW to start a track first');
-    return tr;
+    return tr && this.editable(tr) ? tr : null;
   }
 
   click({ x, y }) {
     const tr = this.store.selected('track') ?? (this.readOnly ? null : this.newTrackNow());
-    if (!tr || this.readOnly) return;
+    if (!tr || this.readOnly || !this.editable(tr)) return;
     this.store.edit('track', tr.key, { type: 'click', t: this.store.state.t, x, y });
   }
 
@@ -212,7 +321,9 @@ export class Workspace {
   }
 
   setTag(key, tag) {
-    if (!this.readOnly) this.store.edit('track', key, { type: 'tag', tag });
+    if (!this.readOnly && this.editable(this.store.doc('track', key))) {
+      this.store.edit('track', key, { type: 'tag', tag });
+    }
   }
 
   selectRelative(delta) {

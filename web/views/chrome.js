@@ -1,6 +1,7 @@
 // Everything around the canvas: top bar (crumbs, save state, user), stage tabs and action
 // buttons, the review bar, the HUD and the toast. Events: logout, help, mode, new, exit,
-// delete, linear, newObject, deleteBox, nextDue, agree, correct.
+// delete, linear, newObject, deleteBox, nextDue, submit, and from the review bar agree,
+// correct, send, cancel, nextReview, comment (text), seek (t).
 
 import { clear, h } from '../lib/dom.js';
 
@@ -25,6 +26,7 @@ export class ChromeView {
     on(this.el.exit, 'click', 'exit');
     on(this.el.del, 'click', 'delete');
     on(this.el.linear, 'change', 'linear');
+    on(this.el.submit, 'click', 'submit');
     on(this.el.newObject, 'click', 'newObject', () => this.takeLabel());
     on(q('#object-delete-box'), 'click', 'deleteBox');
     on(q('#object-next-due'), 'click', 'nextDue');
@@ -81,6 +83,10 @@ export class ChromeView {
       b.disabled = readOnly;
     }
     this.el.linear.checked = track?.interpolation === 'linear';
+    const submittable = !readOnly && track?.id != null && track.state === 'draft';
+    this.el.submit.disabled = !submittable;
+    this.el.submit.title = submittable ? 'Hand this track to review (another annotator)'
+      : `Only a saved draft can be submitted${track?.state ? ` (this track is ${track.state})` : ''}`;
     const full = state.docs.object.length >= (state.project?.max_objects ?? Infinity);
     this.el.newObject.disabled = full;
     this.el.newObject.title = full ? `at most ${state.project.max_objects} objects` : 'NEW object (n)';
@@ -92,13 +98,35 @@ export class ChromeView {
     const prev = review.previous
       ? `previous revision r${review.previous.revision} overlaid (white, dashed)`
       : 'no previous revision';
+    const button = (text, event, testid, attrs = {}) => h('button', { type: 'button',
+      dataset: { testid }, onclick: () => this.fire(event), ...attrs }, text);
+    const open = !review.outcome;
+    const verdicts = !open ? [h('b', { dataset: { testid: 'review-outcome' } }, review.outcome)]
+      : review.correcting
+        ? [button('Send correction', 'send', 'review-send', { class: 'primary' }),
+          button('Cancel', 'cancel', 'review-cancel')]
+        : [button('Agree', 'agree', 'review-agree', { class: 'primary' }),
+          button('Correct', 'correct', 'review-correct',
+            { title: 'Edit the keyframes, then send the correction' })];
+    const input = h('input', { placeholder: 'comment on this frame', maxlength: '2000',
+      dataset: { testid: 'comment-text' } });
+    input.addEventListener('keydown', (e) => {
+      e.stopPropagation();
+      if (e.key === 'Enter' && input.value.trim()) this.fire('comment', input.value.trim());
+    });
+    const comments = h('ul', { class: 'plain comments', dataset: { testid: 'comments' } },
+      ...(review.comments ?? []).map((c) => h('li', { onclick: () => this.fire('seek', c.t) },
+        h('b', {}, `frame ${c.t}`), ' ', c.text)));
+    const round = review.task ? ` · round ${review.task.round}` : '';
     clear(this.el.review).append(
-      h('b', {}, `Review of track ${review.trackId} r${review.revision}`),
-      h('span', { class: 'muted' }, prev),
-      h('span', { class: 'spacer' }),
-      h('button', { type: 'button', disabled: true, title: 'needs the workflow API' }, 'Agree'),
-      h('button', { type: 'button', disabled: true, title: 'needs the workflow API' }, 'Correct'),
-      h('a', { href: `#/videos/${review.videoId}` }, 'Open for editing'));
+      h('div', { class: 'row' },
+        h('b', {}, `Review of track ${review.trackId} r${review.revision}${round}`),
+        h('span', { class: 'muted' }, review.correcting ? 'correcting: edits are sent with the '
+          + 'verdict' : prev),
+        h('span', { class: 'spacer' }), ...verdicts,
+        button('Next review task', 'nextReview', 'review-next'),
+        h('a', { href: `#/videos/${review.videoId}` }, 'Leave review')),
+      h('div', { class: 'row' }, input, comments));
   }
 
   renderHud(p, zoom) {
