@@ -6,13 +6,12 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, File, Form, UploadFile
 
 from server.api.deps import Db, Lead, State
+from server.api.uploads import receive_upload
 from server.db.models import Import
-from server.errors import PayloadTooLarge
 from server.schemas import DatasetFormat, ImportPublic
 from server.services import datasets
 
 router = APIRouter(tags=["imports"])
-CHUNK = 1 << 20
 
 
 def import_public(row: Import) -> ImportPublic:
@@ -46,21 +45,12 @@ def create_import(
     """Import a TAP-Vid dataset: its videos become videos, its tracks imported tracks (in
     ``track_state``). Checked in the background: poll ``GET /api/imports/{id}``; a bad
     dataset ends ``failed`` with the problem in ``error`` and stores nothing."""
-    limit = state.settings.max_upload_mb * 2**20
-    target = state.media.new_upload_path(".zip" if fmt == "tapvid-kinetics" else ".pkl")
-    received = 0
-    try:
-        with target.open("wb") as out:
-            while chunk := file.file.read(CHUNK):
-                received += len(chunk)
-                if received > limit:
-                    raise PayloadTooLarge(
-                        f"upload is larger than the limit of {state.settings.max_upload_mb} MiB"
-                    )
-                out.write(chunk)
-    except BaseException:
-        target.unlink(missing_ok=True)
-        raise
+    target = receive_upload(
+        file,
+        media=state.media,
+        suffix=".zip" if fmt == "tapvid-kinetics" else ".pkl",
+        limit_mb=state.settings.max_upload_mb,
+    )
     with db.write() as session:
         row = import_public(
             datasets.create_import(

@@ -6,12 +6,11 @@ from fastapi import APIRouter, File, Request, Response, UploadFile
 from fastapi.responses import FileResponse
 
 from server.api.deps import CurrentUser, Db, Lead, State
-from server.errors import PayloadTooLarge
+from server.api.uploads import receive_upload
 from server.schemas import VideoPublic
 from server.services import videos
 
 router = APIRouter(tags=["videos"])
-CHUNK = 1 << 20
 
 
 @router.post("/projects/{project_id}/videos", response_model=VideoPublic, status_code=202)
@@ -23,21 +22,12 @@ def upload_video(
     file: Annotated[UploadFile, File(description="A video file, or a zip of numbered images")],
 ) -> VideoPublic:
     """Upload a video; it is checked now and decoded in the background (poll its status)."""
-    limit = state.settings.max_upload_mb * 2**20
-    target = state.media.new_upload_path("." + (file.filename or "").rsplit(".", 1)[-1])
-    received = 0
-    try:
-        with target.open("wb") as out:
-            while chunk := file.file.read(CHUNK):
-                received += len(chunk)
-                if received > limit:
-                    raise PayloadTooLarge(
-                        f"upload is larger than the limit of {state.settings.max_upload_mb} MiB"
-                    )
-                out.write(chunk)
-    except BaseException:
-        target.unlink(missing_ok=True)
-        raise
+    target = receive_upload(
+        file,
+        media=state.media,
+        suffix="." + (file.filename or "").rsplit(".", 1)[-1],
+        limit_mb=state.settings.max_upload_mb,
+    )
     with db.write() as session:
         video, _ = videos.add_video(
             session,
