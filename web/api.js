@@ -67,6 +67,7 @@ export class Api {
   nextTask(kind, pid) {
     return this.request('GET', `/tasks/next?kind=${kind}${pid ? `&project_id=${pid}` : ''}`);
   }
+  dashboard(pid) { return this.request('GET', `/projects/${pid}/dashboard`); }
   heartbeat(taskId) { return this.request('POST', `/tasks/${taskId}/heartbeat`); }
 
   /** Frame t as an ImageBitmap (the endpoint needs the Authorization header). */

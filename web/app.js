@@ -7,6 +7,7 @@ import { actionFor } from './lib/shortcuts.js';
 import { Store } from './store.js';
 import { Sync } from './sync.js';
 import { ChromeView } from './views/chrome.js';
+import { DashboardView } from './views/dashboard.js';
 import { DocListView } from './views/doc-list.js';
 import { FrameView } from './views/frame-view.js';
 import { HelpView } from './views/help.js';
@@ -24,6 +25,7 @@ const chrome = new ChromeView(document);
 const login = new LoginView($('#login-view'));
 const projects = new ProjectsView($('#projects-view'));
 const help = new HelpView($('#help-overlay'));
+const dashboard = new DashboardView($('#dashboard-view'));
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -157,6 +159,7 @@ window.addEventListener('beforeunload', (e) => {
 function show(name) {
   login.show(name === 'login');
   projects.show(name === 'projects');
+  dashboard.show(name === 'dashboard');
   annotateRoot.hidden = name !== 'video';
 }
 
@@ -171,7 +174,9 @@ async function route() {
     return;
   }
   try {
-    if (parts[0] === 'videos' && parts[1]) {
+    if (parts[0] === 'projects' && parts[2] === 'dashboard') {
+      await openDashboard(Number(parts[1]));
+    } else if (parts[0] === 'videos' && parts[1]) {
       await openVideo(Number(parts[1]), parts[2] === 'review' ? Number(parts[3]) : null);
     } else {
       await openProjects(parts[0] === 'projects' && parts[1] ? Number(parts[1]) : null);
@@ -192,7 +197,19 @@ async function openProjects(pid) {
   store.setProject(project, project ? await api.videos(project.id) : []);
   chrome.renderCrumbs(project ? [['Projects', '#/projects'], [project.name, null]] : []);
   $('#next-review').hidden = !project || store.state.session.user.role === 'annotator';
+  $('#dashboard-link').hidden = !project || store.state.session.user.role !== 'lead';
+  if (project) $('#dashboard-link').href = `#/projects/${project.id}/dashboard`;
   pollVideos(project);
+}
+
+async function openDashboard(pid) {
+  workspace.close();
+  show('dashboard');
+  store.setRoute('dashboard', { pid });
+  const [project, data] = await Promise.all([api.project(pid), api.dashboard(pid)]);
+  dashboard.render(project, data);
+  chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
+    ['Dashboard', null]]);
 }
 
 let videoPoll = null;

@@ -108,3 +108,22 @@ def test_correct_in_the_review_view_opens_a_round_for_someone_else(
         json={"verdict": "agree", "base_revision": 2},
     )
     assert out["track"]["state"] == "accepted"
+
+
+def test_lead_dashboard_shows_progress_and_people(
+    page: Page, live: LiveServer, video: dict[str, Any]
+) -> None:
+    track = submitted_track(live, video)
+    sign_in(page, live, "lead")
+    page.get_by_test_id("dashboard-link").click()
+    board = page.get_by_test_id("dashboard")
+    expect(board).to_contain_text("Videos")
+    row = board.locator("tr", has_text=video["name"]).last
+    expect(row).to_contain_text("objects")  # its stage: the objects task is not done
+    expect(row).to_contain_text("0 / 1")  # accepted of all tracks
+    data = api(live, "lead", "GET", f"/api/projects/{live.project_id}/dashboard")
+    assert data["progress"]["tracks"]["in_review"] >= 1
+    assert any(
+        v["video_id"] == video["id"] and v["tracks"]["in_review"] == 1 for v in data["videos"]
+    ), track
+    screenshot(page, "dashboard")
