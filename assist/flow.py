@@ -8,8 +8,9 @@ of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
   Inverse Search. Of its presets MEDIUM is clearly the most accurate (mean end-point error on
   synthetic ground truth of 0.24 / 0.20 / 0.16 px at 256x256 / 480p / 1080p, against 0.32 /
   0.33 / 0.28 for FAST and 0.44 / 0.42 / 0.40 for ULTRAFAST) but about five times slower
-  than FAST: both directions of a 250-frame 1080p video, stored, take 135-147 s with MEDIUM
-  on this two-core machine, over the two-minute target, and 38-48 s with FAST. So ``dis``
+  than FAST: both directions of a 250-frame 1080p video, stored, project to 135-153 s with
+  MEDIUM on this shared two-core machine, over the two-minute target, and to 38-51 s with
+  FAST. So ``dis``
   runs MEDIUM on frames up to 720p and FAST above (:func:`auto_dis_preset`); the explicit
   presets stay available. ``benchmarks/flow_speed.py`` prints these measurements.
 - ``farneback``: OpenCV's polynomial-expansion flow, with parameters tuned on the same data.

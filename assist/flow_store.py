@@ -17,9 +17,10 @@ Encoding (lossy only in the first step, and within a proven bound):
 2. **Lossless**: components are split into planes (transpose) and each plane of a tile is
    replaced by its 2-D planar prediction residual ``x[r, c] - x[r, c-1] - x[r-1, c] +
    x[r-1, c-1]`` (:class:`Delta2D`; smooth flow leaves small residuals), then bit-shuffled
-   and zstd-compressed by blosc. On DIS flow of 1080p synthetic video this takes 0.6-1.0 MB
-   per frame pair and direction, 0.3-0.5 GB for 250 frames in both directions (see
-   ``benchmarks/flow_speed.py``).
+   and zstd-compressed by blosc. DIS flow of 1080p synthetic video takes 1.05-1.38 MB per
+   frame pair for both directions (0.26-0.34 GB for a 250-frame video; the noisier end is
+   sensor noise plus JPEG), against 16.6 MB as int16 and 33 MB as float32; see
+   ``benchmarks/flow_speed.py``.
 
 A store is created with ``complete = false`` in its attributes; :meth:`FlowStore.mark_complete`
 sets it once every pair of both directions has been written, so a store left half-written by
