@@ -37,6 +37,11 @@ class Settings:
     argon2_time_cost: int = _setting(3, "Argon2id iterations for password hashes.")
     argon2_memory_kib: int = _setting(65536, "Argon2id memory for password hashes, in KiB.")
     workers: int = _setting(2, "In-process job worker threads (embedded mode).")
+    flow_engine: str = _setting(
+        "dis",
+        "Optical flow engine of the track assist (assist.flow: dis, dis-medium, dis-fast, "
+        "farneback); 'off' computes no flow, so every track interpolates linearly.",
+    )
 
     @property
     def media_root(self) -> Path:

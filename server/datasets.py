@@ -56,7 +56,7 @@ from model.tapvid.writers import Resolution
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Export, Import, Track, TrackRevision, Video
-from server.jobs.queue import JobContext
+from server.jobs.queue import JobContext, enqueue
 from server.media import MediaStore
 
 TrackSelection = Literal["accepted", "all"]
@@ -441,6 +441,7 @@ def _store(
                 media.video_dir(video.id).mkdir(parents=True)
                 os.replace(item.frames, media.frames_dir(video.id))
                 moved.append(video.id)
+                enqueue(session, "flow", {"video_id": video.id})
                 new_tracks = [
                     Track(
                         video_id=video.id,

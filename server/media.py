@@ -1,4 +1,4 @@
-"""The media store: frames (and later flow) of each video under one storage root.
+"""The media store: frames and optical flow of each video under one storage root.
 
 Every path is built here and checked to stay inside the root, so no user-given name can
 reach outside it. Layout::
@@ -8,6 +8,7 @@ reach outside it. Layout::
     videos/<id>/frames/000000.jpg   decoded frames, by decode-order index (``.png`` for
                                     imported videos, whose frames are kept losslessly)
     videos/<id>/frames.partial/     frames of an ingest in progress (removed on failure)
+    videos/<id>/flow.zarr/          forward and backward flow (``assist.flow_store``)
     exports/<id>/                   a TAP-Vid export (a pickle, or a zip of shards)
     imports/<id>/                   an uploaded TAP-Vid dataset and its frames being imported
 """
@@ -51,6 +52,10 @@ class MediaStore:
         if ext not in FRAME_MEDIA_TYPES:
             raise ValueError(f"unknown frame type {ext!r}")
         return self.frames_dir(video_id) / f"{int(t):06d}.{ext}"
+
+    def flow_path(self, video_id: int) -> Path:
+        """The video's flow store (complete only once its ``flow`` job has finished)."""
+        return self.video_dir(video_id) / "flow.zarr"
 
     def source_path(self, video_id: int) -> Path | None:
         found = sorted(self.video_dir(video_id).glob("source*"))

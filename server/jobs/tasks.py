@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import shutil
+import time
+from collections.abc import Iterator
 from typing import Any
 
+import cv2
+import numpy as np
 from sqlalchemy import update
 
+from assist.flow import compute_video_flow, get_engine
+from assist.flow_store import FlowStore
 from server.datasets import fail_export, fail_import, run_export, run_import
 from server.db.models import Video
 from server.ingest import decode_to_frames
-from server.jobs.queue import JobContext, JobKind, register
+from server.jobs.queue import JobContext, JobKind, enqueue, register
+
+FLOW_PROGRESS_INTERVAL = 0.25  # s between stored flow_progress updates
 
 
 def _set_video(context: JobContext, video_id: int, **values: Any) -> None:
@@ -41,18 +50,26 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
         max_bytes=settings.max_upload_mb * 2**20,
         on_progress=progress,
     )
-    _set_video(
-        context,
-        video_id,
-        status="ready",
-        progress=1.0,
-        n_frames=result.n_frames,
-        width=result.width,
-        height=result.height,
-        fps=result.fps,
-        source_width=result.source_width,
-        source_height=result.source_height,
-    )
+    with context.db.write() as session:  # ready and its flow queued: one transaction
+        session.execute(
+            update(Video)
+            .where(Video.id == video_id)
+            .values(
+                status="ready",
+                progress=1.0,
+                n_frames=result.n_frames,
+                width=result.width,
+                height=result.height,
+                fps=result.fps,
+                source_width=result.source_width,
+                source_height=result.source_height,
+                flow_status="pending",
+                flow_progress=0.0,
+                flow_error=None,
+            )
+        )
+        enqueue(session, "flow", {"video_id": video_id})
+        session.commit()
 
 
 def fail_ingest(context: JobContext, payload: dict[str, Any], error: str) -> None:
@@ -61,6 +78,65 @@ def fail_ingest(context: JobContext, payload: dict[str, Any], error: str) -> Non
     _set_video(context, video_id, status="failed", error=error)
 
 
+def _frames(context: JobContext, video_id: int, n_frames: int, ext: str) -> Iterator[np.ndarray]:
+    """The stored frames of a video as RGB, one at a time."""
+    for t in range(n_frames):
+        path = context.media.frame_path(video_id, t, ext)
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            raise FileNotFoundError(f"frame {t} of video {video_id} is missing or unreadable")
+        yield cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
+    """Forward and backward flow of a ready video (default engine) into its flow store.
+
+    Always starts over: whatever an interrupted attempt left is replaced, and the store is
+    marked complete only after its last pair, so a crash never leaves a store that opens.
+    With the ``flow_engine`` setting ``off`` the video's flow ends ``failed``, saying so.
+    """
+    video_id = int(payload["video_id"])
+    if context.settings.flow_engine == "off":
+        _set_video(
+            context,
+            video_id,
+            flow_status="failed",
+            flow_error="optical flow is switched off (TAPVID_FLOW_ENGINE=off)",
+        )
+        return
+    engine = get_engine(context.settings.flow_engine)
+    with context.db.read() as session:
+        video = session.get(Video, video_id)
+        if video is None or video.status != "ready":
+            raise LookupError(f"video {video_id} is gone or not ready")
+        n_frames, width, height, ext = video.n_frames, video.width, video.height, video.frame_ext
+    assert n_frames is not None and width is not None and height is not None
+    _set_video(context, video_id, flow_status="running", flow_progress=0.0, flow_error=None)
+
+    written = [0.0]  # when flow_progress was last stored: a pair takes milliseconds at 256 px
+
+    def progress(fraction: float) -> None:
+        if time.monotonic() - written[0] >= FLOW_PROGRESS_INTERVAL:
+            _set_video(context, video_id, flow_progress=fraction)
+            written[0] = time.monotonic()
+        context.progress(fraction)
+
+    if n_frames > 1:  # a single frame has no pairs: nothing to follow
+        store = FlowStore.create(
+            context.media.flow_path(video_id), n_frames - 1, height, width, overwrite=True
+        )
+        frames = _frames(context, video_id, n_frames, ext)
+        compute_video_flow(frames, engine, store, on_progress=progress)
+    _set_video(context, video_id, flow_status="ready", flow_progress=1.0)
+
+
+def fail_flow(context: JobContext, payload: dict[str, Any], error: str) -> None:
+    video_id = int(payload["video_id"])
+    shutil.rmtree(context.media.flow_path(video_id), ignore_errors=True)
+    _set_video(context, video_id, flow_status="failed", flow_error=error)
+
+
 register("ingest", JobKind(run=run_ingest, on_failed=fail_ingest))
+register("flow", JobKind(run=run_flow, on_failed=fail_flow))
 register("export", JobKind(run=run_export, on_failed=fail_export))
 register("import", JobKind(run=run_import, on_failed=fail_import))

@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 
+from server.config import Settings
 from tests.live import LiveServer
 from tests.media_samples import make_frames, write_png_zip
+
+
+@pytest.fixture
+def settings(settings: Settings) -> Settings:
+    """API tests run without flow (tracks interpolate linearly, as they always could), so
+    their expected points do not depend on a background job's timing; the assist's own API
+    test (``test_assist_api.py``) turns it back on."""
+    return dataclasses.replace(settings, flow_engine="off")
 
 
 @pytest.fixture
