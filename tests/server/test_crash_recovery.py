@@ -147,7 +147,7 @@ def test_sigkill_during_ingest_then_restart(database_url: str, tmp_path: Path) -
         server.send_signal(signal.SIGTERM)
         server.wait(20)
     with db.read() as session:
-        job = session.scalars(select(Job)).one()
+        job = session.scalars(select(Job).where(Job.kind == "ingest")).one()  # then: flow
         assert (job.status, job.attempts, job.error) == ("done", 2, None)
     assert len(list((frames / "frames").glob("*.jpg"))) == 400
     assert not (frames / "frames.partial").exists()
