@@ -1,0 +1,47 @@
+"""``python -m model.train``: the command line over :func:`model.training.train`."""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from model.config import TapNetConfig
+from model.training import TrainConfig, train
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse arguments and train (resuming from ``OUT/last.pt`` when it exists)."""
+    defaults = TrainConfig()
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--out", default="runs/tapnet", help="checkpoint folder")
+    p.add_argument("--width", type=float, default=1.0, help="backbone width multiplier")
+    p.add_argument("--steps", type=int, default=defaults.steps)
+    p.add_argument("--batch-size", type=int, default=defaults.batch_size)
+    p.add_argument("--n-queries", type=int, default=defaults.n_queries)
+    p.add_argument("--lr", type=float, default=defaults.learning_rate)
+    p.add_argument("--warmup", type=int, default=defaults.warmup_steps)
+    p.add_argument("--scene-reuse", type=int, default=defaults.scene_reuse)
+    p.add_argument("--seed", type=int, default=defaults.seed)
+    p.add_argument("--validate-every", type=int, default=defaults.validate_every)
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument("--device", default=None, help="cuda or cpu (default: cuda if present)")
+    args = p.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    config = TrainConfig(
+        model=TapNetConfig(width=args.width),
+        steps=args.steps,
+        batch_size=args.batch_size,
+        n_queries=args.n_queries,
+        learning_rate=args.lr,
+        warmup_steps=args.warmup,
+        seed=args.seed,
+        validate_every=args.validate_every,
+        checkpoint_every=args.validate_every,
+    )
+    print(f"best checkpoint: {train(config, args.out, args.device)}")
+
+
+if __name__ == "__main__":
+    main()
