@@ -97,6 +97,7 @@ class TapNetPredictor:
         query_features = torch.zeros(
             len(queries), self.model.config.feature_channels, device=self.device
         )
+        kept = None  # a one-chunk video's features serve both passes
         for start in starts:
             stop = min(n_frames, start + self.chunk_frames)
             here = np.flatnonzero((t >= start) & (t < stop))
@@ -106,11 +107,13 @@ class TapNetPredictor:
             local = torch.as_tensor(local, dtype=torch.float32, device=self.device)[None]
             feats = self._features(frames, start, stop)
             query_features[here] = sample_query_features(feats, local, (self.size,) * 2)[0]
+            kept = feats if len(starts) == 1 else None
 
         positions, logits = [], []
         for start in starts:
             stop = min(n_frames, start + self.chunk_frames)
-            p, o = self.model.track(self._features(frames, start, stop), query_features[None])
+            feats = kept if kept is not None else self._features(frames, start, stop)
+            p, o = self.model.track(feats, query_features[None])
             positions.append(p[0])  # [N, t, 2]
             logits.append(o[0])  # [N, t]
         points = torch.cat(positions, dim=1).cpu().numpy() / scale  # [N, T, 2] image pixels
