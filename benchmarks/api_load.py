@@ -8,7 +8,8 @@ revision or keyframes differ from the annotator's last successful save) and conf
 (409s, which should be zero when everyone edits their own track). Prints requests/s and
 p50/p99 latency of the saves per database, and separately how long it took all annotators to
 log in and open their track at the same moment (the saves start after that). The load
-generator runs on the same machine as the server.
+generator runs on the same machine as the server. Flow is switched off, so this measures the
+API and storage path (saves interpolate linearly), not the assist's compute.
 
     .venv/bin/python benchmarks/api_load.py --annotators 100 --interval 2 --duration 30
 """
@@ -149,6 +150,9 @@ def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: 
             "TAPVID_DATABASE_URL": url_for_db,
             "TAPVID_ARGON2_TIME_COST": "1",
             "TAPVID_ARGON2_MEMORY_KIB": "8192",
+            # The storage and API path alone: without flow every save interpolates linearly.
+            # What the assist's solve costs per save is benchmarks/assist_speed.py's business.
+            "TAPVID_FLOW_ENGINE": "off",
         }
         _run(["user", "add", "boss", "--role", "lead", "--password", "load-test-pw"], env)
         _run(["project", "create", "Load"], env)
