@@ -1,0 +1,353 @@
+"""The track assist's exact shortest path (TAP-Vid paper, section "Track Assist Algorithm").
+
+``solve(flow, start, end)`` returns the integer pixel path ``rho`` from ``start`` to ``end``
+that minimises ``sum_i ||(rho_{i+1} - rho_i) - flow[i, rho_i.row, rho_i.col]||^2`` over the
+layered graph in which every pixel of frame ``i`` is joined to every pixel of frame ``i + 1``,
+together with that minimum. It is the one place that solves this problem; the paper used "a
+form of Dijkstra", this is a forward dynamic programme with exact pruning.
+
+Why the answer is exact. Let ``D_k(q)`` be the least cost of reaching pixel ``q`` at frame
+``k`` and ``g_k(p) = p + flow[k, p]``, so ``D_{k+1}(q) = min_p D_k(p) + ||q - g_k(p)||^2``.
+
+1. A forward pass with budget ``tau`` keeps exactly the states with ``D_k(q) <= tau``, and
+   their values are exact by induction: the best predecessor ``p`` of such a state has
+   ``D_k(p) <= D_{k+1}(q) <= tau`` (costs never decrease along a path), so it was kept, and
+   ``q`` lies in the disc ``||q - g_k(p)||^2 <= tau - D_k(p)`` on which every kept ``p`` is
+   evaluated. So if the pass reaches the end with a value ``<= tau``, that value is the
+   optimum, and arg-min backtracking through the kept states yields a path attaining it.
+2. The optimum within a narrow band around a flow-following guide path is the cost of a real
+   path, an upper bound ``U``; a pass with ``tau >= U`` always succeeds. Passes start from a
+   budget estimated from the guide (usually above ``U``, so one pass with ``tau = U``) and
+   double it until one succeeds (a failed pass that reached the end lowers ``U`` too), so a
+   poor guide costs a few passes, never exactness.
+
+No lower bound on the cost to go is used, deliberately: a pixel whose flow was not read could
+jump anywhere for free, so no exact method may skip a state with ``D_k(q)`` below the optimum.
+The work is the number of those states. Each frame's min-plus step is evaluated either by
+pushing every kept state onto the pixels of its disc (when discs are small) or by an exact
+nearest-neighbour query (when they are large): ``D + ||q - g||^2`` is the squared distance
+from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which a k-d tree answers in logarithmic time.
+
+Flow is read one rectangle per frame (``flow[k, r0:r1, c0:c1]``), so a memory-mapped or chunked
+array (zarr, h5py) is read only where the search goes; an object that supports only
+``flow[k]`` (returning ``[H, W, 2]``) is read one whole frame at a time.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+Point = tuple[int, int, int]
+"""``(t, col, row)``: a frame index and a pixel's array indices."""
+
+BAND_RADIUS = 4
+"""Half-size, per axis, of the band around the guide path whose optimum is the upper bound."""
+FIRST_PASS = 2.0
+"""The first pass's budget, as a multiple of the guide's estimate of the optimum (plus 1)."""
+PUSH_LIMIT = 48.0
+"""Push kept states onto their discs while that costs at most this many pushes per target
+pixel; above it, use the k-d tree (whose cost does not grow with the disc size)."""
+SPARSE_LIMIT = 8.0
+"""Collect pushes in a dense array unless its area exceeds this many cells per push (scattered
+flow), in which case pushes are reduced by sorting their pixel indices instead."""
+
+_RELATIVE_SLACK = 1e-9  # the pruning bound is U * (1 + this) + this, above float rounding
+_CHUNK = 1 << 20  # pushes evaluated in one array
+
+
+@dataclass(frozen=True)
+class _Layer:
+    """The kept states of one frame: pixels, cost-to-come, and the flow read at them."""
+
+    cols: np.ndarray
+    rows: np.ndarray
+    cost: np.ndarray
+    fx: np.ndarray
+    fy: np.ndarray
+
+
+def solve(flow: Any, start: Point, end: Point) -> tuple[np.ndarray, float]:
+    """The least-cost pixel path from ``start`` to ``end`` under the paper's objective.
+
+    ``flow``: ``[T-1, H, W, 2]`` (float32 or any real dtype), ``flow[i, row, col] = (dx, dy)``;
+    a numpy array, or any object with ``.shape`` whose ``flow[i]`` (and, preferably,
+    ``flow[i, r0:r1, c0:c1]``) returns numpy-convertible arrays. Only frames
+    ``start.t .. end.t - 1`` are read. ``start``/``end``: ``(t, col, row)`` integers,
+    ``start.t < end.t``. Returns ``path``, int64 ``[end.t - start.t + 1, 2]`` of ``(col, row)``
+    with ``path[0] = start[1:]`` and ``path[-1] = end[1:]``, and ``cost``, its objective value.
+    Raises ``ValueError`` for malformed input or non-finite flow values where they are needed.
+    """
+    start, end, width, height = _check_inputs(flow, start, end)
+    frames = _FlowFrames(flow, width, height)
+    guide, estimate = _guide(frames, start, end, width, height)
+    bound = _band_cost(frames, guide, start[0], width, height) * (1 + _RELATIVE_SLACK)
+    tau = FIRST_PASS * (estimate + 1.0)
+    while True:
+        tau = min(tau, bound + _RELATIVE_SLACK)
+        layers = _forward(frames, start, end, tau, width, height)
+        if layers is not None:
+            path, cost = _backtrack(layers, end)
+            if cost <= tau:
+                return path, cost
+            bound = min(bound, cost * (1 + _RELATIVE_SLACK))  # a real path's cost
+        tau *= 2.0
+
+
+def _check_inputs(flow: Any, start: Any, end: Any) -> tuple[Point, Point, int, int]:
+    shape = getattr(flow, "shape", None)
+    if shape is None or len(shape) != 4 or shape[3] != 2:
+        raise ValueError(f"flow must have shape [T-1, H, W, 2], got {shape!r}")
+    n_flows, height, width = (int(n) for n in shape[:3])
+    if min(n_flows, height, width) < 1:
+        raise ValueError(f"flow must hold at least one 1x1 frame, got shape {tuple(shape)}")
+    start, end = _point("start", start), _point("end", end)
+    if start[0] >= end[0]:
+        raise ValueError(f"start.t must be before end.t, got {start[0]} and {end[0]}")
+    if start[0] < 0 or end[0] > n_flows:
+        raise ValueError(
+            f"frames {start[0]}..{end[0]} are outside 0..{n_flows} (the video of this flow has "
+            f"{n_flows + 1} frames)"
+        )
+    for name, (_, col, row) in (("start", start), ("end", end)):
+        if not (0 <= col < width and 0 <= row < height):
+            raise ValueError(f"{name} (col {col}, row {row}) is outside the {width}x{height} grid")
+    return start, end, width, height
+
+
+def _point(name: str, value: Any) -> Point:
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ValueError(f"{name} must be (t, col, row), got {value!r}") from None
+    if len(items) != 3 or any(isinstance(v, bool | np.bool_) for v in items):
+        raise ValueError(f"{name} must be three integers (t, col, row), got {value!r}")
+    try:
+        t, col, row = (operator.index(v) for v in items)
+    except TypeError:
+        raise ValueError(f"{name} must be three integers (t, col, row), got {value!r}") from None
+    return t, col, row
+
+
+class _FlowFrames:
+    """Reads flow at given pixels of one frame as float64, through one rectangle per call."""
+
+    def __init__(self, flow: Any, width: int, height: int) -> None:
+        self._flow = flow
+        self._frame_shape = (height, width, 2)
+        self._rectangles = _reads_rectangles(flow)
+        self._cached: tuple[int, np.ndarray] | None = None
+
+    def at(self, k: int, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(dx, dy)`` of ``flow[k]`` at pixels ``(cols, rows)`` (int arrays, in the grid)."""
+        c0, c1, r0, r1 = int(cols.min()), int(cols.max()) + 1, int(rows.min()), int(rows.max()) + 1
+        if self._rectangles:
+            block = np.asarray(self._flow[k, r0:r1, c0:c1])
+            expected = (r1 - r0, c1 - c0, 2)
+        else:
+            if self._cached is None or self._cached[0] != k:
+                self._cached = (k, np.asarray(self._flow[k]))
+            block, expected = self._cached[1], self._frame_shape
+            c0 = r0 = 0
+        if block.shape != expected:
+            raise ValueError(f"flow[{k}] gave an array of shape {block.shape}, not {expected}")
+        values = block[rows - r0, cols - c0].astype(np.float64)
+        if not np.isfinite(values).all():
+            raise ValueError(f"flow[{k}] has non-finite values within rows {r0}..{r1 - 1}")
+        return values[:, 0], values[:, 1]
+
+
+def _reads_rectangles(flow: Any) -> bool:
+    if isinstance(flow, np.ndarray):
+        return True
+    try:
+        probe = np.asarray(flow[0, 0:1, 0:1])
+    except (TypeError, IndexError, KeyError, ValueError, NotImplementedError):
+        return False
+    return probe.shape == (1, 1, 2)
+
+
+def _guide(
+    frames: _FlowFrames, start: Point, end: Point, width: int, height: int
+) -> tuple[np.ndarray, float]:
+    """``[n + 1, 2]`` pixels: ``start`` carried along the (nearest-pixel) flow, bent linearly
+    so that it arrives at ``end``; and a rough estimate of the optimum: the squared rounding
+    of each flow vector met, plus the drift spread evenly, ``||end - carried||^2 / n``. Only
+    the search's budget depends on these, never the answer."""
+    n = end[0] - start[0]
+    pos = np.empty((n + 1, 2))
+    x, y = pos[0] = start[1:]
+    rounding = 0.0
+    for i in range(n):
+        col, row = min(max(round(x), 0), width - 1), min(max(round(y), 0), height - 1)
+        fx, fy = (float(v[0]) for v in frames.at(start[0] + i, np.array([col]), np.array([row])))
+        rounding += (fx - round(fx)) ** 2 + (fy - round(fy)) ** 2
+        x, y = pos[i + 1] = min(max(x + fx, 0), width - 1), min(max(y + fy, 0), height - 1)
+    drift = np.array(end[1:]) - pos[n]
+    pos += np.linspace(0.0, 1.0, n + 1)[:, None] * drift
+    guide = np.clip(np.rint(pos), 0, [width - 1, height - 1]).astype(np.int64)
+    return guide, rounding + float(drift @ drift) / n
+
+
+def _band_cost(frames: _FlowFrames, guide: np.ndarray, t0: int, width: int, height: int) -> float:
+    """The least cost over paths within ``BAND_RADIUS`` pixels (per axis) of ``guide``."""
+    n = len(guide) - 1
+    cols, rows, cost = guide[:1, 0], guide[:1, 1], np.zeros(1)
+    for i in range(n):
+        fx, fy = frames.at(t0 + i, cols, rows)
+        col, row = guide[i + 1]
+        radius = BAND_RADIUS if i + 1 < n else 0
+        rect = (
+            max(col - radius, 0),
+            min(col + radius, width - 1),
+            max(row - radius, 0),
+            min(row + radius, height - 1),
+        )
+        cols, rows, cost = _exhaustive_step(cost, cols + fx, rows + fy, rect)
+    return float(cost[0])
+
+
+def _exhaustive_step(
+    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, rect: tuple[int, int, int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The min-plus step from every state to every pixel of the (small) ``rect``."""
+    c0, c1, r0, r1 = rect
+    ax = np.square(np.arange(c0, c1 + 1)[:, None] - gx)  # [w, n]
+    ay = np.square(np.arange(r0, r1 + 1)[:, None] - gy) + cost  # [h, n]
+    value = (ay[:, None, :] + ax[None, :, :]).min(axis=2)  # [h, w]
+    rows, cols = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
+    return cols.ravel(), rows.ravel(), value.ravel()
+
+
+def _forward(
+    frames: _FlowFrames, start: Point, end: Point, tau: float, width: int, height: int
+) -> list[_Layer] | None:
+    """Kept states (cost-to-come at most ``tau``) of frames ``start.t .. end.t - 1``, or
+    ``None`` if some frame keeps none."""
+    cols, rows = np.array([start[1]]), np.array([start[2]])
+    cost = np.zeros(1)
+    layers = []
+    for k in range(start[0], end[0]):
+        if cost.size == 0:
+            return None
+        fx, fy = frames.at(k, cols, rows)
+        layers.append(_Layer(cols, rows, cost, fx, fy))
+        if k + 1 < end[0]:
+            cols, rows, cost = _step(cost, cols + fx, rows + fy, tau, width, height)
+    return layers
+
+
+def _step(
+    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, tau: float, width: int, height: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixels ``q`` of the next frame with ``min_p cost_p + ||q - g_p||^2 <= tau``, and that
+    minimum. State ``p`` only reaches pixels within ``radius = sqrt(tau - cost_p)`` of ``g_p``,
+    hence within ``reach = floor(radius + 1/2)`` per axis of ``round(g_p)``."""
+    radius = np.sqrt(np.maximum(tau - cost, 0.0))
+    rx, ry, reach = np.floor(gx + 0.5), np.floor(gy + 0.5), np.floor(radius + 0.5)
+    meets = (rx + reach >= 0) & (rx - reach <= width - 1)
+    meets &= (ry + reach >= 0) & (ry - reach <= height - 1)
+    cost, gx, gy, rx, ry, reach, radius = (a[meets] for a in (cost, gx, gy, rx, ry, reach, radius))
+    if cost.size == 0:  # within the grid, not even the boxes: nothing is reached
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost
+    rect = (
+        max(int(np.ceil((gx - radius).min())), 0),
+        min(int(np.floor((gx + radius).max())), width - 1),
+        max(int(np.ceil((gy - radius).min())), 0),
+        min(int(np.floor((gy + radius).max())), height - 1),
+    )
+    if rect[0] > rect[1] or rect[2] > rect[3]:  # the boxes meet the grid, the discs do not
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
+    area = (rect[1] - rect[0] + 1) * (rect[3] - rect[2] + 1)
+    if float(np.square(2.0 * reach + 1.0).sum()) > PUSH_LIMIT * area:
+        return _nearest_step(cost, gx, gy, rect, tau)
+    return _push_step(cost, gx - rx, gy - ry, rx, ry, reach, tau, width, height)
+
+
+def _nearest_step(
+    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, rect: tuple[int, int, int, int], tau: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The min-plus step on the pixels of ``rect`` (inclusive ``c0, c1, r0, r1``) as an exact
+    nearest-neighbour query; keeps the pixels whose value is at most ``tau``."""
+    c0, c1, r0, r1 = rect
+    rows, cols = (a.ravel() for a in np.mgrid[r0 : r1 + 1, c0 : c1 + 1])
+    tree = cKDTree(np.column_stack([gx, gy, np.sqrt(cost)]))
+    targets = np.column_stack([cols, rows, np.zeros(cols.size)])
+    distance, _ = tree.query(targets, distance_upper_bound=math.sqrt(tau) * (1 + _RELATIVE_SLACK))
+    value = np.square(distance)
+    keep = value <= tau
+    return cols[keep], rows[keep], value[keep]
+
+
+def _push_step(
+    cost: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    rx: np.ndarray,
+    ry: np.ndarray,
+    reach: np.ndarray,
+    tau: float,
+    width: int,
+    height: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The min-plus step by pushing each state (``g = round(g) + (dx, dy)``) onto the
+    ``(2 reach + 1)^2`` pixels around ``round(g)``; keeps per-pixel minima ``<= tau``."""
+    rx, ry, reach = rx.astype(np.int64), ry.astype(np.int64), reach.astype(np.int64)
+    x0, y0 = int((rx - reach).min()), int((ry - reach).min())
+    span_x, span_y = int((rx + reach).max()) - x0 + 1, int((ry + reach).max()) - y0 + 1
+    groups = [np.flatnonzero(reach == m) for m in np.unique(reach)]
+    pushes = int(np.square(2 * reach + 1).sum())
+    if span_x * span_y > SPARSE_LIMIT * pushes:
+        values, pixels = [], []
+        for value, col, row in _pushes(groups, cost, dx, dy, rx, ry, reach):
+            inside = ((row >= 0) & (row < height))[:, None, :] & ((col >= 0) & (col < width))
+            values.append(value[inside])
+            pixels.append((row[:, None, :] * width + col[None, :, :])[inside])
+        unique, inverse = np.unique(np.concatenate(pixels), return_inverse=True)
+        best = np.full(unique.size, np.inf)
+        np.minimum.at(best, inverse, np.concatenate(values))
+        keep = best <= tau
+        return unique[keep] % width, unique[keep] // width, best[keep]
+    best = np.full(span_y * span_x, np.inf)
+    for value, col, row in _pushes(groups, cost, dx, dy, rx, ry, reach):
+        index = (row - y0)[:, None, :] * span_x + (col - x0)[None, :, :]
+        np.minimum.at(best, index.ravel(), value.ravel())
+    grid = best.reshape(span_y, span_x)[max(-y0, 0) : height - y0, max(-x0, 0) : width - x0]
+    rows, cols = np.nonzero(grid <= tau)
+    return cols + max(x0, 0), rows + max(y0, 0), grid[rows, cols]
+
+
+def _pushes(groups, cost, dx, dy, rx, ry, reach):
+    """Per group of equal reach ``m`` (in chunks of at most ``_CHUNK`` pushes): values
+    ``[2m+1, 2m+1, n]`` indexed (y offset, x offset, state), and the pushed columns
+    ``[2m+1, n]`` and rows ``[2m+1, n]``."""
+    for group in groups:
+        o = np.arange(-reach[group[0]], reach[group[0]] + 1)
+        for chunk in np.array_split(group, -(-group.size * o.size**2 // _CHUNK)):
+            ex = np.square(o[:, None] - dx[chunk])
+            ey = np.square(o[:, None] - dy[chunk])
+            yield (
+                (cost[chunk] + ey)[:, None, :] + ex[None, :, :],
+                rx[chunk] + o[:, None],
+                ry[chunk] + o[:, None],
+            )
+
+
+def _backtrack(layers: list[_Layer], end: Point) -> tuple[np.ndarray, float]:
+    """Follow arg-min predecessors back from ``end``; return the path and its cost."""
+    path = np.empty((len(layers) + 1, 2), dtype=np.int64)
+    path[-1] = end[1:]
+    total = 0.0
+    for i in range(len(layers) - 1, -1, -1):
+        layer = layers[i]
+        ex = path[i + 1, 0] - layer.cols - layer.fx
+        ey = path[i + 1, 1] - layer.rows - layer.fy
+        j = int(np.argmin(layer.cost + ex * ex + ey * ey))
+        total += float(ex[j] * ex[j] + ey[j] * ey[j])
+        path[i] = layer.cols[j], layer.rows[j]
+    return path, total
