@@ -1,0 +1,168 @@
+"""Keyframes -> dense track: every rule of ``assist.track``, with and without flow."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from assist.flow import compute_video_flow, get_engine
+from assist.keyframes import Keyframe, parse_keyframes
+from assist.shortest_path import solve
+from assist.synthetic import make_translation_video
+from assist.track import ArrayFlow, dense_track, interpolate_gap, propagate
+
+W, H, T = 40, 30, 30
+
+
+def kf(t: int, x: float, y: float, kind: str = "MOVE") -> dict:
+    return {"t": t, "x": x, "y": y, "kind": kind}
+
+
+def keys(*raw: dict) -> list[Keyframe]:
+    return parse_keyframes(raw, T, W, H)
+
+
+def uniform_flow(dx: float, dy: float, n_pairs: int = T - 1) -> ArrayFlow:
+    forward = np.broadcast_to(np.float32([dx, dy]), (n_pairs, H, W, 2)).copy()
+    return ArrayFlow(forward=forward, backward=-forward)
+
+
+def test_occlusion_rules_one_frame_and_reopened_segments() -> None:
+    track = dense_track(
+        keys(
+            kf(2, 5, 5, "ENTER"),
+            kf(4, 7, 9, "EXIT"),
+            kf(8, 10, 10, "ENTER"),
+            kf(8, 10, 10, "EXIT"),
+            kf(12, 1, 2, "ENTER"),
+        ),
+        T,
+        "linear",
+    )
+    expect_visible = np.zeros(T, bool)
+    expect_visible[[2, 3, 4, 8]] = True
+    expect_visible[12:] = True
+    np.testing.assert_array_equal(~track.occluded, expect_visible)
+    assert np.isnan(track.points[track.occluded]).all()
+    np.testing.assert_allclose(track.points[2:5], [[5, 5], [6, 7], [7, 9]])
+    np.testing.assert_allclose(track.points[8], [10, 10])  # one-frame segment: its click
+    np.testing.assert_allclose(track.points[12:], [[1, 2]] * (T - 12))  # no flow: held
+    assert track.method == "linear" and track.note is None
+
+
+def test_without_flow_every_mode_is_linear_and_says_so() -> None:
+    for mode in ("assist", "paper"):
+        track = dense_track(keys(kf(0, 1, 1, "ENTER"), kf(20, 21, 11, "EXIT")), T, mode)
+        assert track.method == "linear" and "not available" in (track.note or "")
+        np.testing.assert_allclose(track.points[10], [11, 6])
+
+
+@pytest.mark.parametrize("mode", ["assist", "paper"])
+def test_flow_modes_follow_the_flow_and_keep_exact_clicks(mode: str) -> None:
+    # Flow of 1 px/frame to the right; clicks 20 frames apart that agree with it except for a
+    # 3 px vertical offset at the end. Linear spreads the offset; the flow path follows the
+    # flow and keeps the clicks' exact sub-pixel positions on their own frames.
+    flow = uniform_flow(1.0, 0.0)
+    kfs = keys(kf(0, 5.3, 10.7, "ENTER"), kf(20, 25.3, 10.7, "EXIT"))
+    track = dense_track(kfs, T, mode, flow)
+    assert track.method == mode and track.note is None
+    np.testing.assert_allclose(track.points[[0, 20]], [[5.3, 10.7], [25.3, 10.7]])
+    inner = track.points[1:20]
+    expected = np.stack([5.3 + np.arange(1, 20), np.full(19, 10.7)], axis=1)
+    if mode == "paper":  # integer pixels at their centres
+        np.testing.assert_allclose(inner, np.floor(expected) + 0.5)
+    else:
+        np.testing.assert_allclose(inner, expected, atol=1e-6)
+
+
+def test_paper_mode_is_the_exact_solver_at_pixel_centres() -> None:
+    rng = np.random.default_rng(3)
+    forward = rng.normal(0.5, 1.0, (T - 1, H, W, 2)).astype(np.float32)
+    flow = ArrayFlow(forward=forward, backward=-forward)
+    a, b = Keyframe(3, 7.9, 4.2, "ENTER"), Keyframe(12, 15.0, 9.99, "EXIT")
+    path, _ = solve(forward, (3, 7, 4), (12, 15, 9))
+    out = interpolate_gap(a, b, "paper", flow)
+    np.testing.assert_allclose(out[1:-1], path[1:-1] + 0.5)
+    np.testing.assert_allclose(out[[0, -1]], [[7.9, 4.2], [15.0, 9.99]])
+
+
+def test_clicks_outside_the_pixel_grid_are_clamped() -> None:
+    flow = uniform_flow(0.0, 0.0)
+    out = interpolate_gap(Keyframe(0, W, H, "ENTER"), Keyframe(6, 0.0, 0.0, "EXIT"), "paper", flow)
+    assert out.shape == (7, 2) and np.all((out[1:-1] >= 0.5) & (out[1:-1] <= W - 0.5))
+
+
+def test_gaps_under_five_frames_are_linear_whatever_the_mode() -> None:
+    flow = uniform_flow(3.0, 0.0)
+    for mode in ("assist", "paper"):
+        track = dense_track(keys(kf(0, 5, 5, "ENTER"), kf(4, 9, 13, "EXIT")), T, mode, flow)
+        np.testing.assert_allclose(track.points[:5], [[5, 5], [6, 7], [7, 9], [8, 11], [9, 13]])
+    linear = dense_track(keys(kf(0, 5, 5, "ENTER"), kf(20, 5, 5, "EXIT")), T, "linear", flow)
+    np.testing.assert_allclose(linear.points[:21], [[5, 5]] * 21)
+
+
+def test_imported_tracks_ignore_flow() -> None:
+    flow = uniform_flow(1.0, 0.0)
+    track = dense_track(keys(kf(0, 5, 5, "ENTER"), kf(10, 5, 5, "EXIT")), T, "imported", flow)
+    assert track.method == "linear" and track.note is None
+    np.testing.assert_allclose(track.points[:11], [[5, 5]] * 11)
+
+
+def test_open_segment_propagates_and_is_occluded_outside_the_frame() -> None:
+    # 1.5 px/frame to the right from x = 30.2 at t = 10: inside until x < 40 (t = 16: 39.2),
+    # outside from t = 17 on (x = 40.7), where it stays (nearest-pixel flow keeps pushing).
+    flow = uniform_flow(1.5, -0.25)
+    track = dense_track(keys(kf(10, 30.2, 20.0, "ENTER")), T, "assist", flow)
+    t = np.arange(10, 17)
+    np.testing.assert_allclose(
+        track.points[10:17], np.stack([30.2 + 1.5 * (t - 10), 20 - 0.25 * (t - 10)], axis=1)
+    )
+    assert not track.occluded[10:17].any() and track.occluded[17:].all()
+    assert track.occluded[:10].all() and np.isnan(track.points[17:]).all()
+
+
+def test_propagation_samples_flow_bilinearly_and_returns_inside() -> None:
+    forward = np.zeros((4, H, W, 2), np.float32)
+    forward[0, 5, 5] = (2.0, 0.0)  # pixel centre (5.5, 5.5); its neighbours have zero flow
+    from_half = propagate(forward, (5.75, 5.5), 0, 1)  # a quarter of the way to column 6
+    np.testing.assert_allclose(from_half[1], [5.75 + 1.5, 5.5])
+    forward[:] = (-3.0, 0.0)
+    forward[1:] = (3.0, 0.0)  # leaves to the left, then comes back
+    path = propagate(forward, (1.0, 10.0), 0, 3)
+    np.testing.assert_allclose(path[:, 0], [1.0, -2.0, 1.0, 4.0])
+    flow = ArrayFlow(
+        forward=np.concatenate([forward, np.zeros((T - 5, H, W, 2), np.float32)]),
+        backward=np.zeros((T - 1, H, W, 2), np.float32),
+    )
+    track = dense_track(keys(kf(0, 1.0, 10.0, "ENTER")), T, "paper", flow)
+    assert list(track.occluded[:4]) == [False, True, False, False]
+
+
+def test_assist_is_sub_pixel_on_real_flow() -> None:
+    # A textured plane translating at a sub-pixel velocity, flow from the default engine: the
+    # paper's integer path is off by up to half a pixel per axis, the refinement is not.
+    video = make_translation_video(0, 25, 48, 64, velocity=(0.7, -0.3), noise_sigma=1.0)
+
+    class Sink:
+        n_pairs = 24
+
+        def __init__(self) -> None:
+            self.flow = {d: np.zeros((24, 48, 64, 2), np.float32) for d in ("forward", "backward")}
+
+        def write(self, direction: str, i: int, f: np.ndarray) -> int:
+            self.flow[direction][i] = f
+            return 0
+
+        def mark_complete(self) -> None: ...
+
+    sink = Sink()
+    compute_video_flow(video.iter_frames(), get_engine(), sink)
+    flow = ArrayFlow(sink.flow["forward"], sink.flow["backward"])
+    truth, _ = video.tracks(np.array([[0, 20.3, 30.6]]))
+    a, b = truth[0, 0], truth[0, 24]
+    kfs = parse_keyframes([kf(0, *a, "ENTER"), kf(24, *b, "EXIT")], 25, 64, 48)
+    error = {
+        mode: np.abs(dense_track(kfs, 25, mode, flow).points[:25] - truth[0]).max()
+        for mode in ("assist", "paper")
+    }
+    assert error["assist"] < 0.3 and error["assist"] < error["paper"], error
