@@ -39,6 +39,7 @@ from server.db.models import (
     utcnow,
 )
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
+from server.media import MediaStore
 from server.schemas import TrackUpdate
 from server.services import tracks as track_service
 
@@ -240,6 +241,7 @@ def review_task(session: Session, *, round_id: int) -> Task:
 def prepare_correction(
     session: Session,
     *,
+    media: MediaStore,
     track_id: int,
     keyframes: list[dict[str, Any]] | None,
     interpolation: str | None,
@@ -249,6 +251,7 @@ def prepare_correction(
         return None
     return track_service.prepare_update(
         session,
+        media=media,
         track_id=track_id,
         data=TrackUpdate(base_revision=0, keyframes=keyframes, interpolation=interpolation),
     )

@@ -26,7 +26,7 @@ from tests.server.test_exports_api import TRACKS
 
 
 def _project_with_tracks(settings: Settings, tmp_path: Path) -> int:
-    db, _ = open_storage(settings)
+    db, media = open_storage(settings)
     passwords = Passwords(settings.argon2_time_cost, settings.argon2_memory_kib)
     with db.write() as session:
         user = create_user(
@@ -39,7 +39,11 @@ def _project_with_tracks(settings: Settings, tmp_path: Path) -> int:
         data = TrackCreate(keyframes=keyframes)
         with db.read() as session:
             prepared = prepare(
-                session, video_id=video_id, keyframes=keyframes, interpolation=data.interpolation
+                session,
+                media=media,
+                video_id=video_id,
+                keyframes=keyframes,
+                interpolation=data.interpolation,
             )
         with db.write() as session:
             create_track(session, prepared=prepared, data=data, user=user)

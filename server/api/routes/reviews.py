@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from server.api.deps import CurrentUser, Db, Reviewer
+from server.api.deps import CurrentUser, Db, Reviewer, State
 from server.schemas import TrackPublic
 from server.services import workflow
 from server.workflow_schemas import CommentIn, CommentPublic, ReviewIn, ReviewOut, RoundPublic
@@ -20,11 +20,12 @@ def submit(track_id: int, user: CurrentUser, db: Db) -> TrackPublic:
 
 
 @router.post("/tracks/{track_id}/review", response_model=ReviewOut)
-def review(track_id: int, body: ReviewIn, user: Reviewer, db: Db) -> ReviewOut:
+def review(track_id: int, body: ReviewIn, user: Reviewer, db: Db, state: State) -> ReviewOut:
     """The verdict of the holder of the track's review task: ``agree`` or ``correct``."""
     with db.read() as session:
         correction = workflow.prepare_correction(
             session,
+            media=state.media,
             track_id=track_id,
             keyframes=body.keyframes,
             interpolation=body.interpolation,

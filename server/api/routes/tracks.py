@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from server.api.deps import CurrentUser, Db
+from server.api.deps import CurrentUser, Db, State
 from server.schemas import (
     InterpolateIn,
     InterpolateOut,
@@ -17,11 +17,14 @@ router = APIRouter(tags=["tracks"])
 
 
 @router.post("/videos/{video_id}/tracks", response_model=TrackPublic, status_code=201)
-def create_track(video_id: int, body: TrackCreate, user: CurrentUser, db: Db) -> TrackPublic:
+def create_track(
+    video_id: int, body: TrackCreate, user: CurrentUser, db: Db, state: State
+) -> TrackPublic:
     """Create a track from keyframes; the dense track is computed and stored."""
     with db.read() as session:
         prepared = tracks.prepare(
             session,
+            media=state.media,
             video_id=video_id,
             keyframes=body.keyframes,
             interpolation=body.interpolation,
@@ -48,10 +51,12 @@ def get_track(track_id: int, _: CurrentUser, db: Db) -> TrackPublic:
 
 
 @router.put("/tracks/{track_id}", response_model=TrackPublic)
-def update_track(track_id: int, body: TrackUpdate, user: CurrentUser, db: Db) -> TrackPublic:
+def update_track(
+    track_id: int, body: TrackUpdate, user: CurrentUser, db: Db, state: State
+) -> TrackPublic:
     """Save a new revision; 409 when ``base_revision`` is not the current revision."""
     with db.read() as session:
-        prepared = tracks.prepare_update(session, track_id=track_id, data=body)
+        prepared = tracks.prepare_update(session, media=state.media, track_id=track_id, data=body)
     with db.write() as session:
         track = tracks.update_track(
             session, track_id=track_id, data=body, prepared=prepared, user=user
@@ -70,11 +75,17 @@ def list_revisions(track_id: int, _: CurrentUser, db: Db) -> list[TrackRevisionP
 
 
 @router.post("/videos/{video_id}/interpolate", response_model=InterpolateOut)
-def interpolate(video_id: int, body: InterpolateIn, _: CurrentUser, db: Db) -> InterpolateOut:
+def interpolate(
+    video_id: int, body: InterpolateIn, _: CurrentUser, db: Db, state: State
+) -> InterpolateOut:
     """Preview the dense track for keyframes without saving anything."""
     with db.read() as session:
         dense = tracks.prepare(
-            session, video_id=video_id, keyframes=body.keyframes, interpolation=body.interpolation
+            session,
+            media=state.media,
+            video_id=video_id,
+            keyframes=body.keyframes,
+            interpolation=body.interpolation,
         ).dense
     return InterpolateOut(
         points=dense.points_json(),

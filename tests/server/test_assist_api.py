@@ -1,0 +1,82 @@
+"""The track assist over HTTP: an uploaded synthetic video gets flow, saved tracks follow it."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from assist.synthetic import make_video, write_video
+from server.config import Settings
+from tests.live import LiveServer
+
+N_FRAMES, SIZE, GAP = 48, 128, 20
+
+
+@pytest.fixture
+def settings(settings: Settings) -> Settings:
+    return dataclasses.replace(settings, flow_engine="dis")  # tests/server turns it off
+
+
+def wait_flow(service: LiveServer, video_id: int, timeout: float = 60) -> dict:
+    deadline = time.monotonic() + timeout
+    with service.client("annotator") as client:
+        while True:
+            video = client.get(f"/api/videos/{video_id}").json()
+            if video["flow_status"] in ("ready", "failed") or time.monotonic() > deadline:
+                return video
+            time.sleep(0.1)
+
+
+def test_saved_tracks_follow_the_ground_truth_through_the_flow(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    video = make_video(7, N_FRAMES, SIZE, SIZE, n_objects=2, exiting_objects=0, shake=3.0)
+    write_video(video, tmp_path / "synthetic.mp4")
+    response = service.upload(tmp_path / "synthetic.mp4")
+    assert response.status_code == 202, response.text
+    video_id = response.json()["id"]
+    assert service.wait_video(video_id)["status"] == "ready"
+    state = wait_flow(service, video_id)
+    assert (state["flow_status"], state["flow_progress"]) == ("ready", 1.0), state
+
+    # Background points visible throughout; the camera shakes hard under them (3x the
+    # default), so straight lines between clicks 20 frames apart miss by pixels.
+    truth = video.sample_tracks(12, np.random.default_rng(1), object_fraction=0, query_frame=0)
+    keep = [i for i in range(12) if not truth.occluded[i].any()][:4]
+    assert len(keep) >= 2, "the synthetic scene hides too many background points"
+    frames = list(range(0, N_FRAMES, GAP)) + [N_FRAMES - 1]
+    errors: dict[str, list[float]] = {"assist": [], "paper": [], "linear": []}
+    with service.client("annotator") as client:
+        for i in keep:
+            points = truth.points[i]
+            keyframes = [
+                {"t": t, "x": float(points[t, 0]), "y": float(points[t, 1]), "kind": kind}
+                for t, kind in zip(
+                    frames, ["ENTER"] + ["MOVE"] * (len(frames) - 2) + ["EXIT"], strict=True
+                )
+            ]
+            saved_points = {}
+            for mode in errors:
+                saved = client.post(
+                    f"/api/videos/{video_id}/tracks",
+                    json={"keyframes": keyframes, "interpolation": mode},
+                )
+                assert saved.status_code == 201, saved.text
+                track = saved.json()
+                assert track["method"] == mode and track["note"] is None, track
+                saved_points[mode] = track["points"]
+                dense = np.array(track["points"], dtype=np.float64)
+                errors[mode].append(float(np.linalg.norm(dense - points, axis=1).mean()))
+            preview = client.post(
+                f"/api/videos/{video_id}/interpolate", json={"keyframes": keyframes}
+            ).json()
+            assert preview["points"] == saved_points["assist"]  # the default, as saved
+    mean = {mode: float(np.mean(e)) for mode, e in errors.items()}
+    message = ", ".join(f"{mode} {m:.2f} px" for mode, m in mean.items())
+    assert mean["paper"] < 0.5 * mean["linear"], message
+    assert mean["assist"] < 0.5 * mean["linear"], message
+    assert mean["assist"] < mean["paper"], message  # sub-pixel, where paper rounds to pixels
