@@ -93,7 +93,15 @@ async def _annotator(
         keyframes.sort(key=lambda k: k["t"])
         body = {"base_revision": me["revision"], "keyframes": keyframes}
         start = time.perf_counter()
-        response = await client.put(f"/api/tracks/{me['track']}", json=body, headers=me["headers"])
+        try:
+            response = await client.put(
+                f"/api/tracks/{me['track']}", json=body, headers=me["headers"]
+            )
+        except httpx.TransportError:  # count it, then resync as the web client would
+            stats["errors"] += 1
+            stored = await client.get(f"/api/tracks/{me['track']}", headers=me["headers"])
+            me["revision"], keyframes = stored.json()["revision"], stored.json()["keyframes"]
+            continue
         stats["latency"].append(time.perf_counter() - start)
         if response.status_code == 200:
             me["revision"] = response.json()["revision"]

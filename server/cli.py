@@ -29,7 +29,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     app = create_app(settings)
     print(f"tapvid-annotator on http://{args.host}:{args.port}/  (data in {settings.data_dir})")
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    # Keep idle connections longer than uvicorn's 5 s: a client that saves every few seconds
+    # otherwise races the server closing its connection (seen as resets under load).
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", timeout_keep_alive=75)
     return 0
 
 
