@@ -216,12 +216,11 @@ def _exhaustive_step(
     cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, rect: tuple[int, int, int, int]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The min-plus step from every state to every pixel of the (small) ``rect``."""
-    c0, c1, r0, r1 = rect
-    ax = np.square(np.arange(c0, c1 + 1)[:, None] - gx)  # [w, n]
-    ay = np.square(np.arange(r0, r1 + 1)[:, None] - gy) + cost  # [h, n]
+    cols, rows = np.arange(rect[0], rect[1] + 1), np.arange(rect[2], rect[3] + 1)
+    ax = np.square(cols[:, None] - gx)  # [w, n]
+    ay = np.square(rows[:, None] - gy) + cost  # [h, n]
     value = (ay[:, None, :] + ax[None, :, :]).min(axis=2)  # [h, w]
-    rows, cols = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
-    return cols.ravel(), rows.ravel(), value.ravel()
+    return np.tile(cols, rows.size), np.repeat(rows, cols.size), value.ravel()
 
 
 def _forward(
@@ -328,7 +327,8 @@ def _pushes(groups, cost, dx, dy, rx, ry, reach):
     ``[2m+1, n]`` and rows ``[2m+1, n]``."""
     for group in groups:
         o = np.arange(-reach[group[0]], reach[group[0]] + 1)
-        for chunk in np.array_split(group, -(-group.size * o.size**2 // _CHUNK)):
+        per_chunk = max(_CHUNK // o.size**2, 1)
+        for chunk in (group[i : i + per_chunk] for i in range(0, group.size, per_chunk)):
             ex = np.square(o[:, None] - dx[chunk])
             ey = np.square(o[:, None] - dy[chunk])
             yield (

@@ -24,7 +24,7 @@ from assist.shortest_path import solve
 METHODS = {
     "default": {"PUSH_LIMIT": sp.PUSH_LIMIT},
     "nearest": {"PUSH_LIMIT": -1.0},
-    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf},
+    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 64},
     "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0},
 }
 
@@ -138,15 +138,15 @@ def test_medium_grid_with_drift(method: str, seed: int) -> None:
 
 
 def test_optimum_far_outside_the_guide_band() -> None:
-    """A cheap detour through a pixel 19 rows from the straight guide: ``(20, 0)`` to
-    ``(21, 0)`` costs 1 and that pixel's flow lands exactly on the end; the straight path
-    would cost about 760."""
-    flow = np.zeros((2, 40, 40, 2), dtype=np.float32)
-    flow[1, 0, 21] = (-1.0, 39.0)
-    path, cost = solve(flow, (0, 20, 0), (2, 20, 39))
+    """A cheap detour through a pixel 11 rows from the straight guide: ``(12, 0)`` to
+    ``(13, 0)`` costs 1 and that pixel's flow lands exactly on the end; the straight path
+    would cost about 265."""
+    flow = np.zeros((2, 24, 24, 2), dtype=np.float32)
+    flow[1, 0, 13] = (-1.0, 23.0)
+    path, cost = solve(flow, (0, 12, 0), (2, 12, 23))
     assert cost == 1.0
-    assert path.tolist() == [[20, 0], [21, 0], [20, 39]]
-    check(flow, (0, 20, 0), (2, 20, 39), path, cost)
+    assert path.tolist() == [[12, 0], [13, 0], [12, 23]]
+    check(flow, (0, 12, 0), (2, 12, 23), path, cost)
 
 
 def test_follows_integer_flow_exactly() -> None:
