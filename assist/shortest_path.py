@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -252,7 +253,7 @@ def _step(
     meets = (rx + reach >= 0) & (rx - reach <= width - 1)
     meets &= (ry + reach >= 0) & (ry - reach <= height - 1)
     cost, gx, gy, rx, ry, reach, radius = (a[meets] for a in (cost, gx, gy, rx, ry, reach, radius))
-    if cost.size == 0:  # within the grid, not even the boxes: nothing is reached
+    if cost.size == 0:  # no state's box meets the grid
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost
     rect = (
         max(int(np.ceil((gx - radius).min())), 0),
@@ -321,7 +322,15 @@ def _push_step(
     return cols + max(x0, 0), rows + max(y0, 0), grid[rows, cols]
 
 
-def _pushes(groups, cost, dx, dy, rx, ry, reach):
+def _pushes(
+    groups: list[np.ndarray],
+    cost: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    rx: np.ndarray,
+    ry: np.ndarray,
+    reach: np.ndarray,
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per group of equal reach ``m`` (in chunks of at most ``_CHUNK`` pushes): values
     ``[2m+1, 2m+1, n]`` indexed (y offset, x offset, state), and the pushed columns
     ``[2m+1, n]`` and rows ``[2m+1, n]``."""
