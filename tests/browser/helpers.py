@@ -46,7 +46,9 @@ def go_to(page: Page, t: int) -> None:
 
 
 def wait_saved(page: Page) -> None:
-    expect(page.get_by_test_id("save-state")).to_contain_text("saved", timeout=5000)
+    # Generous: a save recomputes the dense track, which on a loaded 2-core machine has taken
+    # more than 5 s (a wait, not a timing assertion; the autosave itself fires within 0.35 s).
+    expect(page.get_by_test_id("save-state")).to_contain_text("saved", timeout=30_000)
     expect(page.get_by_test_id("save-state")).to_have_attribute("data-state", "saved")
 
 
