@@ -40,6 +40,10 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
         env={},
         data_dir=root / "data",
         database_url=f"sqlite:///{root / 'tapvid.sqlite3'}",
+        # The client is under test here, not the assist: with flow the tests' off-track
+        # clicks make each save a multi-second solve (issue 3's open item), and whether a
+        # save is linear or assisted would depend on when the flow job finishes.
+        flow_engine="off",
         **FAST_KDF,
     )
     with LiveServer(settings) as server:
