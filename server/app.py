@@ -6,6 +6,7 @@ side by side.
 
 from __future__ import annotations
 
+import gc
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -57,6 +58,11 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        # The ~140k objects of the loaded libraries never become garbage; frozen, they are
+        # left out of every collection. Otherwise each full collection walks them all and
+        # stalls every request in flight (133 ms pauses, measured with api_load.py).
+        gc.collect()
+        gc.freeze()
         if workers is not None:
             workers.start()
         try:
