@@ -28,6 +28,10 @@ pushing every kept state onto the pixels of its disc (when discs are small) or b
 nearest-neighbour query (when they are large): ``D + ||q - g||^2`` is the squared distance
 from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which a k-d tree answers in logarithmic time.
 
+The work can still be large when a click lies far from where the flow leads (the kept states
+grow with the square of that distance); ``max_seconds`` caps it, and the caller then gets the
+band's path (2.) instead of the optimum, with an exception that says so.
+
 Flow is read one rectangle per frame (``flow[k, r0:r1, c0:c1]``), so a memory-mapped or chunked
 array (zarr, h5py) is read only where the search goes; an object that supports only
 ``flow[k]`` (returning ``[H, W, 2]``) is read one whole frame at a time.
@@ -37,6 +41,7 @@ from __future__ import annotations
 
 import math
 import operator
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -60,6 +65,7 @@ flow), in which case pushes are reduced by sorting their pixel indices instead."
 
 _RELATIVE_SLACK = 1e-9  # the pruning bound is U * (1 + this) + this, above float rounding
 _CHUNK = 1 << 20  # pushes evaluated in one array
+_QUERY_CHUNK = 1 << 13  # k-d tree queries between two looks at the clock
 
 
 @dataclass(frozen=True)
@@ -73,7 +79,9 @@ class _Layer:
     fy: np.ndarray
 
 
-def solve(flow: Any, start: Point, end: Point) -> tuple[np.ndarray, float]:
+def solve(
+    flow: Any, start: Point, end: Point, max_seconds: float | None = None
+) -> tuple[np.ndarray, float]:
     """The least-cost pixel path from ``start`` to ``end`` under the paper's objective.
 
     ``flow``: ``[T-1, H, W, 2]`` (float32 or any real dtype), ``flow[i, row, col] = (dx, dy)``;
@@ -82,22 +90,50 @@ def solve(flow: Any, start: Point, end: Point) -> tuple[np.ndarray, float]:
     ``start.t .. end.t - 1`` are read. ``start``/``end``: ``(t, col, row)`` integers,
     ``start.t < end.t``. Returns ``path``, int64 ``[end.t - start.t + 1, 2]`` of ``(col, row)``
     with ``path[0] = start[1:]`` and ``path[-1] = end[1:]``, and ``cost``, its objective value.
+
+    ``max_seconds`` bounds the work: when the search runs longer than that (clicks far off the
+    flow make it grow with the square of their distance from it), it stops after the frame at
+    hand and raises :class:`SearchTooLarge`, carrying the best path within the band around the
+    guide. ``max_seconds=0`` always stops after one frame: the band's path, deterministically.
     Raises ``ValueError`` for malformed input or non-finite flow values where they are needed.
     """
     start, end, width, height = _check_inputs(flow, start, end)
     frames = _FlowFrames(flow, width, height)
     guide, estimate = _guide(frames, start, end, width, height)
-    bound = _band_cost(frames, guide, start[0], width, height) * (1 + _RELATIVE_SLACK)
+    band_path, band_cost = _band_path(frames, guide, start[0], width, height)
+    bound = band_cost * (1 + _RELATIVE_SLACK)
     tau = FIRST_PASS * (estimate + 1.0)
+    deadline = math.inf if max_seconds is None else time.perf_counter() + max_seconds
     while True:
         tau = min(tau, bound + _RELATIVE_SLACK)
-        layers = _forward(frames, start, end, tau, width, height)
+        try:
+            layers = _forward(frames, start, end, tau, width, height, deadline)
+        except _PastDeadline:
+            raise SearchTooLarge(band_path, band_cost, max_seconds or 0.0) from None
         if layers is not None:
             path, cost = _backtrack(layers, end)
             if cost <= tau:
                 return path, cost
             bound = min(bound, cost * (1 + _RELATIVE_SLACK))  # a real path's cost
         tau *= 2.0
+
+
+class SearchTooLarge(Exception):
+    """The exact search ran past ``max_seconds``. ``path`` and ``cost`` are the best path
+    within ``BAND_RADIUS`` of the guide: a real path, not necessarily the optimum."""
+
+    def __init__(self, path: np.ndarray, cost: float, max_seconds: float) -> None:
+        super().__init__(f"the exact search took longer than {max_seconds:g} s")
+        self.path, self.cost = path, cost
+
+
+class _PastDeadline(Exception):
+    """Raised inside the search when ``time.perf_counter()`` has passed its deadline."""
+
+
+def _on_time(deadline: float) -> None:
+    if time.perf_counter() > deadline:
+        raise _PastDeadline
 
 
 def _check_inputs(flow: Any, start: Any, end: Any) -> tuple[Point, Point, int, int]:
@@ -195,12 +231,16 @@ def _guide(
     return guide, rounding + float(drift @ drift) / n
 
 
-def _band_cost(frames: _FlowFrames, guide: np.ndarray, t0: int, width: int, height: int) -> float:
-    """The least cost over paths within ``BAND_RADIUS`` pixels (per axis) of ``guide``."""
+def _band_path(
+    frames: _FlowFrames, guide: np.ndarray, t0: int, width: int, height: int
+) -> tuple[np.ndarray, float]:
+    """The least-cost path within ``BAND_RADIUS`` pixels (per axis) of ``guide``, and its cost."""
     n = len(guide) - 1
     cols, rows, cost = guide[:1, 0], guide[:1, 1], np.zeros(1)
+    layers = []
     for i in range(n):
         fx, fy = frames.at(t0 + i, cols, rows)
+        layers.append(_Layer(cols, rows, cost, fx, fy))
         col, row = guide[i + 1]
         radius = BAND_RADIUS if i + 1 < n else 0
         rect = (
@@ -210,7 +250,8 @@ def _band_cost(frames: _FlowFrames, guide: np.ndarray, t0: int, width: int, heig
             min(row + radius, height - 1),
         )
         cols, rows, cost = _exhaustive_step(cost, cols + fx, rows + fy, rect)
-    return float(cost[0])
+    end = (t0 + n, int(guide[n, 0]), int(guide[n, 1]))
+    return _backtrack(layers, end)
 
 
 def _exhaustive_step(
@@ -225,10 +266,17 @@ def _exhaustive_step(
 
 
 def _forward(
-    frames: _FlowFrames, start: Point, end: Point, tau: float, width: int, height: int
+    frames: _FlowFrames,
+    start: Point,
+    end: Point,
+    tau: float,
+    width: int,
+    height: int,
+    deadline: float = math.inf,
 ) -> list[_Layer] | None:
     """Kept states (cost-to-come at most ``tau``) of frames ``start.t .. end.t - 1``, or
-    ``None`` if some frame keeps none."""
+    ``None`` if some frame keeps none; raises ``_PastDeadline`` once ``time.perf_counter()``
+    passes ``deadline`` with work left (it looks between frames and within long steps)."""
     cols, rows = np.array([start[1]]), np.array([start[2]])
     cost = np.zeros(1)
     layers = []
@@ -238,12 +286,19 @@ def _forward(
         fx, fy = frames.at(k, cols, rows)
         layers.append(_Layer(cols, rows, cost, fx, fy))
         if k + 1 < end[0]:
-            cols, rows, cost = _step(cost, cols + fx, rows + fy, tau, width, height)
+            _on_time(deadline)
+            cols, rows, cost = _step(cost, cols + fx, rows + fy, tau, width, height, deadline)
     return layers
 
 
 def _step(
-    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, tau: float, width: int, height: int
+    cost: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    tau: float,
+    width: int,
+    height: int,
+    deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixels ``q`` of the next frame with ``min_p cost_p + ||q - g_p||^2 <= tau``, and that
     minimum. State ``p`` only reaches pixels within ``radius = sqrt(tau - cost_p)`` of ``g_p``,
@@ -265,12 +320,17 @@ def _step(
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
     area = (rect[1] - rect[0] + 1) * (rect[3] - rect[2] + 1)
     if float(np.square(2.0 * reach + 1.0).sum()) > PUSH_LIMIT * area:
-        return _nearest_step(cost, gx, gy, rect, tau)
-    return _push_step(cost, gx - rx, gy - ry, rx, ry, reach, tau, width, height)
+        return _nearest_step(cost, gx, gy, rect, tau, deadline)
+    return _push_step(cost, gx - rx, gy - ry, rx, ry, reach, tau, width, height, deadline)
 
 
 def _nearest_step(
-    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, rect: tuple[int, int, int, int], tau: float
+    cost: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    rect: tuple[int, int, int, int],
+    tau: float,
+    deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The min-plus step on the pixels of ``rect`` (inclusive ``c0, c1, r0, r1``) as an exact
     nearest-neighbour query; keeps the pixels whose value is at most ``tau``."""
@@ -278,7 +338,12 @@ def _nearest_step(
     rows, cols = (a.ravel() for a in np.mgrid[r0 : r1 + 1, c0 : c1 + 1])
     tree = cKDTree(np.column_stack([gx, gy, np.sqrt(cost)]))
     targets = np.column_stack([cols, rows, np.zeros(cols.size)])
-    distance, _ = tree.query(targets, distance_upper_bound=math.sqrt(tau) * (1 + _RELATIVE_SLACK))
+    limit = math.sqrt(tau) * (1 + _RELATIVE_SLACK)
+    distance = np.empty(cols.size)
+    for i in range(0, cols.size, _QUERY_CHUNK):
+        _on_time(deadline)
+        chunk = slice(i, i + _QUERY_CHUNK)
+        distance[chunk], _ = tree.query(targets[chunk], distance_upper_bound=limit)
     value = np.square(distance)
     keep = value <= tau
     return cols[keep], rows[keep], value[keep]
@@ -294,6 +359,7 @@ def _push_step(
     tau: float,
     width: int,
     height: int,
+    deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The min-plus step by pushing each state (``g = round(g) + (dx, dy)``) onto the
     ``(2 reach + 1)^2`` pixels around ``round(g)``; keeps per-pixel minima ``<= tau``."""
@@ -305,6 +371,7 @@ def _push_step(
     if span_x * span_y > SPARSE_LIMIT * pushes:
         values, pixels = [], []
         for value, col, row in _pushes(groups, cost, dx, dy, rx, ry, reach):
+            _on_time(deadline)
             inside = ((row >= 0) & (row < height))[:, None, :] & ((col >= 0) & (col < width))
             values.append(value[inside])
             pixels.append((row[:, None, :] * width + col[None, :, :])[inside])
@@ -315,6 +382,7 @@ def _push_step(
         return unique[keep] % width, unique[keep] // width, best[keep]
     best = np.full(span_y * span_x, np.inf)
     for value, col, row in _pushes(groups, cost, dx, dy, rx, ry, reach):
+        _on_time(deadline)
         index = (row - y0)[:, None, :] * span_x + (col - x0)[None, :, :]
         np.minimum.at(best, index.ravel(), value.ravel())
     grid = best.reshape(span_y, span_x)[max(-y0, 0) : height - y0, max(-x0, 0) : width - x0]

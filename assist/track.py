@@ -13,23 +13,30 @@ assist engine can grow here without its callers changing. Rules (DESIGN.md, "Tra
 - ``"assist"`` (default): the paper's path, then refined to sub-pixel positions by
   :func:`refine` (see there for what it minimises and ``docs/benchmarks.md`` for the
   simulated-annotator measurements that chose it);
+- a flow gap whose exact search runs past :data:`MAX_SOLVE_SECONDS` (clicks far from where
+  the flow leads) takes the best path near the flow instead (``SearchTooLarge``), and
+  ``DenseTrack.note`` names the gap, so that one save does not take many seconds;
 - after the last keyframe of a segment without ``EXIT``: with flow, the point follows the
   forward flow to the end of the video (:func:`propagate`), occluded on frames where it lies
   outside the image; without flow it is held where it was clicked.
 
-Without flow every mode falls back to linear and ``DenseTrack.note`` says so.
+Without flow every mode falls back to linear and ``DenseTrack.note`` says so. A
+:class:`GapCache` keeps solved gaps, so a save re-solves only the gaps whose keyframes changed.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
+from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 import numpy as np
 
 from assist.keyframes import Keyframe, segments
-from assist.shortest_path import solve
+from assist.shortest_path import SearchTooLarge, solve
 
 # "imported": a track from a TAP-Vid dataset. Its keyframes sit on every visible frame, so
 # they are its dense track; it is never re-interpolated from the flow (linear where edited).
@@ -39,6 +46,9 @@ MIN_FLOW_GAP = 5  # keyframes fewer frames apart than this are joined linearly (
 REFINE_MARGIN = 6  # px of flow read around the paper's path for the sub-pixel refinement
 REFINE_ITERATIONS = 8
 REFINE_DAMPING = 1e-3  # Levenberg-Marquardt term on the normal equations
+MAX_SOLVE_SECONDS = 0.5
+"""How long one gap's exact search may run before the gap takes the best path near the flow
+(a search step already under way finishes first; see ``benchmarks/assist_speed.py``)."""
 
 
 class VideoFlow(Protocol):
@@ -78,25 +88,62 @@ class DenseTrack:
         ]
 
 
+class GapCache:
+    """Gaps already interpolated, keyed by the flow they were solved on and their two
+    keyframes; least recently used ones are dropped beyond ``max_gaps``. Thread-safe."""
+
+    def __init__(self, max_gaps: int = 4096) -> None:
+        self.max_gaps = max_gaps
+        self._gaps: OrderedDict[Hashable, tuple[np.ndarray, str | None]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: Hashable) -> tuple[np.ndarray, str | None] | None:
+        with self._lock:
+            found = self._gaps.get(key)
+            if found is not None:
+                self._gaps.move_to_end(key)
+            return found
+
+    def put(self, key: Hashable, gap: tuple[np.ndarray, str | None]) -> None:
+        with self._lock:
+            self._gaps[key] = gap
+            self._gaps.move_to_end(key)
+            while len(self._gaps) > self.max_gaps:
+                self._gaps.popitem(last=False)
+
+
 def dense_track(
     keyframes: list[Keyframe],
     n_frames: int,
     interpolation: Interpolation = "assist",
     flow: VideoFlow | None = None,
+    *,
+    cache: GapCache | None = None,
+    flow_key: Hashable = None,
 ) -> DenseTrack:
     """Dense points for ``keyframes`` (already checked by ``parse_keyframes``) over ``n_frames``.
 
     ``flow`` is the video's flow (``n_frames - 1`` pairs), or ``None`` when it is not ready:
     then every mode interpolates linearly and a non-linear request says so in ``note``.
+    With a ``cache`` and a ``flow_key`` that names this flow, solved gaps are reused.
     """
     points = np.full((n_frames, 2), np.nan)
     occluded = np.ones(n_frames, dtype=bool)
     use_flow = flow is not None and interpolation in ("assist", "paper")
     method: Interpolation = interpolation if use_flow else "linear"
+    notes = []
     for segment in segments(keyframes):
         kfs = segment.keyframes
         for a, b in zip(kfs[:-1], kfs[1:], strict=True):
-            points[a.t : b.t + 1] = interpolate_gap(a, b, method, flow)
+            key = (flow_key, method, a.t, a.x, a.y, b.t, b.x, b.y)
+            gap = cache.get(key) if cache is not None and flow_key is not None else None
+            if gap is None:
+                gap = interpolate_gap(a, b, method, flow)
+                if cache is not None and flow_key is not None:
+                    cache.put(key, gap)
+            points[a.t : b.t + 1] = gap[0]
+            if gap[1] is not None:
+                notes.append(gap[1])
         last = kfs[-1]
         points[last.t] = (last.x, last.y)  # also a segment of one keyframe, an open ENTER
         occluded[segment.start : last.t + 1] = False
@@ -111,29 +158,45 @@ def dense_track(
         else:
             points[last.t + 1 :] = (last.x, last.y)
             occluded[last.t + 1 :] = False
-    note = None
     if interpolation not in ("linear", "imported") and not use_flow:
-        note = f"{interpolation} needs optical flow, which is not available: interpolated linearly"
+        notes.append(
+            f"{interpolation} needs optical flow, which is not available: interpolated linearly"
+        )
+    note = "; ".join(notes) if notes else None
     return DenseTrack(points=points, occluded=occluded, method=method, note=note)
 
 
 def interpolate_gap(
-    a: Keyframe, b: Keyframe, method: Interpolation, flow: VideoFlow | None = None
-) -> np.ndarray:
+    a: Keyframe,
+    b: Keyframe,
+    method: Interpolation,
+    flow: VideoFlow | None = None,
+    max_seconds: float | None = MAX_SOLVE_SECONDS,
+) -> tuple[np.ndarray, str | None]:
     """Points ``[b.t - a.t + 1, 2]`` for frames ``a.t .. b.t`` between two keyframes of a
     segment, by ``method`` (flow methods need ``flow``; gaps under :data:`MIN_FLOW_GAP` frames
-    are linear whatever the method). The first and last rows are the clicks themselves."""
+    are linear whatever the method). The first and last rows are the clicks themselves.
+    Also returns a note when the exact search was cut off at ``max_seconds`` (else ``None``)."""
     if method in ("linear", "imported") or b.t - a.t < MIN_FLOW_GAP:
-        return _linear(a, b)
+        return _linear(a, b), None
     if flow is None:
         raise ValueError(f"{method!r} interpolation needs flow")
     width, height = flow.forward.shape[2], flow.forward.shape[1]
-    path, _ = solve(flow.forward, _pixel(a, width, height), _pixel(b, width, height))
+    start, end = _pixel(a, width, height), _pixel(b, width, height)
+    note = None
+    try:
+        path, _ = solve(flow.forward, start, end, max_seconds=max_seconds)
+    except SearchTooLarge as cut:
+        path = cut.path
+        note = (
+            f"frames {a.t}-{b.t}: the clicks are far from where the flow leads, so the exact "
+            f"path search was cut off; the path follows the flow near its guide instead"
+        )
     out = path + 0.5
     out[0], out[-1] = (a.x, a.y), (b.x, b.y)
     if method == "paper":
-        return out
-    return refine(flow, out, a.t)
+        return out, note
+    return refine(flow, out, a.t), note
 
 
 def _pixel(kf: Keyframe, width: int, height: int) -> tuple[int, int, int]:

@@ -10,7 +10,8 @@ Sections:
   graph (every pixel of frame i joined to every pixel of frame i + 1) on 90x160 flow with
   30-frame gaps, where Dijkstra still finishes in seconds (at 1080p its graph has 4e12 edges
   per frame pair, so it cannot be run there); then the solver alone on 1920x1080 flow with
-  100-frame gaps, the target being p95 under 50 ms.
+  100-frame gaps, the target being p95 under 50 ms, and again as the service runs it, cut
+  off at ``assist.track.MAX_SOLVE_SECONDS``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from assist.shortest_path import solve
+from assist.shortest_path import SearchTooLarge, solve
+from assist.track import MAX_SOLVE_SECONDS
 
 
 def synthetic_flow(seed: int, n: int, height: int, width: int, noise: float) -> np.ndarray:
@@ -149,12 +151,28 @@ def solver_section(quick: bool) -> None:
         flow = synthetic_flow(3, 101, 1080, 1920, noise=noise)
         problems = cases(flow, 8 if quick else 30, gap=100, click_error=click_error, seed=4)
         solve(flow, *problems[0])  # warm
-        wall, cpu = [], []
+        wall, cpu, capped_wall, capped_cpu, cut = [], [], [], [], 0
         for start, end in problems:
             _, w, c = timed(solve, flow, start, end)
             wall.append(w)
             cpu.append(c)
+            was_cut, w, c = timed(capped, flow, start, end)
+            capped_wall.append(w)
+            capped_cpu.append(c)
+            cut += bool(was_cut)
         summary(f"noise {noise} px, click error {click_error:.0f} px", wall, cpu)
+        label = f"  the same, cut off at {MAX_SOLVE_SECONDS:g} s ({cut} cut)"
+        summary(label, capped_wall, capped_cpu)
+
+
+def capped(flow: np.ndarray, start: tuple, end: tuple) -> bool:
+    """The search as the service runs it (the band's path once ``MAX_SOLVE_SECONDS`` have
+    passed); whether it was cut off."""
+    try:
+        solve(flow, start, end, max_seconds=MAX_SOLVE_SECONDS)
+    except SearchTooLarge:
+        return True
+    return False
 
 
 SECTIONS: dict[str, Callable[[bool], None]] = {"solver": solver_section}

@@ -81,7 +81,7 @@ def annotate_segment(
         track = np.empty((end - start + 1, 2))
         for a, b in zip(frames[:-1], frames[1:], strict=True):
             if (a, b) not in gaps:
-                gaps[a, b] = interpolate_gap(keys[a], keys[b], method, flow)
+                gaps[a, b] = interpolate_gap(keys[a], keys[b], method, flow)[0]
             track[a - start : b - start + 1] = gaps[a, b]
         error = np.linalg.norm(track - truth[start : end + 1], axis=1) * scale
         worst = int(np.argmax(error))

@@ -245,3 +245,37 @@ def test_rejects_frames_of_the_wrong_shape() -> None:
 
     with pytest.raises(ValueError, match=r"shape \(2, 6, 5\)"):
         solve(Transposed(GOOD), (0, 0, 0), (1, 1, 1))
+
+
+@settings(max_examples=100, deadline=None)
+@given(problems())
+def test_a_search_cut_off_at_once_returns_the_band_path(problem: tuple) -> None:
+    """``max_seconds=0`` stops after the first frame: a gap of one frame is still solved
+    exactly; a longer one raises SearchTooLarge with a real path from start to end whose cost
+    is its objective, the optimum over the band, so no better than the true optimum."""
+    flow, start, end = problem
+    try:
+        path, cost = solve(flow, start, end, max_seconds=0.0)
+    except sp.SearchTooLarge as cut:
+        _, height, width, _ = flow.shape
+        path, cost = cut.path, cut.cost
+        assert end[0] - start[0] >= 2
+        assert tuple(path[0]) == start[1:] and tuple(path[-1]) == end[1:]
+        assert (path >= 0).all() and (path[:, 0] < width).all() and (path[:, 1] < height).all()
+        assert math.isclose(objective(flow, path, start[0]), cost, rel_tol=1e-9, abs_tol=1e-9)
+        optimum = brute_force(flow, start, end)
+        assert cost >= optimum or math.isclose(cost, optimum, rel_tol=1e-9, abs_tol=1e-9)
+    else:
+        check(flow, start, end, path, cost)
+
+
+def test_clicks_far_off_the_flow_are_cut_off_at_max_seconds() -> None:
+    flow = np.zeros((20, 120, 120, 2))  # a still scene; the end click is 80 px off the flow
+    start, end = (0, 10, 10), (20, 90, 90)
+    _, exact = solve(flow, start, end)
+    with pytest.raises(sp.SearchTooLarge) as cut:
+        solve(flow, start, end, max_seconds=0.0)
+    assert objective(flow, cut.value.path, 0) == pytest.approx(cut.value.cost)
+    assert cut.value.cost >= exact - 1e-9
+    _, cost = solve(flow, start, end, max_seconds=60.0)
+    assert cost == pytest.approx(exact)

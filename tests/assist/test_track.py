@@ -9,7 +9,7 @@ from assist.flow import compute_video_flow, get_engine
 from assist.keyframes import Keyframe, parse_keyframes
 from assist.shortest_path import solve
 from assist.synthetic import make_translation_video
-from assist.track import ArrayFlow, dense_track, interpolate_gap, propagate
+from assist.track import ArrayFlow, GapCache, dense_track, interpolate_gap, propagate
 
 W, H, T = 40, 30, 30
 
@@ -81,14 +81,17 @@ def test_paper_mode_is_the_exact_solver_at_pixel_centres() -> None:
     flow = ArrayFlow(forward=forward, backward=-forward)
     a, b = Keyframe(3, 7.9, 4.2, "ENTER"), Keyframe(12, 15.0, 9.99, "EXIT")
     path, _ = solve(forward, (3, 7, 4), (12, 15, 9))
-    out = interpolate_gap(a, b, "paper", flow)
+    out, note = interpolate_gap(a, b, "paper", flow)
+    assert note is None
     np.testing.assert_allclose(out[1:-1], path[1:-1] + 0.5)
     np.testing.assert_allclose(out[[0, -1]], [[7.9, 4.2], [15.0, 9.99]])
 
 
 def test_clicks_outside_the_pixel_grid_are_clamped() -> None:
     flow = uniform_flow(0.0, 0.0)
-    out = interpolate_gap(Keyframe(0, W, H, "ENTER"), Keyframe(6, 0.0, 0.0, "EXIT"), "paper", flow)
+    out, _ = interpolate_gap(
+        Keyframe(0, W, H, "ENTER"), Keyframe(6, 0.0, 0.0, "EXIT"), "paper", flow
+    )
     assert out.shape == (7, 2) and np.all((out[1:-1] >= 0.5) & (out[1:-1] <= W - 0.5))
 
 
@@ -166,3 +169,47 @@ def test_assist_is_sub_pixel_on_real_flow() -> None:
         for mode in ("assist", "paper")
     }
     assert error["assist"] < 0.3 and error["assist"] < error["paper"], error
+
+
+def test_a_gap_whose_search_is_too_large_follows_the_band_and_says_so() -> None:
+    flow = uniform_flow(0.0, 0.0)
+    a, b = Keyframe(0, 2.0, 2.0, "ENTER"), Keyframe(20, 38.0, 28.0, "EXIT")
+    out, note = interpolate_gap(a, b, "assist", flow, max_seconds=0.0)
+    assert out.shape == (21, 2) and note is not None and "frames 0-20" in note
+    np.testing.assert_allclose(out[[0, -1]], [[2.0, 2.0], [38.0, 28.0]])
+    track = dense_track(keys(kf(0, 2, 2, "ENTER"), kf(20, 38, 28, "EXIT")), T, "assist", flow)
+    assert track.note is None  # this small search ends well within the default time
+
+
+class CountingFlow:
+    """A real flow array that counts the frames read from it."""
+
+    def __init__(self, forward: np.ndarray) -> None:
+        self.array, self.reads = forward, 0
+        self.shape = forward.shape
+
+    def __getitem__(self, key: object) -> np.ndarray:
+        self.reads += 1
+        return self.array[key]
+
+
+def test_gap_cache_resolves_only_the_gaps_whose_keyframes_changed() -> None:
+    rng = np.random.default_rng(5)
+    forward = CountingFlow(rng.normal(0.3, 0.5, (T - 1, H, W, 2)).astype(np.float32))
+    flow = ArrayFlow(forward=forward, backward=-forward.array)  # type: ignore[arg-type]
+    cache = GapCache(max_gaps=8)
+    first = [kf(0, 5, 5, "ENTER"), kf(10, 9, 8), kf(20, 14, 12), kf(29, 20, 15, "EXIT")]
+    track = dense_track(keys(*first), T, "paper", flow, cache=cache, flow_key="v1")
+    solved_once = forward.reads
+    again = dense_track(keys(*first), T, "paper", flow, cache=cache, flow_key="v1")
+    assert forward.reads == solved_once  # every gap came from the cache
+    np.testing.assert_array_equal(again.points, track.points)
+    moved = [*first[:2], kf(20, 15, 13), first[3]]
+    fresh = dense_track(keys(*moved), T, "paper", flow)
+    reads_before = forward.reads
+    cached = dense_track(keys(*moved), T, "paper", flow, cache=cache, flow_key="v1")
+    np.testing.assert_array_equal(cached.points, fresh.points)
+    reads_for_two_gaps = forward.reads - reads_before
+    assert 0 < reads_for_two_gaps < solved_once  # the first gap was not solved again
+    dense_track(keys(*first), T, "paper", flow, cache=cache, flow_key="v2")  # another flow
+    assert forward.reads > reads_before + reads_for_two_gaps
