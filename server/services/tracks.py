@@ -4,6 +4,8 @@ Every save validates the keyframes against the video, recomputes the dense track
 ``assist.track.dense_track`` (the one place interpolation lives) on the video's stored flow
 once its ``flow`` job has made it ready, and appends a revision. The flow store is opened per
 request: that reads only its metadata (1.5 ms for a 48-frame video), small beside a solve.
+Solved gaps are kept in a process-wide :class:`GapCache` keyed by the flow store (its path
+and when it was written), so a save re-solves only the gaps next to the keyframes it changed.
 An edit names the revision it was based on; a stale one is a 409 and changes nothing.
 """
 
@@ -17,7 +19,7 @@ from sqlalchemy.orm import Session
 
 from assist.flow_store import FlowStore
 from assist.keyframes import Keyframe, KeyframeError, parse_keyframes
-from assist.track import DenseTrack, VideoFlow, dense_track
+from assist.track import DenseTrack, GapCache, dense_track
 from server.auth import has_role
 from server.db.models import Track, TrackRevision, User, Video, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
@@ -55,11 +57,17 @@ class PreparedTrack:
         }
 
 
-def video_flow(media: MediaStore, video: Video) -> VideoFlow | None:
-    """The video's stored flow when its ``flow`` job has finished, else ``None``."""
+GAPS = GapCache(max_gaps=20_000)
+
+
+def video_flow(media: MediaStore, video: Video) -> tuple[FlowStore | None, tuple | None]:
+    """The video's stored flow when its ``flow`` job has finished (else ``None``), and a key
+    that changes whenever that flow is written anew."""
     if video.flow_status != "ready" or (video.n_frames or 0) < 2:
-        return None
-    return FlowStore.open(media.flow_path(video.id))
+        return None, None
+    path = media.flow_path(video.id)
+    store = FlowStore.open(path)
+    return store, (str(path), (path / "zarr.json").stat().st_mtime_ns)
 
 
 def prepare(
@@ -74,21 +82,34 @@ def prepare(
     video = ready_video(session, video_id=video_id)
     checked = _checked(video, keyframes)
     assert video.n_frames is not None
-    flow = None if interpolation in ("linear", "imported") else video_flow(media, video)
-    dense = dense_track(checked, video.n_frames, interpolation, flow)  # type: ignore[arg-type]
+    flow, key = (None, None)
+    if interpolation not in ("linear", "imported"):
+        flow, key = video_flow(media, video)
+    dense = dense_track(
+        checked,
+        video.n_frames,
+        interpolation,  # type: ignore[arg-type]
+        flow,
+        cache=GAPS,
+        flow_key=key,
+    )
     return PreparedTrack(video_id, checked, interpolation, dense)
 
 
 def prepare_update(
     session: Session, *, media: MediaStore, track_id: int, data: TrackUpdate
 ) -> PreparedTrack:
-    track = get_track(session, track_id=track_id)
+    row = session.execute(
+        select(Track.video_id, Track.interpolation).where(Track.id == track_id)
+    ).one_or_none()
+    if row is None:
+        raise NotFound(f"track {track_id} does not exist")
     return prepare(
         session,
         media=media,
-        video_id=track.video_id,
+        video_id=row.video_id,
         keyframes=data.keyframes,
-        interpolation=data.interpolation or track.interpolation,
+        interpolation=data.interpolation or row.interpolation,
     )
 
 
