@@ -28,7 +28,7 @@ import torch
 from assist.flow import get_engine
 from assist.synthetic import make_video
 from model.checkpoint import DEFAULT_CHECKPOINT
-from model.predictor import TapNetPredictor
+from model.tapnet import TapNetPredictor
 from model.tapvid import (
     average_over_videos,
     compute_tapvid_metrics,

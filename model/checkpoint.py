@@ -1,4 +1,4 @@
-"""Construction and checkpoint loading: the layer between the architecture and the predictor.
+"""Construction and checkpoint loading: the layer between the architecture and inference.
 
 Two kinds of file, both ``torch.save`` dicts with a ``"config"`` (``TapNetConfig.to_dict``):
 

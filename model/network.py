@@ -3,7 +3,7 @@
 ``forward`` reads like the algorithm: a TSM-ResNet-18 feature grid for every frame, the
 query features sampled bilinearly at the query points, the ReLU'd dot product with every
 frame's features, and the per-frame position and occlusion heads. The two halves are also
-exposed separately (:meth:`TapNet.features`, :meth:`TapNet.track`) so the predictor can
+exposed separately (:meth:`TapNet.features`, :meth:`TapNet.track`) so ``model.tapnet`` can
 compute features in temporal chunks.
 """
 

@@ -15,6 +15,7 @@ field of the backbone, so chunked and unchunked predictions are the same.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import cv2
@@ -35,6 +36,10 @@ class TapNetPredictor:
         device: ``"cuda"``, ``"cpu"``, ...; default CUDA when present.
         chunk_frames: frames per backbone pass (memory grows linearly with it).
         model: use this network instead of loading a checkpoint (tests).
+
+    Attributes ``name`` and ``checkpoint_sha256`` say which weights made a prediction (the
+    file's stem and the SHA-256 of its bytes; ``None`` for a ``model`` passed in), the
+    provenance the service stores with its suggestions and scores.
     """
 
     def __init__(
@@ -45,8 +50,13 @@ class TapNetPredictor:
         model: TapNet | None = None,
     ) -> None:
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        self.name: str = "tapnet (in memory)"
+        self.checkpoint_sha256: str | None = None
         if model is None:
-            model, self.meta = load_model(checkpoint_path or DEFAULT_CHECKPOINT, self.device)
+            path = Path(checkpoint_path or DEFAULT_CHECKPOINT)
+            model, self.meta = load_model(path, self.device)
+            self.name = f"tapnet:{path.stem}"
+            self.checkpoint_sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
         else:
             self.meta = {}
         self.model = model.to(self.device).eval()

@@ -1,4 +1,4 @@
-"""TapNetPredictor: shapes, the resize round trip, chunked == unchunked."""
+"""TapNetPredictor (``model.tapnet``): shapes, the resize round trip, chunked == unchunked."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from torch import nn
 
 from model.config import TapNetConfig
 from model.network import TapNet
-from model.predictor import TapNetPredictor
+from model.tapnet import TapNetPredictor
 
 # 64x64 input, stride 8: an 8x8 grid, and 64 feature channels = one per cell.
 CONFIG = TapNetConfig(resolution=64, width=0.25)
