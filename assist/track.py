@@ -82,6 +82,12 @@ class DenseTrack:
     note: str | None = None
 
     def points_json(self) -> list[list[float] | None]:
+        """Per frame ``[x, y]``, or ``None`` where occluded; raises ``ValueError`` if a
+        visible frame has no finite position (a bug upstream, never to be stored)."""
+        visible = ~self.occluded
+        if not np.isfinite(self.points[visible]).all():
+            bad = np.flatnonzero(visible & ~np.isfinite(self.points).all(axis=1))
+            raise ValueError(f"visible frames without a finite position: {bad[:10].tolist()}")
         return [
             None if occ else [float(p[0]), float(p[1])]
             for p, occ in zip(self.points, self.occluded, strict=True)

@@ -213,3 +213,11 @@ def test_gap_cache_resolves_only_the_gaps_whose_keyframes_changed() -> None:
     assert 0 < reads_for_two_gaps < solved_once  # the first gap was not solved again
     dense_track(keys(*first), T, "paper", flow, cache=cache, flow_key="v2")  # another flow
     assert forward.reads > reads_before + reads_for_two_gaps
+
+
+def test_points_json_refuses_a_visible_frame_without_a_position() -> None:
+    track = dense_track(keys(kf(0, 5, 5, "ENTER"), kf(9, 8, 8, "EXIT")), T, "linear")
+    assert track.points_json()[0] == [5.0, 5.0] and track.points_json()[10] is None
+    track.points[4] = np.nan
+    with pytest.raises(ValueError, match=r"\[4\]"):
+        track.points_json()

@@ -18,7 +18,6 @@ def upload_video(
     project_id: int,
     user: Lead,
     state: State,
-    db: Db,
     file: Annotated[UploadFile, File(description="A video file, or a zip of numbered images")],
 ) -> VideoPublic:
     """Upload a video; it is checked now and decoded in the background (poll its status)."""
@@ -28,7 +27,7 @@ def upload_video(
         suffix="." + (file.filename or "").rsplit(".", 1)[-1],
         limit_mb=state.settings.max_upload_mb,
     )
-    with db.write() as session:
+    with state.db.write() as session:
         video, _ = videos.add_video(
             session,
             media=state.media,
