@@ -8,9 +8,19 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from model.checkpoint import load_model
+from model.checkpoint import load_model, save_weights
 from model.config import TapNetConfig
-from model.training import TrainConfig, learning_rate, make_clip, render_scene, train
+from model.losses import tapnet_loss
+from model.network import TapNet
+from model.training import (
+    TRAIN_SEED_BASE,
+    TrainConfig,
+    collate,
+    learning_rate,
+    make_clip,
+    render_scene,
+    train,
+)
 
 TINY = TrainConfig(
     model=TapNetConfig(resolution=64, width=0.125),
@@ -59,3 +69,43 @@ def test_resumed_run_equals_a_straight_run(tmp_path: Path) -> None:
     model, meta = load_model(straight)
     assert meta["step"] == 2 and not model.training
     assert resumed.exists()
+
+
+def test_a_tiny_training_run_reduces_the_loss(tmp_path: Path) -> None:
+    """A few steps on one tiny scene (every clip a fresh crop of it) must lower the loss on
+    that scene's un-augmented clip, from the run's own initialisation."""
+    torch.set_num_threads(1)
+    config = replace(
+        TINY, steps=12, scene_reuse=12, n_queries=8, validate_every=12, learning_rate=3e-3
+    )
+    clip = make_clip(render_scene(TRAIN_SEED_BASE, config), config, False, np.random.default_rng(5))
+    video, queries, points, occluded = collate([clip], torch.device("cpu"))
+
+    def loss_of(model: TapNet) -> float:
+        model.eval()
+        with torch.no_grad():
+            positions, logits = model(video, queries)
+        return float(tapnet_loss(positions, logits, points, occluded, config.model)[0])
+
+    torch.manual_seed(config.seed)  # train() initialises the model from this seed
+    before = loss_of(TapNet(config.model))
+    train(config, tmp_path, "cpu")
+    trained = TapNet(config.model)
+    trained.load_state_dict(torch.load(tmp_path / "last.pt", weights_only=False)["model"])
+    after = loss_of(trained)
+    assert after < 0.9 * before, f"loss {before:.3f} -> {after:.3f}"
+
+
+def test_saved_weights_load_back_as_the_same_network(tmp_path: Path) -> None:
+    torch.manual_seed(1)
+    model = TapNet(TINY.model)
+    save_weights(model, tmp_path / "full.pt", {"step": 7}, half=False)
+    save_weights(model, tmp_path / "half.pt")
+    full, meta = load_model(tmp_path / "full.pt")
+    half, _ = load_model(tmp_path / "half.pt")
+    assert meta == {"step": 7} and full.config == model.config
+    for key, value in model.state_dict().items():
+        assert torch.equal(full.state_dict()[key], value), key
+        loaded = half.state_dict()[key]
+        assert loaded.dtype == value.dtype, key  # float16 on disk, float32 again in memory
+        assert torch.allclose(loaded, value, rtol=1e-3, atol=1e-4), key
