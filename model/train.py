@@ -1,4 +1,5 @@
-"""``python -m model.train``: the command line over :func:`model.training.train`."""
+"""``python -m model.train`` (also ``tapvid-annotator train``): the command line over
+:func:`model.training.train`."""
 
 from __future__ import annotations
 
@@ -10,12 +11,16 @@ from model.config import TapNetConfig
 from model.training import TrainConfig, train
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Parse arguments and train (resuming from ``OUT/last.pt`` when it exists)."""
-    defaults = TrainConfig()
-    p = argparse.ArgumentParser(description=__doc__)
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    """Parse arguments and train (resuming from ``OUT/last.pt`` when it exists); 0 when done."""
+    defaults, model_defaults = TrainConfig(), TapNetConfig()
+    p = argparse.ArgumentParser(prog=prog, description=__doc__)
     p.add_argument("--out", default="runs/tapnet", help="checkpoint folder")
     p.add_argument("--width", type=float, default=1.0, help="backbone width multiplier")
+    p.add_argument(
+        "--resolution", type=int, default=model_defaults.resolution, help="square frame side"
+    )
+    p.add_argument("--frames", type=int, default=defaults.n_frames, help="frames per clip")
     p.add_argument("--steps", type=int, default=defaults.steps)
     p.add_argument("--batch-size", type=int, default=defaults.batch_size)
     p.add_argument("--n-queries", type=int, default=defaults.n_queries)
@@ -30,8 +35,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.threads:
         torch.set_num_threads(args.threads)
     config = TrainConfig(
-        model=TapNetConfig(width=args.width),
+        model=TapNetConfig(resolution=args.resolution, width=args.width),
         steps=args.steps,
+        n_frames=args.frames,
         batch_size=args.batch_size,
         n_queries=args.n_queries,
         learning_rate=args.lr,
@@ -41,7 +47,8 @@ def main(argv: list[str] | None = None) -> None:
         checkpoint_every=args.validate_every,
     )
     print(f"best checkpoint: {train(config, args.out, args.device)}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

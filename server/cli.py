@@ -1,4 +1,4 @@
-"""The ``tapvid-annotator`` command line: serve, users, projects, videos and the demo.
+"""The ``tapvid-annotator`` command line: serve, users, projects, videos, the demo, training.
 
 Every command takes ``--data-dir`` (default ``./data``, or ``TAPVID_DATA_DIR``); other
 settings come from ``TAPVID_*`` variables (``tapvid-annotator settings`` lists them).
@@ -105,6 +105,14 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(argv: list[str]) -> int:
+    """``tapvid-annotator train ARGS``: ``python -m model.train ARGS`` (the same arguments;
+    torch is imported only for this command)."""
+    from model.train import main as train_main
+
+    return train_main(argv, prog="tapvid-annotator train")
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
@@ -154,12 +162,21 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("paths", nargs="+")
 
     add_dataset_commands(add)  # export, import, stats
+    commands.add_parser(  # parsed by model.train: see main()
+        "train",
+        add_help=False,
+        help="train TAP-Net on synthetic video (the arguments of python -m model.train; "
+        "tapvid-annotator train --help lists them)",
+    )
     sub = add("settings", cmd_settings, "list the TAPVID_* settings with their defaults")
     sub.add_argument("--markdown", action="store_true", help="print docs/settings.md")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["train"]:
+        return cmd_train(argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
