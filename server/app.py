@@ -83,6 +83,12 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
     return app
 
 
+def app_from_env() -> FastAPI:
+    """``create_app`` with settings from the environment: the factory that each of
+    ``tapvid-annotator serve --processes N`` processes calls."""
+    return create_app(Settings.from_env())
+
+
 class BodyLimitAndHeaders:
     """Refuse bodies over the limit before reading them (413); add security headers.
 

@@ -24,14 +24,33 @@ def _settings(args: argparse.Namespace) -> Settings:
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from server.app import create_app
+    from server.app import create_app, open_storage
 
     settings = _settings(args)
-    app = create_app(settings)
-    print(f"tapvid-annotator on http://{args.host}:{args.port}/  (data in {settings.data_dir})")
+    processes = getattr(args, "processes", 1)
+    if processes < 1:
+        raise SystemExit("error: --processes must be at least 1")
+    if processes > 1 and settings.sqlalchemy_url.startswith("sqlite"):
+        raise SystemExit(
+            "error: --processes above 1 needs PostgreSQL (TAPVID_DATABASE_URL): SQLite takes "
+            "one writer at a time, so more processes would only wait on its file lock"
+        )
     # Keep idle connections longer than uvicorn's 5 s: a client that saves every few seconds
     # otherwise races the server closing its connection (seen as resets under load).
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", timeout_keep_alive=75)
+    options = {"host": args.host, "port": args.port, "log_level": "warning"}
+    options["timeout_keep_alive"] = 75
+    if processes == 1:
+        app = create_app(settings)
+        print(f"tapvid-annotator on http://{args.host}:{args.port}/  (data in {settings.data_dir})")
+        uvicorn.run(app, **options)
+        return 0
+    open_storage(settings)[0].dispose()  # migrate once, before the processes start
+    os.environ["TAPVID_DATA_DIR"] = str(settings.data_dir.resolve())  # for the processes
+    print(
+        f"tapvid-annotator on http://{args.host}:{args.port}/  ({processes} processes, "
+        f"data in {settings.data_dir})"
+    )
+    uvicorn.run("server.app:app_from_env", factory=True, workers=processes, **options)
     return 0
 
 
@@ -136,6 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
         sub = add(name, func, text)
         sub.add_argument("--host", default="127.0.0.1")
         sub.add_argument("--port", type=int, default=8000)
+        sub.add_argument(
+            "--processes",
+            type=int,
+            default=1,
+            help="serving processes (PostgreSQL only; the job workers run in one of them)",
+        )
 
     user = commands.add_parser("user", help="manage users").add_subparsers(
         dest="action", required=True

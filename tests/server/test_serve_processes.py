@@ -1,0 +1,135 @@
+"""Several serving processes on one data folder: only the holder of ``jobs.lock`` runs jobs,
+another takes over when it stops, and ``serve --processes N`` serves the whole API."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from sqlalchemy import select
+
+from server.app import open_storage
+from server.config import Settings
+from server.db.models import Job
+from server.jobs.queue import JobContext, enqueue
+from server.jobs.worker import InProcessWorkers
+from tests.media_samples import make_frames, write_png_zip
+
+CLI = [sys.executable, "-m", "server.cli"]
+
+
+def _job_status(settings: Settings, job_id: int) -> str:
+    db, _ = open_storage(settings)
+    try:
+        with db.read() as session:
+            return session.scalar(select(Job.status).where(Job.id == job_id)) or ""
+    finally:
+        db.dispose()
+
+
+def test_one_process_runs_the_jobs_and_another_takes_over(settings: Settings) -> None:
+    db, media = open_storage(settings)
+    first = InProcessWorkers(JobContext(db, media, settings), 1)
+    second = InProcessWorkers(JobContext(db, media, settings), 1)
+    second.LOCK_RETRY_S = 0.05
+    first.start()
+    second.start()  # the lock is taken: it waits
+    try:
+        first.stop()
+        with db.write() as session:  # a job for a video that does not exist: it fails fast
+            job = enqueue(session, "flow", {"video_id": 12345})
+            session.commit()
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and _job_status(settings, job.id) == "queued":
+            time.sleep(0.05)
+        assert _job_status(settings, job.id) in ("done", "failed")  # run by the second
+    finally:
+        second.stop()
+        db.dispose()
+
+
+def _port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def test_serve_with_two_processes(database_url: str, tmp_path: Path) -> None:
+    data_dir = tmp_path / "data"
+    env = {
+        **os.environ,
+        "TAPVID_DATABASE_URL": database_url,
+        "TAPVID_ARGON2_TIME_COST": "1",
+        "TAPVID_ARGON2_MEMORY_KIB": "8192",
+        "TAPVID_FLOW_ENGINE": "off",
+    }
+    port = _port()
+    serve = [*CLI, "serve", "--data-dir", str(data_dir), "--port", str(port), "--processes", "2"]
+    if database_url.startswith("sqlite"):
+        refused = subprocess.run(serve, env=env, capture_output=True, text=True, timeout=60)
+        assert refused.returncode != 0 and "needs PostgreSQL" in refused.stderr
+        return
+    for args in (
+        ["user", "add", "boss", "--role", "lead", "--password", "boss-password"],
+        ["project", "create", "P"],
+    ):
+        subprocess.run([*CLI, *args, "--data-dir", str(data_dir)], env=env, check=True)
+    server = subprocess.Popen(serve, env=env)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{url}/api/health").status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert time.monotonic() < deadline, "the server did not start"
+            time.sleep(0.2)
+        children = Path(f"/proc/{server.pid}/task/{server.pid}/children").read_text().split()
+        commands = [Path(f"/proc/{pid}/cmdline").read_bytes() for pid in children]
+        assert sum(b"spawn_main" in command for command in commands) == 2  # + a resource tracker
+        token = httpx.post(
+            f"{url}/api/auth/login", json={"username": "boss", "password": "boss-password"}
+        ).json()["token"]
+        headers = {"Authorization": f"Bearer {token}"}
+        upload = write_png_zip(make_frames(6, 32, 48), tmp_path / "f.zip")
+        with upload.open("rb") as handle:
+            response = httpx.post(
+                f"{url}/api/projects/1/videos", headers=headers, files={"file": ("f.zip", handle)}
+            )
+        assert response.status_code == 202, response.text
+        video_id = response.json()["id"]
+        deadline = time.monotonic() + 60
+        while (video := httpx.get(f"{url}/api/videos/{video_id}", headers=headers).json())[
+            "status"
+        ] not in ("ready", "failed"):
+            assert time.monotonic() < deadline, video
+            time.sleep(0.1)
+        assert video["status"] == "ready" and video["n_frames"] == 6
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(30)
+    settings = Settings.from_env(env={}, data_dir=data_dir, database_url=database_url)
+    db, _ = open_storage(settings)
+    with db.read() as session:  # run once, by one process
+        assert session.scalar(select(Job.attempts).where(Job.kind == "ingest")) == 1
+    db.dispose()
+
+
+@pytest.mark.parametrize("processes", ["0", "-1"])
+def test_serve_refuses_fewer_than_one_process(processes: str, tmp_path: Path) -> None:
+    result = subprocess.run(
+        [*CLI, "serve", "--data-dir", str(tmp_path), "--processes", processes],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode != 0 and "at least 1" in result.stderr
