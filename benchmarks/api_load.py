@@ -7,7 +7,8 @@ revision it last saw. Then it reads every track back and counts lost writes (the
 revision or keyframes differ from the annotator's last successful save) and conflicts
 (409s, which should be zero when everyone edits their own track). Prints requests/s and
 p50/p99 latency of the saves per database, and separately how long it took all annotators to
-log in and open their track at the same moment (the saves start after that). The load
+log in and open their track at the same moment (the saves start after that).
+``--processes N`` serves PostgreSQL with ``serve --processes N``. The load
 generator runs on the same machine as the server. Flow is switched off, so this measures the
 API and storage path (saves interpolate linearly), not the assist's compute.
 
@@ -166,7 +167,10 @@ def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: 
         _run(["project", "create", "Load"], env)
         _run(["video", "add", "--project", "1", str(video_path)], env)
         port = _port()
-        server = subprocess.Popen([*CLI, "serve", "--port", str(port)], env=env)
+        processes = args.processes if db_name == "postgresql" else 1  # SQLite: one writer
+        server = subprocess.Popen(
+            [*CLI, "serve", "--port", str(port), "--processes", str(processes)], env=env
+        )
         url = f"http://127.0.0.1:{port}"
         try:
             for _ in range(300):
@@ -192,7 +196,7 @@ def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: 
             server.wait(30)
     latency = sorted(stats["latency"])
     return {
-        "database": db_name,
+        "database": f"{db_name} x{processes}" if processes > 1 else db_name,
         "requests": len(latency),
         "rps": len(latency) / stats["elapsed"],
         "p50_ms": 1000 * statistics.median(latency),
@@ -212,6 +216,12 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=30.0, help="seconds of load")
     parser.add_argument("--frames", type=int, default=250, help="length of the test video")
     parser.add_argument("--databases", default="sqlite,postgresql")
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=1,
+        help="serving processes for PostgreSQL (serve --processes)",
+    )
     args = parser.parse_args()
     results = []
     with tempfile.TemporaryDirectory() as folder:
