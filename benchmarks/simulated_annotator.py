@@ -28,7 +28,14 @@ from assist.flow import DEFAULT_ENGINE, compute_video_flow, get_engine
 from assist.flow_store import FlowStore
 from assist.keyframes import Keyframe, parse_keyframes
 from assist.synthetic import make_video
-from assist.track import ArrayFlow, Interpolation, VideoFlow, dense_track, interpolate_gap
+from assist.track import (
+    MAX_SOLVE_SECONDS,
+    ArrayFlow,
+    Interpolation,
+    VideoFlow,
+    dense_track,
+    interpolate_gap,
+)
 
 METHODS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
 THRESHOLDS = (1, 2, 4, 8, 16)
@@ -42,6 +49,7 @@ class Tally:
     clicks: int = 0
     visible: int = 0
     unfinished: int = 0
+    cut: int = 0  # gaps of the final tracks whose exact search hit MAX_SOLVE_SECONDS
     seconds: float = 0.0
     within: dict[int, int] = field(default_factory=lambda: dict.fromkeys(THRESHOLDS, 0))
 
@@ -135,6 +143,7 @@ def main() -> None:
                     checked = parse_keyframes(keyframes, args.frames, args.size, args.size)
                     dense = dense_track(checked, args.frames, method, flow)
                     tally.seconds += time.perf_counter() - began
+                    tally.cut += (dense.note or "").count("cut off")
                     visible = ~occluded
                     assert np.array_equal(dense.occluded, occluded)
                     error = np.linalg.norm(dense.points - points, axis=1)[visible] * scale
@@ -149,21 +158,22 @@ def main() -> None:
 def report(tallies: dict[Interpolation, Tally], tolerance: float) -> None:
     print(
         f"\n{'method':8} {'segments':>8} {'clicks':>7} {'clicks/seg':>10} {'frames/click':>12} "
-        f"{'<2px':>7} {'<d_avg':>7} {'over tol':>8} {'time s':>7}"
+        f"{'<2px':>7} {'<d_avg':>7} {'over tol':>8} {'cut':>4} {'time s':>7}"
     )
     for method, t in tallies.items():
         avg = np.mean([t.within[d] / t.visible for d in THRESHOLDS])
         print(
             f"{method:8} {t.segments:8d} {t.clicks:7d} {t.clicks / t.segments:10.2f} "
             f"{t.visible / t.clicks:12.1f} {t.within[2] / t.visible:7.4f} {avg:7.4f} "
-            f"{t.unfinished:8d} {t.seconds:7.1f}"
+            f"{t.unfinished:8d} {t.cut:4d} {t.seconds:7.1f}"
         )
     assist, paper, linear = (tallies[m].clicks for m in METHODS)
     print(
         f"\nclicks linear/assist {linear / assist:.2f}x (target >= 4), "
         f"paper/assist {paper / assist:.2f}x (target >= 1.5), "
         f"assist frames/click {tallies['assist'].visible / assist:.1f} (target >= 20); "
-        f"tracks over {tolerance} px anywhere: counted in 'over tol'"
+        f"tracks over {tolerance} px anywhere: counted in 'over tol'; 'cut': gaps of the final "
+        f"tracks whose exact search was cut off at {MAX_SOLVE_SECONDS:g} s"
     )
 
 
