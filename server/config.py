@@ -42,6 +42,14 @@ class Settings:
         "Optical flow engine of the track assist (assist.flow: dis, dis-medium, dis-fast, "
         "farneback); 'off' computes no flow, so every track interpolates linearly.",
     )
+    model_checkpoint: Path | None = _setting(
+        None,
+        "TAP-Net weights for pre-labels and scores (empty: the shipped "
+        "model/checkpoints/tapnet_small.pt).",
+    )
+    model_threads: int = _setting(
+        1, "CPU threads torch may use for pre-label and score jobs (process-wide)."
+    )
 
     @property
     def media_root(self) -> Path:

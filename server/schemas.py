@@ -16,6 +16,9 @@ InterpolationName = Literal["assist", "paper", "linear"]
 # What a stored track may show: also "imported" (a TAP-Vid import; its keyframes are its dense
 # track, never re-interpolated by the assist).
 TrackInterpolation = Literal["assist", "paper", "linear", "imported"]
+# How claim_next orders a project's review tasks: by submit time, or most suspicious first by
+# the TAP-Net score of the submitted revision (unscored ones after the scored, by submit time).
+ReviewOrder = Literal["submitted", "model_score"]
 
 
 class LoginIn(BaseModel):
@@ -51,6 +54,7 @@ class ProjectCreate(BaseModel):
     min_review_rounds: int = Field(default=1, ge=1, le=100)
     lease_minutes: int = Field(default=30, ge=1, le=10080)
     idle_seconds: int = Field(default=120, ge=1, le=86400)
+    review_order: ReviewOrder = "submitted"
 
 
 class ProjectUpdate(BaseModel):
@@ -64,6 +68,7 @@ class ProjectUpdate(BaseModel):
     min_review_rounds: int | None = Field(default=None, ge=1, le=100)
     lease_minutes: int | None = Field(default=None, ge=1, le=10080)
     idle_seconds: int | None = Field(default=None, ge=1, le=86400)
+    review_order: ReviewOrder | None = None
 
 
 class ProjectPublic(BaseModel):
@@ -77,6 +82,7 @@ class ProjectPublic(BaseModel):
     min_review_rounds: int
     lease_minutes: int
     idle_seconds: int
+    review_order: ReviewOrder
     created_at: datetime
 
 

@@ -100,6 +100,10 @@ class Project(Base):
     min_review_rounds: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
     lease_minutes: Mapped[int] = mapped_column(Integer, default=30, server_default="30")
     idle_seconds: Mapped[int] = mapped_column(Integer, default=120, server_default="120")
+    # "submitted": reviews in submit order; "model_score": most suspicious (TrackScore) first.
+    review_order: Mapped[str] = mapped_column(
+        String(16), default="submitted", server_default="submitted"
+    )
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
@@ -332,3 +336,50 @@ class Activity(Base):
     stage: Mapped[str] = mapped_column(String(16))  # objects | points | review
     action: Mapped[str] = mapped_column(String(16))
     at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Suggestion(Base):
+    """A machine-made track (a TAP-Net pre-label) of one query point, kept apart from the
+    human tracks: it becomes a track only when someone accepts it (``track_id`` then).
+
+    ``points`` per frame ``[x, y]`` or ``None`` where the model says occluded, ``confidence``
+    per frame the predicted probability of being visible; ``model`` and
+    ``checkpoint_sha256`` name the weights, ``created_by`` who asked for it.
+    """
+
+    __tablename__ = "suggestions"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    video_id: Mapped[int] = mapped_column(ForeignKey("videos.id", ondelete="CASCADE"), index=True)
+    object_id: Mapped[int | None] = mapped_column(ForeignKey("objects.id", ondelete="SET NULL"))
+    job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
+    query: Mapped[dict[str, Any]] = mapped_column()  # {"t", "x", "y"} in image pixels
+    points: Mapped[list[Any]] = mapped_column()
+    occluded: Mapped[list[Any]] = mapped_column()
+    confidence: Mapped[list[Any]] = mapped_column()
+    model: Mapped[str] = mapped_column(String(64))
+    checkpoint_sha256: Mapped[str | None] = mapped_column(String(64))
+    status: Mapped[str] = mapped_column(String(16), default="open")  # open | accepted
+    track_id: Mapped[int | None] = mapped_column(ForeignKey("tracks.id", ondelete="SET NULL"))
+    accepted_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    accepted_at: Mapped[datetime | None] = mapped_column(default=None)
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class TrackScore(Base):
+    """The model's opinion of one submitted revision of a track (``services.scores``)."""
+
+    __tablename__ = "track_scores"
+    __table_args__ = (UniqueConstraint("track_id", "revision"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    track_id: Mapped[int] = mapped_column(ForeignKey("tracks.id", ondelete="CASCADE"), index=True)
+    revision: Mapped[int] = mapped_column(Integer)
+    score: Mapped[float] = mapped_column(Float)  # 0: the model agrees everywhere, 1: nowhere
+    suspicious_frames: Mapped[list[Any]] = mapped_column()  # most suspicious first
+    per_frame_distance: Mapped[list[Any]] = mapped_column()  # px, None unless both visible
+    occlusion_disagreement: Mapped[list[Any]] = mapped_column()  # frames
+    model: Mapped[str] = mapped_column(String(64))
+    checkpoint_sha256: Mapped[str | None] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)

@@ -1,4 +1,5 @@
-"""What each kind of job does. The only server code that does media work for jobs."""
+"""What each kind of job does. The only server code that does media work for jobs (the
+TAP-Net kinds, ``prelabel`` and ``score``, live in ``server.jobs.model_jobs``)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from assist.flow_store import FlowStore
 from server.datasets import fail_export, fail_import, run_export, run_import
 from server.db.models import Video
 from server.ingest import decode_to_frames
+from server.jobs.model_jobs import fail_prelabel, fail_score, run_prelabel, run_score
 from server.jobs.queue import JobContext, JobKind, enqueue, register
 
 FLOW_PROGRESS_INTERVAL = 0.25  # s between stored flow_progress updates
@@ -140,3 +142,5 @@ register("ingest", JobKind(run=run_ingest, on_failed=fail_ingest))
 register("flow", JobKind(run=run_flow, on_failed=fail_flow))
 register("export", JobKind(run=run_export, on_failed=fail_export))
 register("import", JobKind(run=run_import, on_failed=fail_import))
+register("prelabel", JobKind(run=run_prelabel, on_failed=fail_prelabel))
+register("score", JobKind(run=run_score, on_failed=fail_score))

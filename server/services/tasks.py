@@ -39,6 +39,7 @@ from server.db.models import (
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.services import workflow
 from server.services.projects import get_project
+from server.services.scores import order_reviews
 
 KINDS = ("objects", "points", "review")
 
@@ -139,6 +140,8 @@ def claim_next(
         .where(*scope, _available(now))
         .order_by(Task.id)
     ).all()
+    if kind == "review":  # a project may put the most suspicious tracks (model score) first
+        candidates = order_reviews(session, candidates)
     for task_id, excluded, lease_minutes in candidates:
         if excluded and user.id in excluded:
             continue

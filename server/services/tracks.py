@@ -114,8 +114,15 @@ def prepare_update(
 
 
 def create_track(
-    session: Session, *, prepared: PreparedTrack, data: TrackCreate, user: User
+    session: Session,
+    *,
+    prepared: PreparedTrack,
+    data: TrackCreate,
+    user: User,
+    provenance: dict[str, Any] | None = None,
 ) -> Track:
+    """Store a new draft track at revision 1 (``provenance``: where it came from, for
+    example the suggestion it was accepted from)."""
     if data.object_id is not None:
         obj = session.get(VideoObject, data.object_id)
         if obj is None or obj.video_id != prepared.video_id:
@@ -127,6 +134,7 @@ def create_track(
         object_id=data.object_id,
         revision=1,
         tag=data.tag,
+        provenance=provenance,
         created_by=user.id,
         updated_by=user.id,
         **prepared.columns(),

@@ -42,6 +42,7 @@ from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.media import MediaStore
 from server.schemas import TrackUpdate
 from server.services import tracks as track_service
+from server.services.scores import enqueue_score
 
 
 def record(
@@ -130,7 +131,8 @@ def open_round(
     points_before: list[Any] | None,
     agreed_by: list[int] | None = None,
 ) -> ReviewRound:
-    """A new round for the track's current revision, its diff and its review task."""
+    """A new round for the track's current revision, its diff, its review task and (unless
+    that revision has one) a ``score`` job."""
     authors = list(
         session.scalars(
             select(TrackRevision.author_id)
@@ -188,6 +190,7 @@ def open_round(
         )
     )
     track.state = "in_review"
+    enqueue_score(session, round_=round_, user_id=submitted_by.id)
     return round_
 
 

@@ -54,6 +54,11 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("GET", "/api/tracks/{track_id}/comments"): ANY,
     ("GET", "/api/projects/{project_id}/dashboard"): LEAD,
     ("GET", "/api/projects/{project_id}/dashboard.csv"): LEAD,
+    ("POST", "/api/videos/{video_id}/prelabels"): ANY,
+    ("GET", "/api/jobs/{job_id}"): ANY,
+    ("GET", "/api/videos/{video_id}/suggestions"): ANY,
+    ("POST", "/api/suggestions/{suggestion_id}/accept"): ANY,
+    ("GET", "/api/tracks/{track_id}/score"): ANY,
 }
 RANK = {"annotator": 0, "reviewer": 1, "lead": 2}
 
@@ -75,6 +80,8 @@ def test_every_endpoint_checks_authentication_and_role(service: LiveServer, vide
         "export_id": 0,  # none exists: a lead gets 404, the others still 401/403
         "import_id": 0,
         "task_id": 0,  # none exists: 404 for those allowed
+        "job_id": 0,
+        "suggestion_id": 0,
     }
     operations = {(method.upper(), path) for path, item in spec["paths"].items() for method in item}
     assert operations == set(MATRIX), "update MATRIX for new or removed endpoints"

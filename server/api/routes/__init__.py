@@ -6,6 +6,7 @@ from server.api.routes import (
     exports,
     health,
     imports,
+    model,
     objects,
     projects,
     reviews,
@@ -30,4 +31,5 @@ ROUTERS = [
     tasks.router,
     reviews.router,
     dashboard.router,
+    model.router,
 ]

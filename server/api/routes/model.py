@@ -1,0 +1,91 @@
+"""TAP-Net in the service: pre-label jobs, suggestions and accepting them, track scores."""
+
+from typing import Literal
+
+from fastapi import APIRouter, Query
+
+from server.api.deps import CurrentUser, Db, State
+from server.db.models import Job
+from server.errors import NotFound
+from server.model_schemas import (
+    AcceptIn,
+    PrelabelIn,
+    PrelabelOut,
+    SuggestionPublic,
+    TrackScorePublic,
+)
+from server.schemas import JobPublic, TrackPublic
+from server.services import prelabels, scores
+
+router = APIRouter(tags=["model"])
+
+
+@router.post("/videos/{video_id}/prelabels", response_model=PrelabelOut, status_code=202)
+def request_prelabels(
+    video_id: int, body: PrelabelIn, user: CurrentUser, db: Db, state: State
+) -> PrelabelOut:
+    """Queue TAP-Net pre-labels for ``points``, or for points sampled inside the objects'
+    stage-1 boxes; poll ``GET /api/jobs/{id}``, then read ``GET .../suggestions``."""
+    with db.write() as session:
+        job, queries = prelabels.request_prelabels(session, video_id=video_id, data=body, user=user)
+        session.commit()
+        out = PrelabelOut(job=JobPublic.model_validate(job), queries=queries)
+    if state.workers is not None:
+        state.workers.wake()
+    return out
+
+
+@router.get("/jobs/{job_id}", response_model=JobPublic)
+def get_job(job_id: int, _: CurrentUser, db: Db) -> JobPublic:
+    """A job's status, progress and error (pre-label and score jobs, among others)."""
+    with db.read() as session:
+        job = session.get(Job, job_id)
+        if job is None:
+            raise NotFound(f"job {job_id} does not exist")
+        return JobPublic.model_validate(job)
+
+
+@router.get("/videos/{video_id}/suggestions", response_model=list[SuggestionPublic])
+def list_suggestions(
+    video_id: int,
+    _: CurrentUser,
+    db: Db,
+    status: Literal["open", "accepted"] | None = Query(default=None),
+) -> list[SuggestionPublic]:
+    """The video's machine-made suggestions (all, or those ``open`` or ``accepted``)."""
+    with db.read() as session:
+        return [
+            SuggestionPublic.model_validate(s)
+            for s in prelabels.list_suggestions(session, video_id=video_id, status=status)
+        ]
+
+
+@router.post("/suggestions/{suggestion_id}/accept", response_model=TrackPublic, status_code=201)
+def accept_suggestion(
+    suggestion_id: int, body: AcceptIn, user: CurrentUser, db: Db, state: State
+) -> TrackPublic:
+    """Make a draft track of the suggestion: sparse keyframes that reproduce the prediction
+    within about 1 px; the track's ``provenance`` names the suggestion."""
+    with db.read() as session:
+        prepared, create = prelabels.prepare_accept(
+            session, media=state.media, suggestion_id=suggestion_id, data=body
+        )
+    with db.write() as session:
+        track = prelabels.record_accepted(
+            session, suggestion_id=suggestion_id, prepared=prepared, body=create, user=user
+        )
+        return TrackPublic.model_validate(track)
+
+
+@router.get("/tracks/{track_id}/score", response_model=TrackScorePublic)
+def get_score(
+    track_id: int,
+    _: CurrentUser,
+    db: Db,
+    revision: int | None = Query(default=None, ge=1, description="default: the current one"),
+) -> TrackScorePublic:
+    """The model's score of a submitted revision of the track; 404 until it is scored."""
+    with db.read() as session:
+        return TrackScorePublic.model_validate(
+            scores.get_score(session, track_id=track_id, revision=revision)
+        )

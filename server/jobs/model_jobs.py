@@ -1,0 +1,168 @@
+"""The TAP-Net job kinds: ``prelabel`` (suggestions for query points) and ``score``.
+
+Both run the model in a worker thread through :class:`model.tapnet.TapNetPredictor`, loaded
+once per process (the ``model_checkpoint`` setting, default the shipped checkpoint) with
+torch limited to ``model_threads`` threads, and one prediction at a time, so jobs never
+multiply torch's threads. torch is imported on the first such job, not with the server.
+Frames are read already resized to the model's square resolution (what the predictor would
+do with full-size frames), so a long 1080p video costs 256x256 frames of memory.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import cv2
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+
+from server.db.models import ReviewRound, Suggestion, Track, TrackScore, Video
+from server.jobs.queue import JobContext
+from server.services.scores import score_track
+
+if TYPE_CHECKING:
+    from model.tapnet import TapNetPredictor
+
+_LOCK = threading.Lock()  # one load, and one prediction at a time, per process
+_PREDICTORS: dict[str, TapNetPredictor] = {}
+
+
+def predictor(checkpoint: Path | None, threads: int) -> TapNetPredictor:
+    """The process's predictor for ``checkpoint`` (call with ``_LOCK`` held)."""
+    import torch
+
+    from model.tapnet import TapNetPredictor
+
+    key = str(checkpoint or "")
+    if key not in _PREDICTORS:
+        torch.set_num_threads(max(1, threads))
+        _PREDICTORS[key] = TapNetPredictor(checkpoint, device="cpu")
+    return _PREDICTORS[key]
+
+
+def _video(context: JobContext, video_id: int) -> Video:
+    with context.db.read() as session:
+        video = session.get(Video, video_id)
+        if video is None or video.status != "ready":
+            raise LookupError(f"video {video_id} is gone or not ready")
+        session.expunge(video)
+    return video
+
+
+def _frames(context: JobContext, video: Video, size: int) -> np.ndarray:
+    """Every frame of the video, RGB, resized to ``size x size``: ``[T, size, size, 3]``."""
+    assert video.n_frames is not None
+    out = np.empty((video.n_frames, size, size, 3), np.uint8)
+    for t in range(video.n_frames):
+        path = context.media.frame_path(video.id, t, video.frame_ext)
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            raise FileNotFoundError(f"frame {t} of video {video.id} is missing or unreadable")
+        out[t] = cv2.resize(
+            cv2.cvtColor(image, cv2.COLOR_BGR2RGB), (size, size), interpolation=cv2.INTER_AREA
+        )
+    return out
+
+
+def _predict(
+    context: JobContext, video: Video, queries: np.ndarray, progress: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, str | None]:
+    """Predictions for ``queries`` ``[N, 3]`` (image pixels) in image pixels, with the
+    model's name and checkpoint hash; progress goes from ``progress[0]`` to ``[1]``."""
+    assert video.width is not None and video.height is not None
+    settings = context.settings
+    with _LOCK:
+        model = predictor(settings.model_checkpoint, settings.model_threads)
+        size = model.size
+        frames = _frames(context, video, size)
+        context.progress(progress[0] + 0.3 * (progress[1] - progress[0]), force=True)
+        scale = np.array([size / video.width, size / video.height])
+        scaled = np.concatenate([queries[:, :1], queries[:, 1:] * scale], axis=1)
+        points, occluded, confidence = model.predict(frames, scaled)
+    points = points / scale
+    points[..., 0] = points[..., 0].clip(0, video.width)
+    points[..., 1] = points[..., 1].clip(0, video.height)
+    return points, occluded, confidence, model.name, model.checkpoint_sha256
+
+
+def run_prelabel(context: JobContext, payload: dict[str, Any]) -> None:
+    """Predict every query point of the payload and store one suggestion each."""
+    video = _video(context, int(payload["video_id"]))
+    queries = payload["queries"]
+    context.progress(0.0, force=True)
+    txy = np.array([[q["t"], q["x"], q["y"]] for q in queries], dtype=np.float64).reshape(-1, 3)
+    points, occluded, confidence, name, sha = _predict(context, video, txy, (0.0, 0.9))
+    with context.db.write() as session:
+        for i, q in enumerate(queries):
+            session.add(
+                Suggestion(
+                    video_id=video.id,
+                    object_id=q.get("object_id"),
+                    job_id=context.job_id,
+                    query={"t": q["t"], "x": q["x"], "y": q["y"]},
+                    points=[
+                        None if o else [float(p[0]), float(p[1])]
+                        for p, o in zip(points[i], occluded[i], strict=True)
+                    ],
+                    occluded=[bool(o) for o in occluded[i]],
+                    confidence=[round(float(c), 4) for c in confidence[i]],
+                    model=name,
+                    checkpoint_sha256=sha,
+                    status="open",
+                    created_by=payload.get("user_id"),
+                )
+            )
+        session.commit()
+
+
+def fail_prelabel(context: JobContext, payload: dict[str, Any], error: str) -> None:
+    """Nothing to undo: suggestions are stored in one transaction at the end."""
+
+
+def run_score(context: JobContext, payload: dict[str, Any]) -> None:
+    """Score one submitted revision of a track (``services.scores.score_track``)."""
+    track_id, revision = int(payload["track_id"]), int(payload["revision"])
+    with context.db.read() as session:
+        if session.scalar(
+            select(TrackScore.id).where(
+                TrackScore.track_id == track_id, TrackScore.revision == revision
+            )
+        ):
+            return  # scored already (a further round of the same revision)
+        track = session.get(Track, track_id)
+        round_ = session.get(ReviewRound, int(payload["round_id"]))
+        if track is None or round_ is None:
+            return  # deleted meanwhile: nothing to score
+        annotated = list(round_.points)
+        video_id = track.video_id
+    video = _video(context, video_id)
+    assert video.width is not None and video.height is not None
+    first = next((t for t, p in enumerate(annotated) if p is not None), None)
+    if first is None:
+        predicted = np.zeros((len(annotated), 2))
+        occluded = np.ones(len(annotated), bool)
+        with _LOCK:  # nothing to predict; the provenance still names the model
+            model = predictor(context.settings.model_checkpoint, context.settings.model_threads)
+        name, sha = model.name, model.checkpoint_sha256
+    else:
+        query = np.array([[first, *annotated[first]]], dtype=np.float64)
+        points, occ, _, name, sha = _predict(context, video, query, (0.0, 0.9))
+        predicted, occluded = points[0], occ[0]
+    result = score_track(annotated, predicted, occluded, video.width, video.height)
+    with context.db.write() as session:
+        session.add(
+            TrackScore(
+                track_id=track_id, revision=revision, model=name, checkpoint_sha256=sha, **result
+            )
+        )
+        try:
+            session.commit()
+        except IntegrityError:  # another job scored the same revision meanwhile: keep that
+            session.rollback()
+
+
+def fail_score(context: JobContext, payload: dict[str, Any], error: str) -> None:
+    """Nothing to undo: a failed score job leaves the revision unscored (its job says why)."""
