@@ -1,0 +1,56 @@
+"""The pure parts of pre-labels and scores: keyframes that reproduce a suggestion, the score."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assist.track import ArrayFlow, dense_track
+from server.services.prelabels import keyframes_for
+from server.services.scores import score_track
+
+
+def test_keyframes_for_a_straight_line_are_its_two_ends() -> None:
+    points = np.stack([np.linspace(5, 25, 11), np.linspace(3, 13, 11)], axis=1)
+    keyframes = keyframes_for(points, np.zeros(11, bool), "linear")
+    assert [(k.t, k.kind) for k in keyframes] == [(0, "ENTER"), (10, "EXIT")]
+
+
+def test_keyframes_reproduce_a_wiggly_track_with_occlusions_within_a_pixel() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(40)
+    points = np.stack([20 + 10 * np.sin(t / 5), 15 + 0.3 * t], axis=1) + rng.normal(0, 0.2, (40, 2))
+    occluded = np.zeros(40, bool)
+    occluded[[0, 1, 17, 18, 19, 30]] = True  # visible: 2-16, 20-29 and the single frame 31
+    occluded[32:] = True
+    occluded[31] = False
+    keyframes = keyframes_for(points, occluded, "linear")
+    dense = dense_track(keyframes, 40, "linear")
+    assert np.array_equal(dense.occluded, occluded)
+    error = np.linalg.norm(dense.points - points, axis=1)[~occluded]
+    assert error.max() <= 1.0
+    assert len(keyframes) < (~occluded).sum()  # sparse: fewer keyframes than visible frames
+    assert sum(k.kind == "ENTER" for k in keyframes) == 3
+
+
+def test_keyframes_through_the_flow_need_only_the_ends_when_the_flow_is_the_motion() -> None:
+    n, h, w = 12, 24, 32
+    forward = np.zeros((n - 1, h, w, 2), np.float32)
+    forward[..., 0] = 1.0  # everything moves 1 px right per frame
+    flow = ArrayFlow(forward, -forward)
+    points = np.stack([4.5 + np.arange(n), np.full(n, 10.5)], axis=1)
+    keyframes = keyframes_for(points, np.zeros(n, bool), "assist", flow)
+    assert [k.t for k in keyframes] == [0, n - 1]
+
+
+def test_the_score_counts_distance_and_occlusion_disagreement() -> None:
+    predicted = np.array([[10.0, 10.0], [12.0, 10.0], [14.0, 10.0], [0.0, 0.0], [0.0, 0.0]])
+    predicted_occluded = np.array([False, False, False, True, True])
+    # Frame 0 agrees, frame 1 is 1 px off (2 px at 256 for a 128-px frame), frame 2 is 8 px
+    # off (fully suspicious), frame 3 the annotator sees what the model calls occluded, and
+    # frame 4 both call occluded (not counted).
+    annotated = [[10.0, 10.0], [13.0, 10.0], [14.0, 18.0], [5.0, 5.0], None]
+    result = score_track(annotated, predicted, predicted_occluded, 128, 128)
+    assert result["per_frame_distance"] == [0.0, 1.0, 8.0, None, None]
+    assert result["occlusion_disagreement"] == [3]
+    assert result["score"] == (0 + 0.25 + 1 + 1) / 4
+    assert result["suspicious_frames"] == [2, 3]
