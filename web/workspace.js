@@ -6,6 +6,7 @@ import { colorOf } from './lib/dom.js';
 import { FrameCache } from './lib/frames.js';
 import { keyframeTimes, linearDense } from './lib/keyframes.js';
 import { cacheCapacity } from './lib/prefetch.js';
+import { SuggestionsPanel } from './views/suggestions.js';
 
 const HEARTBEAT_MS = 60_000; // while a held task is open and the user is active
 
@@ -21,6 +22,7 @@ export class Workspace {
     this.beatTimer = null;
     this.lastInput = 0;
     this.bindViews();
+    this.suggestions = new SuggestionsPanel({ store, api }); // TAP-Net pre-labels
     const s = store;
     s.on('frame', () => this.onFrame());
     for (const topic of ['docs', 'selection', 'mode', 'display', 'review', 'video-info']) {
@@ -47,6 +49,7 @@ export class Workspace {
       this.api.objects(video.id)]);
     this.store.setDocs('track', tracks);
     this.store.setDocs('object', objects);
+    this.suggestions.open(video.id);
     if (reviewTrackId) await this.openReview(reviewTrackId);
     this.onFrame();
     this.pollVideo();

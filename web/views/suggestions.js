@@ -1,0 +1,118 @@
+// TAP-Net suggestions of the open video: ask the model for pre-labels (M points in each
+// object's boxes), list the machine-made suggestions apart from the tracks, and accept one:
+// the server makes it a draft track (sparse keyframes that reproduce the prediction), which
+// joins the track list and is corrected like any other. Text only through text nodes.
+
+import { clear, h } from '../lib/dom.js';
+
+const POLL_MS = 1000;
+
+export class SuggestionsPanel {
+  /** `store`: the annotation store; `api`: the Api (its generic `request`). The panel puts
+   * itself after `#info` the first time a video opens. */
+  constructor({ store, api, anchor = () => document.querySelector('#info') }) {
+    Object.assign(this, { store, api, anchor });
+    this.root = null;
+    this.videoId = null;
+    this.items = [];
+    this.status = '';
+    this.timer = null;
+  }
+
+  mount() {
+    if (this.root) return;
+    const anchor = this.anchor();
+    if (!anchor) return;
+    this.root = h('section', { class: 'suggestions', dataset: { testid: 'suggestions' } });
+    anchor.after(this.root);
+  }
+
+  async open(videoId) {
+    clearTimeout(this.timer);
+    this.mount();
+    this.videoId = videoId;
+    this.status = '';
+    await this.refresh();
+  }
+
+  async refresh() {
+    const videoId = this.videoId;
+    const items = await this.api.request('GET', `/videos/${videoId}/suggestions?status=open`)
+      .catch(() => []);
+    if (videoId !== this.videoId) return;
+    this.items = items;
+    this.render();
+  }
+
+  async prelabel() {
+    const videoId = this.videoId;
+    try {
+      const out = await this.api.request('POST', `/videos/${videoId}/prelabels`, {});
+      this.status = `pre-labelling ${out.queries.length} points…`;
+      this.render();
+      this.poll(out.job.id, videoId);
+    } catch (err) {
+      this.status = err.detail ?? String(err);
+      this.render();
+    }
+  }
+
+  poll(jobId, videoId) {
+    this.timer = setTimeout(async () => {
+      const job = await this.api.request('GET', `/jobs/${jobId}`).catch(() => null);
+      if (videoId !== this.videoId) return;
+      if (!job || job.status === 'queued' || job.status === 'running') {
+        if (job) this.status = `pre-labelling… ${Math.round(job.progress * 100)}%`;
+        this.render();
+        this.poll(jobId, videoId);
+        return;
+      }
+      this.status = job.status === 'done' ? '' : `pre-labels failed: ${job.error}`;
+      await this.refresh();
+    }, POLL_MS);
+  }
+
+  async accept(suggestion) {
+    try {
+      const track = await this.api.request('POST', `/suggestions/${suggestion.id}/accept`, {});
+      addServerTrack(this.store, track);
+      this.status = `suggestion ${suggestion.id} is now track ${track.id}`;
+      await this.refresh();
+    } catch (err) {
+      this.status = err.detail ?? String(err);
+      this.render();
+    }
+  }
+
+  render() {
+    if (!this.root) return;
+    clear(this.root);
+    const t = this.store.state.t ?? 0;
+    this.root.append(h('h3', {}, `Suggestions (${this.items.length})`),
+      h('button', { type: 'button', dataset: { testid: 'prelabel' },
+        title: 'TAP-Net pre-labels for M points inside each object\u2019s boxes',
+        onclick: () => this.prelabel() }, 'Pre-label with TAP-Net'));
+    if (this.status) this.root.append(h('p', { class: 'legend' }, this.status));
+    const list = h('ul', { class: 'plain' });
+    for (const s of this.items) {
+      const p = s.points[t];
+      list.append(h('li', { dataset: { testid: 'suggestion' } },
+        h('span', {}, `#${s.id} from t=${s.query.t}`),
+        h('span', {}, p ? ` ${p[0].toFixed(1)}, ${p[1].toFixed(1)}` : ' occluded here'),
+        h('span', { class: 'legend', title: s.checkpoint_sha256 ?? '' }, ` ${s.model}`),
+        h('button', { type: 'button', dataset: { testid: 'accept-suggestion' },
+          onclick: () => this.accept(s) }, 'Accept')));
+    }
+    this.root.append(list);
+  }
+}
+
+/** Put a track the server just made into the store's track list, selected. */
+export function addServerTrack(store, track) {
+  const docs = store.state.docs.track;
+  const doc = { ...store.fromServer('track', track, store.state.video?.n_frames ?? 0),
+    colorIndex: docs.length };
+  docs.push(doc);
+  store.select('track', doc.key);
+  store.emit('docs', 'track');
+}
