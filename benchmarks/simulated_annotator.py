@@ -11,7 +11,18 @@ clicks per segment, visible frames per click, final accuracy (``<delta^x`` at 25
 the ratios against the issue's targets (>= 4x fewer clicks than linear, >= 1.5x fewer than
 paper, >= 20 frames per click).
 
+``--prelabels`` adds a row, ``prelabel``: the annotator starts from a TAP-Net pre-label
+instead of from scratch (issue 7, item 5). The model (``--checkpoint``, default the shipped
+one) predicts each track from its first visible point; the suggestion is accepted as the
+service does (``server.services.prelabels.keyframes_for``: sparse keyframes reproducing it
+within 1 px through the ``assist`` interpolation). Then, per true visible segment, the
+annotator deletes the suggestion's keyframes on frames that are truly occluded (a click
+each), clicks ``ENTER`` and ``EXIT`` at the segment's true ends unless the suggestion has
+them there within tolerance, and corrects at the worst frame as before. Clicks count every
+click the annotator made, none of the suggestion's own keyframes.
+
     .venv/bin/python benchmarks/simulated_annotator.py [--videos 4] [--tracks 12]
+    .venv/bin/python benchmarks/simulated_annotator.py --prelabels   # + TAP-Net pre-labels
 """
 
 from __future__ import annotations
@@ -21,6 +32,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +50,7 @@ from assist.track import (
 )
 
 METHODS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
+PRELABEL = "prelabel"  # assist, starting from an accepted TAP-Net suggestion
 THRESHOLDS = (1, 2, 4, 8, 16)
 
 
@@ -70,8 +83,11 @@ def annotate_segment(
     scale: float,
     tolerance: float,
     budget: int,
-) -> list[Keyframe]:
-    """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``).
+    given: dict[int, Keyframe] | None = None,
+) -> tuple[list[Keyframe], int]:
+    """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``)
+    and the clicks it took, starting from the ``given`` keyframes of a suggestion (frames in
+    ``start..end``) when there are any.
 
     Gaps between consecutive keyframes are independent, so each is interpolated once and
     reused until a click splits it (the same ``interpolate_gap`` that ``dense_track`` runs).
@@ -80,22 +96,38 @@ def annotate_segment(
     def click(t: int, kind: str) -> Keyframe:
         return Keyframe(t, float(truth[t, 0]), float(truth[t, 1]), kind)  # type: ignore[arg-type]
 
+    def close(kf: Keyframe | None, kind: str) -> bool:
+        off = np.hypot(kf.x - truth[kf.t, 0], kf.y - truth[kf.t, 1]) * scale if kf else np.inf
+        return kf is not None and kf.kind == kind and off <= tolerance
+
+    given = given or {}
     if start == end:
-        return [click(start, "ENTER"), click(end, "EXIT")]
-    keys = {start: click(start, "ENTER"), end: click(end, "EXIT")}
-    gaps: dict[tuple[int, int], np.ndarray] = {}
+        clicks = 0 if close(given.get(start), "ENTER") else 1  # ENTER and EXIT: one click
+        return [click(start, "ENTER"), click(end, "EXIT")], clicks
+    keys = {t: Keyframe(k.t, k.x, k.y, "MOVE") for t, k in given.items() if start < t < end}
+    # A suggested ENTER or EXIT inside the true segment is a wrong occlusion: a click each.
+    clicks = sum(k.kind != "MOVE" for t, k in given.items() if start < t < end)
+    for t, kind in ((start, "ENTER"), (end, "EXIT")):
+        if close(given.get(t), kind):
+            keys[t] = given[t]
+        else:
+            keys[t] = click(t, kind)
+            clicks += 1
+    gaps: dict[tuple[Keyframe, Keyframe], np.ndarray] = {}  # a click may replace a keyframe
     while True:
         frames = sorted(keys)
         track = np.empty((end - start + 1, 2))
         for a, b in zip(frames[:-1], frames[1:], strict=True):
-            if (a, b) not in gaps:
-                gaps[a, b] = interpolate_gap(keys[a], keys[b], method, flow)[0]
-            track[a - start : b - start + 1] = gaps[a, b]
+            gap = (keys[a], keys[b])
+            if gap not in gaps:
+                gaps[gap] = interpolate_gap(keys[a], keys[b], method, flow)[0]
+            track[a - start : b - start + 1] = gaps[gap]
         error = np.linalg.norm(track - truth[start : end + 1], axis=1) * scale
         worst = int(np.argmax(error))
-        if error[worst] <= tolerance or len(keys) >= budget:
-            return [keys[t] for t in frames]
+        if error[worst] <= tolerance or clicks >= budget:
+            return [keys[t] for t in frames], clicks
         keys[start + worst] = click(start + worst, "MOVE")
+        clicks += 1
 
 
 def main() -> None:
@@ -107,14 +139,23 @@ def main() -> None:
     parser.add_argument("--tolerance", type=float, default=2.0, help="px at 256x256 scale")
     parser.add_argument("--budget", type=int, default=60, help="clicks per segment at most")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--prelabels", action="store_true", help="add TAP-Net pre-labels")
+    parser.add_argument("--checkpoint", default=None, help="TAP-Net weights (default shipped)")
     args = parser.parse_args()
+    methods: list[str] = [*METHODS, PRELABEL] if args.prelabels else list(METHODS)
+    predictor = None
+    if args.prelabels:
+        from model.tapnet import TapNetPredictor
+
+        predictor = TapNetPredictor(args.checkpoint, device="cpu")
+        print(f"pre-labels: {predictor.name} ({predictor.checkpoint_sha256})")
     scale = 256 / args.size
     print(
         f"{args.videos} videos x {args.tracks} tracks, {args.frames} frames of "
         f"{args.size}x{args.size} (camera shake on), flow engine {DEFAULT_ENGINE!r}, "
         f"tolerance {args.tolerance} px at 256 scale, budget {args.budget} clicks/segment"
     )
-    tallies = {m: Tally() for m in METHODS}
+    tallies = {m: Tally() for m in methods}
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         for v in range(args.videos):
@@ -127,21 +168,40 @@ def main() -> None:
             flow = ArrayFlow(stored.forward[:], stored.backward[:])  # the stored values
             truth = video.sample_tracks(args.tracks, rng)
             print(f"video {v}: flow {flow_s:.1f} s", flush=True)
+            suggested = prelabel_keyframes(predictor, video, truth, flow) if predictor else None
             for n in range(args.tracks):
                 points, occluded = truth.points[n], truth.occluded[n]
                 runs = visible_runs(occluded)
-                for method in METHODS:
+                for method in methods:
                     tally = tallies[method]
                     began = time.perf_counter()
                     keyframes: list[Keyframe] = []
+                    given = {}
+                    if method == PRELABEL:
+                        assert suggested is not None
+                        given = suggested[n]
+                        tally.clicks += sum(occluded[t] for t in given)  # deleted keyframes
                     for start, end in runs:
-                        keys = annotate_segment(
-                            points, start, end, method, flow, scale, args.tolerance, args.budget
+                        keys, clicks = annotate_segment(
+                            points,
+                            start,
+                            end,
+                            "assist" if method == PRELABEL else method,  # type: ignore[arg-type]
+                            flow,
+                            scale,
+                            args.tolerance,
+                            args.budget,
+                            {t: k for t, k in given.items() if start <= t <= end},
                         )
                         keyframes += keys
-                        tally.clicks += len({k.t for k in keys})
+                        tally.clicks += clicks
                     checked = parse_keyframes(keyframes, args.frames, args.size, args.size)
-                    dense = dense_track(checked, args.frames, method, flow)
+                    dense = dense_track(
+                        checked,
+                        args.frames,
+                        "assist" if method == PRELABEL else method,  # type: ignore[arg-type]
+                        flow,
+                    )
                     tally.seconds += time.perf_counter() - began
                     tally.cut += (dense.note or "").count("cut off")
                     visible = ~occluded
@@ -155,7 +215,34 @@ def main() -> None:
     report(tallies, args.tolerance)
 
 
-def report(tallies: dict[Interpolation, Tally], tolerance: float) -> None:
+def prelabel_keyframes(
+    predictor: Any, video: Any, truth: Any, flow: VideoFlow
+) -> list[dict[int, Keyframe]]:
+    """Per track, the keyframes of its TAP-Net suggestion accepted as the service does."""
+    from server.services.prelabels import EDGE, keyframes_for
+
+    first = truth.occluded.argmin(axis=1)  # each track's first visible frame
+    rows = np.arange(len(first))
+    queries = np.column_stack([first, truth.points[rows, first]])
+    points, occluded, _ = predictor.predict(video.frames, queries)
+    size = video.frames.shape[1]
+    out = []
+    for p, o in zip(points.astype(np.float64).clip(0, size - EDGE), occluded, strict=True):
+        if o.all():
+            out.append({})
+            continue
+        keys = keyframes_for(p, o, "assist", flow)
+        out.append(
+            {
+                k.t: k
+                for k in keys
+                if k.kind != "EXIT" or k.t not in {j.t for j in keys if j.kind == "ENTER"}
+            }
+        )
+    return out
+
+
+def report(tallies: dict[str, Tally], tolerance: float) -> None:
     print(
         f"\n{'method':8} {'segments':>8} {'clicks':>7} {'clicks/seg':>10} {'frames/click':>12} "
         f"{'<2px':>7} {'<d_avg':>7} {'over tol':>8} {'cut':>4} {'time s':>7}"
@@ -168,6 +255,11 @@ def report(tallies: dict[Interpolation, Tally], tolerance: float) -> None:
             f"{t.unfinished:8d} {t.cut:4d} {t.seconds:7.1f}"
         )
     assist, paper, linear = (tallies[m].clicks for m in METHODS)
+    if PRELABEL in tallies:
+        print(
+            f"\nclicks from scratch (assist) / from TAP-Net pre-labels: "
+            f"{assist / tallies[PRELABEL].clicks:.2f}x ({assist} vs {tallies[PRELABEL].clicks})"
+        )
     print(
         f"\nclicks linear/assist {linear / assist:.2f}x (target >= 4), "
         f"paper/assist {paper / assist:.2f}x (target >= 1.5), "

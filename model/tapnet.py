@@ -88,7 +88,9 @@ class TapNetPredictor:
         """Track each query through every frame.
 
         Args:
-            frames: ``[T, H, W, 3]`` uint8 RGB.
+            frames: ``[T, H, W, 3]`` uint8 RGB: an array, or any object with that ``shape``
+                whose slices ``frames[a:b]`` are such arrays (frames decoded on demand, so a
+                long full-size video need not be in memory at once).
             queries: ``[N, 3]`` as ``(t, x, y)``: frame index (rounded) and image pixels.
 
         Returns:
@@ -96,7 +98,8 @@ class TapNetPredictor:
             confidence ``[N, T]`` float32: the predicted probability that the point is
             visible (``occluded`` is ``confidence < 0.5``).
         """
-        frames = np.asarray(frames)
+        if not hasattr(frames, "shape"):
+            frames = np.asarray(frames)
         n_frames, height, width = frames.shape[:3]
         queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
         scale = np.array([self.size / width, self.size / height])
