@@ -197,6 +197,11 @@ def test_bad_prelabel_requests_are_4xx_and_store_nothing(service: LiveServer, vi
     )
     assert missing.status_code == 404
     assert call(service, "annotator", "GET", "/api/jobs/999").status_code == 404
+    with service.db.read() as session:  # the video's ingest job: a lead's business
+        ingest = session.scalar(select(Job.id).where(Job.kind == "ingest"))
+    refused = call(service, "annotator", "GET", f"/api/jobs/{ingest}")
+    assert refused.status_code == 403 and "only leads" in refused.json()["detail"]
+    assert ok(call(service, "lead", "GET", f"/api/jobs/{ingest}"))["kind"] == "ingest"
     assert (
         call(service, "annotator", "POST", "/api/suggestions/999/accept", json={}).status_code
         == 404

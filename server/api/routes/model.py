@@ -5,8 +5,9 @@ from typing import Literal
 from fastapi import APIRouter, Query
 
 from server.api.deps import CurrentUser, Db, State
+from server.auth import has_role
 from server.db.models import Job
-from server.errors import NotFound
+from server.errors import Forbidden, NotFound
 from server.model_schemas import (
     AcceptIn,
     PrelabelIn,
@@ -18,6 +19,7 @@ from server.schemas import JobPublic, TrackPublic
 from server.services import prelabels, scores
 
 router = APIRouter(tags=["model"])
+MODEL_JOBS = ("prelabel", "score")
 
 
 @router.post("/videos/{video_id}/prelabels", response_model=PrelabelOut, status_code=202)
@@ -36,12 +38,15 @@ def request_prelabels(
 
 
 @router.get("/jobs/{job_id}", response_model=JobPublic)
-def get_job(job_id: int, _: CurrentUser, db: Db) -> JobPublic:
-    """A job's status, progress and error (pre-label and score jobs, among others)."""
+def get_job(job_id: int, user: CurrentUser, db: Db) -> JobPublic:
+    """A job's status, progress and error: pre-label and score jobs for everyone, the other
+    kinds (ingest, flow, export, import) for leads."""
     with db.read() as session:
         job = session.get(Job, job_id)
         if job is None:
             raise NotFound(f"job {job_id} does not exist")
+        if job.kind not in MODEL_JOBS and not has_role(user.role, "lead"):
+            raise Forbidden(f"job {job_id} is a {job.kind} job; only leads see those")
         return JobPublic.model_validate(job)
 
 
