@@ -87,7 +87,6 @@ export class SuggestionsPanel {
   render() {
     if (!this.root) return;
     clear(this.root);
-    const t = this.store.state.t ?? 0;
     this.root.append(h('h3', {}, `Suggestions (${this.items.length})`),
       h('button', { type: 'button', dataset: { testid: 'prelabel' },
         title: 'TAP-Net pre-labels for M points inside each object\u2019s boxes',
@@ -95,10 +94,10 @@ export class SuggestionsPanel {
     if (this.status) this.root.append(h('p', { class: 'legend' }, this.status));
     const list = h('ul', { class: 'plain' });
     for (const s of this.items) {
-      const p = s.points[t];
+      const seen = s.occluded.filter((o) => !o).length;
       list.append(h('li', { dataset: { testid: 'suggestion' } },
         h('span', {}, `#${s.id} from t=${s.query.t}`),
-        h('span', {}, p ? ` ${p[0].toFixed(1)}, ${p[1].toFixed(1)}` : ' occluded here'),
+        h('span', {}, ` visible on ${seen} of ${s.occluded.length} frames`),
         h('span', { class: 'legend', title: s.checkpoint_sha256 ?? '' }, ` ${s.model}`),
         h('button', { type: 'button', dataset: { testid: 'accept-suggestion' },
           onclick: () => this.accept(s) }, 'Accept')));
