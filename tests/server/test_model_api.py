@@ -81,6 +81,12 @@ def test_prelabels_become_suggestions_and_an_accepted_one_a_track(
 
     chosen = max(suggestions, key=lambda s: sum(p is not None for p in s["points"]))
     assert any(p is not None for p in chosen["points"])
+    accept = f"/api/suggestions/{chosen['id']}/accept"
+    wrong = call(service, "annotator", "POST", accept, json={"object_id": 999})
+    assert wrong.status_code == 422 and "object 999" in wrong.json()["detail"], wrong.text
+    assert ok(call(service, "annotator", "GET", f"/api/videos/{vid}/tracks")) == []
+    with service.db.read() as session:  # nothing half-stored: the suggestion is still open
+        assert session.get(Suggestion, chosen["id"]).status == "open"
     track = ok(
         call(service, "annotator", "POST", f"/api/suggestions/{chosen['id']}/accept", json={}),
         201,
