@@ -8,7 +8,8 @@
 - ``claim_next`` hands out the oldest task the caller may take, with a lease of the project's
   ``lease_minutes``. The claim is a compare-and-set ``UPDATE ... WHERE status = 'open' OR the
   lease has expired``; only a row count of one wins, so one task never goes to two people.
-  An expired lease is noticed at the next claim: no timers.
+  An expired lease is noticed at the next claim: no timers. Reviews of a project whose
+  ``review_order`` is ``model_score`` go most suspicious first (``services.scores``).
 - The holder extends the lease with heartbeats (which also count as active time), releases
   the task, or completes it (objects and points; a review completes with its verdict).
 """
