@@ -9,8 +9,8 @@ const POLL_MS = 1000;
 
 export class SuggestionsPanel {
   /** `store`: the annotation store; `api`: the Api (its generic `request`). The panel puts
-   * itself after `#info` the first time a video opens. */
-  constructor({ store, api, anchor = () => document.querySelector('#info') }) {
+   * itself at the end of the left side panel (under the tracks) when a video first opens. */
+  constructor({ store, api, anchor = () => document.querySelector('.side.left') }) {
     Object.assign(this, { store, api, anchor });
     this.root = null;
     this.videoId = null;
@@ -24,7 +24,7 @@ export class SuggestionsPanel {
     const anchor = this.anchor();
     if (!anchor) return;
     this.root = h('section', { class: 'suggestions', dataset: { testid: 'suggestions' } });
-    anchor.after(this.root);
+    anchor.append(this.root);
   }
 
   async open(videoId) {
