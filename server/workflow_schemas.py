@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from server.schemas import InterpolationName, TrackPublic
 from server.services.tasks import TaskView
 
-TaskKind = Literal["objects", "points", "review"]
+TaskKind = Literal["objects", "points", "review", "double"]
 
 
 class TaskPublic(BaseModel):

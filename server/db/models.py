@@ -27,7 +27,7 @@ VIDEO_STATUSES = ("queued", "processing", "ready", "failed")
 FLOW_STATUSES = ("pending", "running", "ready", "failed")
 JOB_STATUSES = ("queued", "running", "done", "failed")
 TRACK_STATES = ("draft", "in_review", "accepted")
-TASK_KINDS = ("objects", "points", "review")
+TASK_KINDS = ("objects", "points", "review", "double")
 TASK_STATUSES = ("open", "claimed", "done")
 
 
@@ -336,6 +336,48 @@ class Activity(Base):
     stage: Mapped[str] = mapped_column(String(16))  # objects | points | review
     action: Mapped[str] = mapped_column(String(16))
     at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class DoubleAnnotation(Base):
+    """A video a lead marked for independent double annotation (issue 6, item 4).
+
+    ``queries`` are the first round's query points, one per first-round track: its first
+    ``ENTER`` keyframe (``{"track_id", "t", "x", "y"}``), fixed when the video is marked. The
+    ``double`` task hands them to a second annotator, who never edited or reviewed those
+    tracks and does not see them until the task is done.
+    """
+
+    __tablename__ = "double_annotations"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    project_id: Mapped[int] = mapped_column(
+        ForeignKey("projects.id", ondelete="CASCADE"), index=True
+    )
+    video_id: Mapped[int] = mapped_column(ForeignKey("videos.id", ondelete="CASCADE"), unique=True)
+    task_id: Mapped[int | None] = mapped_column(ForeignKey("tasks.id", ondelete="SET NULL"))
+    queries: Mapped[list[Any]] = mapped_column(default=list)
+    second_annotator_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), default=None
+    )
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class DoubleTrack(Base):
+    """The second annotator's track of one query point, paired with the first-round track."""
+
+    __tablename__ = "double_tracks"
+    __table_args__ = (UniqueConstraint("double_id", "query_index"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    double_id: Mapped[int] = mapped_column(
+        ForeignKey("double_annotations.id", ondelete="CASCADE"), index=True
+    )
+    query_index: Mapped[int] = mapped_column(Integer)
+    first_track_id: Mapped[int] = mapped_column(ForeignKey("tracks.id", ondelete="CASCADE"))
+    second_track_id: Mapped[int] = mapped_column(
+        ForeignKey("tracks.id", ondelete="CASCADE"), unique=True
+    )
 
 
 class Suggestion(Base):

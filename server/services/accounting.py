@@ -41,6 +41,7 @@ from server.services.projects import get_project
 from server.services.tasks import ensure_tasks
 
 STAGES = ("objects", "points", "review")
+DOUBLE = "double"  # the stage of double-annotation tasks (``services.double``)
 
 
 @dataclass
@@ -204,7 +205,10 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
         )
     by_user: dict[int, dict[str, float]] = defaultdict(lambda: dict.fromkeys(STAGES, 0.0))
     for (user_id, _, _, stage), s in time.items():
-        by_user[user_id][stage] += s
+        by_user[user_id][stage] = by_user[user_id].get(stage, 0.0) + s  # "double" when any
+    work = _work_per_user(session, tasks=tasks, tracks=tracks, rounds=rounds)
+    for user_id in work.keys() - by_user.keys():  # work without counted time is listed too
+        by_user[user_id] = dict.fromkeys(STAGES, 0.0)
     return {
         "project_id": project.id,
         "settings": {
@@ -216,7 +220,7 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
             "idle_seconds": project.idle_seconds,
         },
         "progress": {
-            **{kind: _counts(tasks, kind) for kind in STAGES},
+            **{kind: _counts(tasks, kind) for kind in (*STAGES, DOUBLE)},
             "tracks": {
                 s: sum(1 for t in tracks if t.state == s)
                 for s in ("draft", "in_review", "accepted")
@@ -238,6 +242,7 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
                 "username": users.get(uid, "?"),
                 "active_seconds": round(sum(stages.values()), 3),
                 "by_stage": {k: round(v, 3) for k, v in stages.items()},
+                **work.get(uid, _no_work()),
             }
             for uid, stages in sorted(by_user.items())
         ],
@@ -255,6 +260,33 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
             )
         ],
     }
+
+
+def _no_work() -> dict[str, int]:
+    return {"tasks_done": 0, "tracks_created": 0, "revisions_saved": 0, "reviews": 0}
+
+
+def _work_per_user(
+    session: Session, *, tasks: list[Task], tracks: list[Track], rounds: list[ReviewRound]
+) -> dict[int, dict[str, int]]:
+    """Per user: tasks completed (objects, points, double), tracks created, revisions saved
+    and review verdicts given."""
+    work: dict[int, dict[str, int]] = defaultdict(_no_work)
+    for task in tasks:
+        if task.status == "done" and task.kind != "review" and task.assignee_id is not None:
+            work[task.assignee_id]["tasks_done"] += 1
+    for track in tracks:
+        if track.created_by is not None:
+            work[track.created_by]["tracks_created"] += 1
+    for author in session.scalars(
+        select(TrackRevision.author_id).where(TrackRevision.track_id.in_([t.id for t in tracks]))
+    ):
+        if author is not None:
+            work[author]["revisions_saved"] += 1
+    for round_ in rounds:
+        if round_.verdict is not None and round_.reviewer_id is not None:
+            work[round_.reviewer_id]["reviews"] += 1
+    return dict(work)
 
 
 def _stage(video: Video, tasks: list[Task], states: Counter[str]) -> str:
@@ -292,12 +324,34 @@ VIDEO_COLUMNS = [
     "rounds_per_track",
 ]
 TIME_COLUMNS = ["user_id", "username", "task_id", "video_id", "stage", "active_seconds"]
+USER_COLUMNS = [
+    "user_id",
+    "username",
+    "active_seconds",
+    *(f"{stage}_seconds" for stage in (*STAGES, DOUBLE)),
+    *_no_work(),
+]
 
 
 def dashboard_csv(data: dict[str, Any], *, table: str) -> str:
     """The dashboard as CSV: one row per video (``videos``) or per user, task, video and
-    stage of active time (``time``)."""
+    stage of active time (``time``) or per user (``users``)."""
     out = io.StringIO()
+    if table == "users":
+        writer = csv.DictWriter(out, USER_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        for u in data["users"]:
+            writer.writerow(
+                {
+                    **{k: u[k] for k in USER_COLUMNS if k in u},
+                    "username": _cell(u["username"]),
+                    **{
+                        f"{stage}_seconds": u["by_stage"].get(stage, 0.0)
+                        for stage in (*STAGES, DOUBLE)
+                    },
+                }
+            )
+        return out.getvalue()
     if table == "time":
         writer = csv.DictWriter(out, TIME_COLUMNS, lineterminator="\n")
         writer.writeheader()

@@ -38,11 +38,11 @@ from server.db.models import (
     utcnow,
 )
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
-from server.services import workflow
+from server.services import double, workflow
 from server.services.projects import get_project
 from server.services.scores import order_reviews
 
-KINDS = ("objects", "points", "review")
+KINDS = ("objects", "points", "review", "double")
 
 
 @dataclass(frozen=True)
@@ -134,8 +134,9 @@ def claim_next(
     if held is not None:
         session.commit()
         return held
+    blind = double.blind_videos(session, user=user) if kind == "review" else set()
     candidates = session.execute(
-        select(Task.id, ReviewRound.excluded, Project.lease_minutes)
+        select(Task.id, ReviewRound.excluded, Project.lease_minutes, Task.video_id)
         .join(Project, Project.id == Task.project_id)
         .outerjoin(ReviewRound, ReviewRound.id == Task.round_id)
         .where(*scope, _available(now))
@@ -143,9 +144,13 @@ def claim_next(
     ).all()
     if kind == "review":  # a project may put the most suspicious tracks (model score) first
         candidates = order_reviews(session, candidates)
-    for task_id, excluded, lease_minutes in candidates:
-        if excluded and user.id in excluded:
+    for task_id, excluded, lease_minutes, video_id in candidates:
+        if (excluded and user.id in excluded) or video_id in blind:
             continue
+        if kind == "double":
+            marked = double.for_video(session, video_id)
+            if marked is not None and user.id in double.excluded(session, marked):
+                continue
         claimed = session.execute(
             update(Task)
             .where(Task.id == task_id, _available(now))
@@ -267,6 +272,13 @@ def assign(session: Session, *, task_id: int, user_id: int | None) -> Task:
                 f"{target.username} may not review round {round_.number} of track "
                 f"{task.track_id}: they edited it, edited it last, or agreed with it already"
             )
+        if task.video_id in double.blind_videos(session, user=target):
+            raise Conflict(
+                f"{target.username} is annotating video {task.video_id} independently "
+                "(double annotation) and may not see its tracks yet"
+            )
+    if task.kind == "double":
+        double.check_may_take(session, task=task, user=target)
     project = session.get(Project, task.project_id)
     assert project is not None
     now = utcnow()
@@ -291,6 +303,8 @@ def complete(session: Session, *, task_id: int, user: User) -> Task:
         )
     if task.kind == "objects":
         _check_objects(session, video=video, project=project)
+    elif task.kind == "double":
+        double.check_complete(session, task=task, user=user)
     else:
         _submit_points(session, task=task, project=project, user=user)
     task.status, task.completed_at, task.lease_expires_at = "done", utcnow(), None

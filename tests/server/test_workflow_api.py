@@ -487,6 +487,12 @@ def test_accounting_equals_what_the_script_implies(service: LiveServer, video: d
     users = {u["username"]: u for u in board["users"]}
     assert users["alice"]["by_stage"] == {"objects": 100, "points": 210, "review": 0}
     assert users["bob"]["active_seconds"] == 110 and ids["bob"] == users["bob"]["user_id"]
+    work = ("tasks_done", "tracks_created", "revisions_saved", "reviews")
+    assert {n: tuple(users[n][k] for k in work) for n in ("alice", "bob", "carol")} == {
+        "alice": (2, 1, 2, 0),  # objects and points; the track; its two saves
+        "bob": (0, 0, 1, 1),  # the correction
+        "carol": (0, 0, 0, 1),  # listed although her time was all idle
+    }
     [row] = board["videos"]
     assert row["active_seconds"] == 420 and row["annotators"] == 3
     assert (row["segments"], row["clicks_per_segment"], row["frames_per_segment"]) == (2, 2, 8)
@@ -506,6 +512,19 @@ def test_accounting_equals_what_the_script_implies(service: LiveServer, video: d
     )
     assert csv.text.splitlines()[0] == "user_id,username,task_id,video_id,stage,active_seconds"
     assert f"{ids['alice']},alice,{points['id']},{vid},points,210.0" in csv.text.splitlines()
+    people = call(
+        service,
+        "lead",
+        "GET",
+        f"/api/projects/{service.project_id}/dashboard.csv",
+        params={"table": "users"},
+    ).text.splitlines()
+    assert people[0] == (
+        "user_id,username,active_seconds,objects_seconds,points_seconds,review_seconds,"
+        "double_seconds,tasks_done,tracks_created,revisions_saved,reviews"
+    )
+    assert f"{ids['alice']},alice,310.0,100.0,210.0,0.0,0.0,2,1,2,0" in people
+    assert f"{ids['carol']},carol,0.0,0.0,0.0,0.0,0.0,0,0,0,1" in people
 
 
 def test_comments_are_pinned_to_frames_and_bad_requests_change_nothing(

@@ -3,6 +3,7 @@
 from server.api.routes import (
     auth,
     dashboard,
+    double,
     exports,
     health,
     imports,
@@ -32,4 +33,5 @@ ROUTERS = [
     reviews.router,
     dashboard.router,
     model.router,
+    double.router,
 ]

@@ -26,9 +26,10 @@ def dashboard_csv(
     project_id: int,
     _: Lead,
     db: Db,
-    table: Literal["videos", "time"] = "videos",
+    table: Literal["videos", "time", "users"] = "videos",
 ) -> Response:
-    """The dashboard as CSV: a row per video, or (``table=time``) per user, task and stage."""
+    """The dashboard as CSV: a row per video, or (``table=time``) per user, task and stage, or
+    (``table=users``) per user."""
     with db.write() as session:
         data = accounting.dashboard(session, project_id=project_id)
     return Response(

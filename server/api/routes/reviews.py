@@ -3,8 +3,9 @@
 from fastapi import APIRouter
 
 from server.api.deps import CurrentUser, Db, Reviewer, State
+from server.errors import Conflict
 from server.schemas import TrackPublic
-from server.services import workflow
+from server.services import double, workflow
 from server.workflow_schemas import CommentIn, CommentPublic, ReviewIn, ReviewOut, RoundPublic
 
 router = APIRouter(tags=["reviews"])
@@ -14,6 +15,12 @@ router = APIRouter(tags=["reviews"])
 def submit(track_id: int, user: CurrentUser, db: Db) -> TrackPublic:
     """Hand a draft track to review (state ``in_review``, a review task for someone else)."""
     with db.write() as session:
+        double.check_visible(session, user=user, track_id=track_id)
+        if double.is_second_track(session, track_id):
+            raise Conflict(
+                f"track {track_id} is a double-annotation track, kept for the agreement report "
+                "and never reviewed; complete the double task instead"
+            )
         return TrackPublic.model_validate(
             workflow.submit_track(session, track_id=track_id, user=user)
         )
@@ -47,9 +54,10 @@ def review(track_id: int, body: ReviewIn, user: Reviewer, db: Db, state: State) 
 
 
 @router.get("/tracks/{track_id}/rounds", response_model=list[RoundPublic])
-def rounds(track_id: int, _: CurrentUser, db: Db) -> list[RoundPublic]:
+def rounds(track_id: int, user: CurrentUser, db: Db) -> list[RoundPublic]:
     """Every round of the track: who edited, who reviewed, the verdict, the diff."""
     with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)
         return [
             RoundPublic.model_validate(r) for r in workflow.list_rounds(session, track_id=track_id)
         ]
@@ -59,15 +67,17 @@ def rounds(track_id: int, _: CurrentUser, db: Db) -> list[RoundPublic]:
 def add_comment(track_id: int, body: CommentIn, user: CurrentUser, db: Db) -> CommentPublic:
     """Pin a comment to a frame of the track."""
     with db.write() as session:
+        double.check_visible(session, user=user, track_id=track_id)
         return CommentPublic.model_validate(
             workflow.add_comment(session, track_id=track_id, t=body.t, text=body.text, user=user)
         )
 
 
 @router.get("/tracks/{track_id}/comments", response_model=list[CommentPublic])
-def list_comments(track_id: int, _: CurrentUser, db: Db) -> list[CommentPublic]:
+def list_comments(track_id: int, user: CurrentUser, db: Db) -> list[CommentPublic]:
     """The track's comments, by frame."""
     with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)
         return [
             CommentPublic.model_validate(c)
             for c in workflow.list_comments(session, track_id=track_id)

@@ -2,8 +2,8 @@
 
 from fastapi import APIRouter, Response
 
-from server.api.deps import CurrentUser, Db, Lead
-from server.services import tasks
+from server.api.deps import CurrentUser, Db, Lead, State
+from server.services import double, tasks
 from server.workflow_schemas import TaskAssign, TaskKind, TaskPublic
 
 router = APIRouter(tags=["tasks"])
@@ -15,13 +15,17 @@ router = APIRouter(tags=["tasks"])
     responses={204: {"description": "no task you may take"}},
 )
 def next_task(
-    user: CurrentUser, db: Db, kind: TaskKind, project_id: int | None = None
+    user: CurrentUser, db: Db, state: State, kind: TaskKind, project_id: int | None = None
 ) -> TaskPublic | Response:
-    """Your held task of this kind, else claim the oldest one you may take (204 when none)."""
+    """Your held task of this kind, else claim the oldest one you may take (204 when none).
+    A ``double`` task comes with your tracks of its query points (``GET
+    /api/videos/{video_id}/tracks`` then shows only those)."""
     with db.write() as session:
         task = tasks.claim_next(session, user=user, kind=kind, project_id=project_id)
         if task is None:
             return Response(status_code=204)
+        if task.kind == "double":
+            double.start(session, media=state.media, task=task, user=user)
         return TaskPublic.of(tasks.view(session, task=task))
 
 

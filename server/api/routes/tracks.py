@@ -11,7 +11,7 @@ from server.schemas import (
     TrackRevisionPublic,
     TrackUpdate,
 )
-from server.services import tracks
+from server.services import double, tracks
 
 router = APIRouter(tags=["tracks"])
 
@@ -22,6 +22,7 @@ def create_track(
 ) -> TrackPublic:
     """Create a track from keyframes; the dense track is computed and stored."""
     with db.read() as session:
+        double.check_may_create(session, user=user, video_id=video_id)
         prepared = tracks.prepare(
             session,
             media=state.media,
@@ -35,18 +36,19 @@ def create_track(
 
 
 @router.get("/videos/{video_id}/tracks", response_model=list[TrackPublic])
-def list_tracks(video_id: int, _: CurrentUser, db: Db) -> list[TrackPublic]:
-    """Every track of a video."""
+def list_tracks(video_id: int, user: CurrentUser, db: Db) -> list[TrackPublic]:
+    """Every track of a video (that you may see: see ``services.double``)."""
     with db.read() as session:
-        return [
-            TrackPublic.model_validate(t) for t in tracks.list_tracks(session, video_id=video_id)
-        ]
+        found = tracks.list_tracks(session, video_id=video_id)
+        hidden = double.hidden_tracks(session, user=user, video_id=video_id)
+        return [TrackPublic.model_validate(t) for t in found if t.id not in hidden]
 
 
 @router.get("/tracks/{track_id}", response_model=TrackPublic)
-def get_track(track_id: int, _: CurrentUser, db: Db) -> TrackPublic:
+def get_track(track_id: int, user: CurrentUser, db: Db) -> TrackPublic:
     """One track."""
     with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)
         return TrackPublic.model_validate(tracks.get_track(session, track_id=track_id))
 
 
@@ -56,6 +58,7 @@ def update_track(
 ) -> TrackPublic:
     """Save a new revision; 409 when ``base_revision`` is not the current revision."""
     with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)
         prepared = tracks.prepare_update(session, media=state.media, track_id=track_id, data=body)
     with db.write() as session:
         track = tracks.update_track(
@@ -65,9 +68,10 @@ def update_track(
 
 
 @router.get("/tracks/{track_id}/revisions", response_model=list[TrackRevisionPublic])
-def list_revisions(track_id: int, _: CurrentUser, db: Db) -> list[TrackRevisionPublic]:
+def list_revisions(track_id: int, user: CurrentUser, db: Db) -> list[TrackRevisionPublic]:
     """Every saved revision of a track, oldest first."""
     with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)
         return [
             TrackRevisionPublic.model_validate(r)
             for r in tracks.list_revisions(session, track_id=track_id)

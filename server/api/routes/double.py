@@ -1,0 +1,32 @@
+"""Double annotation for inter-rater agreement: mark a video, read the agreement report."""
+
+from typing import Any
+
+from fastapi import APIRouter
+
+from server.api.deps import Db, Lead
+from server.services import double
+
+router = APIRouter(tags=["agreement"])
+
+
+@router.post("/videos/{video_id}/double", status_code=201)
+def mark_double(video_id: int, user: Lead, db: Db) -> dict[str, Any]:
+    """Mark a video for independent double annotation: a ``double`` task with the first
+    round's query points (each track's first ENTER keyframe) for someone who has not seen it."""
+    with db.write() as session:
+        marked = double.mark(session, video_id=video_id, user=user)
+        return {
+            "video_id": marked.video_id,
+            "task_id": marked.task_id,
+            "queries": marked.queries,
+            "second_annotator_id": marked.second_annotator_id,
+        }
+
+
+@router.get("/projects/{project_id}/agreement")
+def agreement_report(project_id: int, _: Lead, db: Db) -> dict[str, Any]:
+    """Agreement of the second annotation with the first, per video and pooled: occlusion
+    accuracy and ``<delta^x`` at 1, 2, 4, 8, 16 px at 256x256 (``model.tapvid.agreement``)."""
+    with db.read() as session:
+        return double.report(session, project_id=project_id)

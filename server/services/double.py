@@ -1,0 +1,349 @@
+"""Independent double annotation and the inter-rater agreement report (issue 6, item 4).
+
+- A lead marks a video (``mark``): its first-round tracks give one query point each (the
+  track's first ``ENTER`` keyframe: ``t, x, y``), and a ``double`` task joins the queue.
+- The task goes to someone who never edited nor reviewed a first-round track
+  (``excluded``). When it is claimed, ``start`` makes that annotator one track per query,
+  starting with an ``ENTER`` at the query point (if someone else held the task before and
+  let it go, their tracks are replaced: the two annotations stay independent).
+- Until the task is done, the second annotator sees none of the video's other tracks, and
+  nobody but the second annotator and leads ever sees the second tracks (``hidden_tracks``,
+  ``check_visible``: the API answers 403 or leaves them out of lists). Second tracks are
+  for comparison only: they are never submitted to review.
+- ``report``: per video, the agreement of the second annotation with the first
+  (``model.tapvid.agreement``: occlusion accuracy and ``<delta^x`` at 1, 2, 4, 8, 16 px at
+  256x256, the first round as ground truth), and the mean over videos (as the TAP-Vid
+  evaluation pools videos).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from sqlalchemy import delete, or_, select
+from sqlalchemy.orm import Session
+
+from model.tapvid.agreement import AGREEMENT_KEYS, agreement
+from model.tapvid.metrics import average_over_videos
+from server.auth import has_role
+from server.db.models import (
+    DoubleAnnotation,
+    DoubleTrack,
+    ReviewRound,
+    Task,
+    Track,
+    TrackRevision,
+    User,
+    Video,
+)
+from server.errors import Conflict, Forbidden
+from server.media import MediaStore
+from server.services import tracks as track_service
+from server.services.projects import get_project
+from server.services.videos import ready_video
+
+
+# --- marking ------------------------------------------------------------------------------
+def first_enter(keyframes: list[dict[str, Any]]) -> dict[str, Any] | None:
+    enters = [kf for kf in keyframes if kf["kind"] == "ENTER"]
+    return min(enters, key=lambda kf: kf["t"]) if enters else None
+
+
+def mark(session: Session, *, video_id: int, user: User) -> DoubleAnnotation:
+    """Mark a video for double annotation: fix its query points and queue a ``double`` task."""
+    video = ready_video(session, video_id=video_id)
+    if session.scalar(select(DoubleAnnotation.id).where(DoubleAnnotation.video_id == video_id)):
+        raise Conflict(f"video {video_id} is marked for double annotation already")
+    queries = []
+    for track in session.scalars(
+        select(Track).where(Track.video_id == video_id).order_by(Track.id)
+    ):
+        enter = first_enter(track.keyframes)
+        if enter is not None:
+            queries.append(
+                {"track_id": track.id, "t": enter["t"], "x": enter["x"], "y": enter["y"]}
+            )
+    if not queries:
+        raise Conflict(
+            f"video {video_id} has no track with an ENTER keyframe yet: the first round gives "
+            "the query points, so annotate it first"
+        )
+    task = Task(
+        key=f"double:v{video_id}",
+        project_id=video.project_id,
+        video_id=video_id,
+        kind="double",
+        status="open",
+    )
+    session.add(task)
+    session.flush()
+    double = DoubleAnnotation(
+        project_id=video.project_id,
+        video_id=video_id,
+        task_id=task.id,
+        queries=queries,
+        created_by=user.id,
+    )
+    session.add(double)
+    session.commit()
+    return double
+
+
+def for_video(session: Session, video_id: int) -> DoubleAnnotation | None:
+    return session.scalars(
+        select(DoubleAnnotation).where(DoubleAnnotation.video_id == video_id)
+    ).one_or_none()
+
+
+def excluded(session: Session, double: DoubleAnnotation) -> set[int]:
+    """Who may not do the second annotation: everyone who created, edited or reviewed a
+    first-round track."""
+    first = [q["track_id"] for q in double.queries]
+    people = set(session.scalars(select(Track.created_by).where(Track.id.in_(first))))
+    people |= set(
+        session.scalars(select(TrackRevision.author_id).where(TrackRevision.track_id.in_(first)))
+    )
+    people |= set(
+        session.scalars(select(ReviewRound.reviewer_id).where(ReviewRound.track_id.in_(first)))
+    )
+    return {p for p in people if p is not None}
+
+
+def check_may_take(session: Session, *, task: Task, user: User) -> None:
+    """409 unless ``user`` may hold this ``double`` task."""
+    double = for_video(session, task.video_id)
+    if double is not None and user.id in excluded(session, double):
+        raise Conflict(
+            f"{user.username} worked on the first round of video {task.video_id}; the double "
+            "annotation needs someone who has not seen it"
+        )
+
+
+# --- the second annotator's tracks -----------------------------------------------------------
+def second_tracks(session: Session, double: DoubleAnnotation) -> list[DoubleTrack]:
+    return list(
+        session.scalars(
+            select(DoubleTrack)
+            .where(DoubleTrack.double_id == double.id)
+            .order_by(DoubleTrack.query_index)
+        )
+    )
+
+
+def start(session: Session, *, media: MediaStore, task: Task, user: User) -> None:
+    """Give the holder of a ``double`` task their tracks, one per query (idempotent; the
+    row lock keeps two parallel calls from making them twice)."""
+    double = session.scalars(
+        select(DoubleAnnotation)
+        .where(DoubleAnnotation.video_id == task.video_id)
+        .with_for_update()
+        .execution_options(populate_existing=True)
+    ).one_or_none()
+    assert double is not None, f"task {task.id} has no double annotation"
+    if double.second_annotator_id == user.id and second_tracks(session, double):
+        return
+    old = [d.second_track_id for d in second_tracks(session, double)]
+    session.execute(delete(DoubleTrack).where(DoubleTrack.double_id == double.id))
+    if old:
+        session.execute(delete(TrackRevision).where(TrackRevision.track_id.in_(old)))
+        session.execute(delete(Track).where(Track.id.in_(old)))
+    for i, query in enumerate(double.queries):
+        enter = {"t": query["t"], "x": query["x"], "y": query["y"], "kind": "ENTER"}
+        prepared = track_service.prepare(
+            session, media=media, video_id=task.video_id, keyframes=[enter], interpolation="assist"
+        )
+        track = Track(
+            video_id=task.video_id,
+            revision=1,
+            tag=f"query {i + 1}",
+            created_by=user.id,
+            updated_by=user.id,
+            **prepared.columns(),
+        )
+        session.add(track)
+        session.flush()
+        session.add(
+            TrackRevision(
+                track_id=track.id,
+                revision=1,
+                keyframes=track.keyframes,
+                tag=track.tag,
+                interpolation=track.interpolation,
+                author_id=user.id,
+            )
+        )
+        session.add(
+            DoubleTrack(
+                double_id=double.id,
+                query_index=i,
+                first_track_id=query["track_id"],
+                second_track_id=track.id,
+            )
+        )
+    double.second_annotator_id = user.id
+    session.commit()
+
+
+def check_complete(session: Session, *, task: Task, user: User) -> None:
+    double = for_video(session, task.video_id)
+    if (
+        double is None
+        or double.second_annotator_id != user.id
+        or not second_tracks(session, double)
+    ):
+        raise Conflict(
+            f"task {task.id} has no tracks of yours yet: claim it with "
+            "GET /api/tasks/next?kind=double"
+        )
+
+
+# --- who sees what ------------------------------------------------------------------------
+def blind_videos(session: Session, *, user: User) -> set[int]:
+    """Videos whose other tracks ``user`` may not see now (their double task is not done)."""
+    if has_role(user.role, "lead"):
+        return set()
+    return set(
+        session.scalars(
+            select(DoubleAnnotation.video_id)
+            .join(Task, Task.id == DoubleAnnotation.task_id)
+            .where(DoubleAnnotation.second_annotator_id == user.id, Task.status != "done")
+        )
+    )
+
+
+def hidden_tracks(session: Session, *, user: User, video_id: int) -> set[int]:
+    """Ids of the tracks of ``video_id`` that ``user`` may not see."""
+    if has_role(user.role, "lead"):
+        return set()
+    double = for_video(session, video_id)
+    if double is None:
+        return set()
+    seconds = {d.second_track_id for d in second_tracks(session, double)}
+    if double.second_annotator_id != user.id:
+        return seconds
+    if video_id in blind_videos(session, user=user):
+        others = session.scalars(select(Track.id).where(Track.video_id == video_id))
+        return {t for t in others if t not in seconds}
+    return set()
+
+
+def check_visible(session: Session, *, user: User, track_id: int) -> None:
+    """403 when ``user`` may not see the track (see the module rules); unknown ids pass (the
+    caller answers 404)."""
+    if has_role(user.role, "lead"):
+        return
+    video_id = session.scalar(select(Track.video_id).where(Track.id == track_id))
+    if video_id is None or track_id not in hidden_tracks(session, user=user, video_id=video_id):
+        return
+    if video_id in blind_videos(session, user=user):
+        raise Forbidden(
+            f"track {track_id} is hidden from you while you annotate video {video_id} "
+            "independently (double annotation); complete that task first"
+        )
+    raise Forbidden(f"track {track_id} is an independent second annotation, shown to leads only")
+
+
+def check_may_create(session: Session, *, user: User, video_id: int) -> None:
+    if video_id in blind_videos(session, user=user):
+        raise Conflict(
+            f"you are annotating video {video_id} independently: its tracks are the query "
+            "tracks of your double-annotation task"
+        )
+
+
+def is_second_track(session: Session, track_id: int) -> bool:
+    return (
+        session.scalar(select(DoubleTrack.id).where(DoubleTrack.second_track_id == track_id))
+        is not None
+    )
+
+
+# --- the report ---------------------------------------------------------------------------
+def _arrays(tracks: list[Track], n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    points = np.full((len(tracks), n_frames, 2), np.nan)
+    occluded = np.ones((len(tracks), n_frames), dtype=bool)
+    for i, track in enumerate(tracks):
+        for t, (p, occ) in enumerate(zip(track.points, track.occluded, strict=False)):
+            if p is not None and not occ:
+                points[i, t] = p
+                occluded[i, t] = False
+    return points, occluded
+
+
+def _json(metrics: dict[str, float]) -> dict[str, float | None]:
+    return {k: (None if math.isnan(v) else round(v, 6)) for k, v in metrics.items()}
+
+
+def report(session: Session, *, project_id: int) -> dict[str, Any]:
+    """Agreement per marked video (metrics once its double task is done) and pooled."""
+    get_project(session, project_id=project_id)
+    users = {u.id: u.username for u in session.scalars(select(User))}
+    doubles = list(
+        session.scalars(
+            select(DoubleAnnotation)
+            .where(DoubleAnnotation.project_id == project_id)
+            .order_by(DoubleAnnotation.video_id)
+        )
+    )
+    rows, finished = [], []
+    for double in doubles:
+        video = session.get(Video, double.video_id)
+        task = session.get(Task, double.task_id) if double.task_id else None
+        assert video is not None and video.n_frames and video.width and video.height
+        pairs = second_tracks(session, double)
+        status = (
+            "done"
+            if task is not None and task.status == "done"
+            else "annotating"
+            if double.second_annotator_id is not None and pairs
+            else "waiting"
+        )
+        row: dict[str, Any] = {
+            "video_id": video.id,
+            "name": video.name,
+            "status": status,
+            "task_id": double.task_id,
+            "queries": len(double.queries),
+            "first_annotators": sorted(users.get(u, "?") for u in excluded(session, double)),
+            "second_annotator": users.get(double.second_annotator_id or 0),
+            "metrics": None,
+        }
+        if status == "done":
+            by_id = {
+                t.id: t
+                for t in session.scalars(
+                    select(Track).where(
+                        or_(
+                            Track.id.in_([p.first_track_id for p in pairs]),
+                            Track.id.in_([p.second_track_id for p in pairs]),
+                        )
+                    )
+                )
+            }
+            first = [by_id[p.first_track_id] for p in pairs]
+            second = [by_id[p.second_track_id] for p in pairs]
+            pa, oa = _arrays(first, video.n_frames)
+            pb, ob = _arrays(second, video.n_frames)
+            metrics = agreement(pa, oa, pb, ob, video.width, video.height)
+            row["metrics"] = _json(metrics)
+            if not any(math.isnan(v) for v in metrics.values()):
+                finished.append(metrics)
+        rows.append(row)
+    pooled = (
+        _json(average_over_videos({k: np.float64(v) for k, v in m.items()} for m in finished))
+        if finished
+        else None
+    )
+    return {
+        "project_id": project_id,
+        "metric_keys": list(AGREEMENT_KEYS),
+        "note": (
+            "the first round is the ground truth; frames after each query's first visible "
+            "frame, at 256x256; pooled is the mean over videos with something to compare"
+        ),
+        "videos": rows,
+        "pooled": pooled,
+        "pooled_videos": len(finished),
+    }

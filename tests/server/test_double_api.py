@@ -1,0 +1,152 @@
+"""Double annotation for agreement over HTTP (issue 6, item 4), on SQLite and PostgreSQL: a
+lead marks a video, someone who has not seen the first round tracks its query points blind,
+and the agreement report scores the second annotation against the first."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from tests.live import LiveServer
+from tests.server.test_workflow_api import add_user, call, claim, new_track, ok
+
+A1 = [
+    {"t": 0, "x": 10.0, "y": 10.0, "kind": "ENTER"},
+    {"t": 19, "x": 30.0, "y": 30.0, "kind": "EXIT"},
+]
+A2 = [
+    {"t": 0, "x": 40.0, "y": 20.0, "kind": "ENTER"},
+    {"t": 19, "x": 40.0, "y": 20.0, "kind": "EXIT"},
+]
+# 1.5 px to the right of A2 from frame 1 on: 1.5 * 256 / 64 = 6 px at 256x256.
+B2 = [
+    {"t": 0, "x": 40.0, "y": 20.0, "kind": "ENTER"},
+    {"t": 1, "x": 41.5, "y": 20.0, "kind": "MOVE"},
+    {"t": 19, "x": 41.5, "y": 20.0, "kind": "EXIT"},
+]
+
+
+def ids(tracks: list[dict[str, Any]]) -> list[int]:
+    return [t["id"] for t in tracks]
+
+
+def test_double_annotation_is_blind_and_gives_the_agreement_report(
+    service: LiveServer, video: dict
+) -> None:
+    vid, pid = video["id"], service.project_id
+    add_user(service, "carol", role="annotator")
+    add_user(service, "dave")  # a reviewer: could otherwise claim the first round's reviews
+
+    # The first round: the annotator's two tracks; the reviewer agrees with the first.
+    a1 = new_track(service, "annotator", vid, keyframes=A1)
+    a2 = new_track(service, "annotator", vid, keyframes=A2)
+    ok(call(service, "annotator", "POST", f"/api/tracks/{a1['id']}/submit"))
+    ok(call(service, "annotator", "POST", f"/api/tracks/{a2['id']}/submit"))
+    task = claim(service, "reviewer", "review")
+    assert task is not None
+    body = {"verdict": "agree", "base_revision": 1}
+    ok(call(service, "reviewer", "POST", f"/api/tracks/{task['track_id']}/review", json=body))
+
+    assert ok(call(service, "lead", "GET", f"/api/projects/{pid}/agreement"))["videos"] == []
+    marked = ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    assert [(q["track_id"], q["t"], q["x"], q["y"]) for q in marked["queries"]] == [
+        (a1["id"], 0, 10.0, 10.0),
+        (a2["id"], 0, 40.0, 20.0),
+    ]
+    again = call(service, "lead", "POST", f"/api/videos/{vid}/double")
+    assert again.status_code == 409 and "already" in again.json()["detail"]
+
+    # Never the first annotator, nor the first round's reviewer.
+    assert claim(service, "annotator", "double") is None
+    assert claim(service, "reviewer", "double") is None
+    refused = call(
+        service,
+        "lead",
+        "POST",
+        f"/api/tasks/{marked['task_id']}/assign",
+        json={"user_id": a1["created_by"]},
+    )
+    assert refused.status_code == 409 and "has not seen it" in refused.json()["detail"]
+
+    # carol claims it, gets one track per query point, then lets it go: dave's are new.
+    held = claim(service, "carol", "double")
+    assert held is not None and (held["kind"], held["video_id"]) == ("double", vid)
+    carols = ok(call(service, "carol", "GET", f"/api/videos/{vid}/tracks"))
+    assert [t["keyframes"] for t in carols] == [A1[:1], A2[:1]]
+    ok(call(service, "carol", "POST", f"/api/tasks/{held['id']}/release"))
+    assert claim(service, "dave", "double")["id"] == held["id"]
+    b1, b2 = ok(call(service, "dave", "GET", f"/api/videos/{vid}/tracks"))
+    assert (b1["keyframes"], b2["keyframes"]) == (A1[:1], A2[:1])
+    dave_id = b1["created_by"]
+    assert {b1["created_by"], b2["created_by"]} == {dave_id} != {carols[0]["created_by"]}
+    everything = ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))
+    assert carols[0]["created_by"] not in {t["created_by"] for t in everything}, "carol's: gone"
+
+    # Blind: dave sees none of the first round's tracks, on any endpoint.
+    for url in ("", "/revisions", "/rounds", "/comments"):
+        hidden = call(service, "dave", "GET", f"/api/tracks/{a1['id']}{url}")
+        assert hidden.status_code == 403 and "hidden from you" in hidden.json()["detail"]
+    put = {"base_revision": 1, "keyframes": A1}
+    assert call(service, "dave", "PUT", f"/api/tracks/{a1['id']}", json=put).status_code == 403
+    extra = call(service, "dave", "POST", f"/api/videos/{vid}/tracks", json={"keyframes": A1})
+    assert extra.status_code == 409 and "independently" in extra.json()["detail"]
+    # ... nor does anyone but a lead see dave's.
+    assert ids(ok(call(service, "annotator", "GET", f"/api/videos/{vid}/tracks"))) == ids([a1, a2])
+    assert call(service, "reviewer", "GET", f"/api/tracks/{b1['id']}").status_code == 403
+    assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 4
+
+    # A reviewer who tracks blind gets no review of that video's first round.
+    assert claim(service, "dave", "review") is None
+    tasks = ok(call(service, "lead", "GET", f"/api/projects/{pid}/tasks"))
+    [review] = [t for t in tasks if t["kind"] == "review" and t["state"] == "open"]
+    assert review["track_id"] == a2["id"]
+    refused = call(
+        service, "lead", "POST", f"/api/tasks/{review['id']}/assign", json={"user_id": dave_id}
+    )
+    assert refused.status_code == 409 and "independently" in refused.json()["detail"]
+
+    # dave tracks both points; second tracks are never submitted to review.
+    for track, keyframes in ((b1, A1), (b2, B2)):
+        body = {"base_revision": 1, "keyframes": keyframes, "interpolation": "linear"}
+        ok(call(service, "dave", "PUT", f"/api/tracks/{track['id']}", json=body))
+    refused = call(service, "dave", "POST", f"/api/tracks/{b1['id']}/submit")
+    assert refused.status_code == 409 and "never reviewed" in refused.json()["detail"]
+    report = ok(call(service, "lead", "GET", f"/api/projects/{pid}/agreement"))
+    [row] = report["videos"]
+    assert (row["status"], row["metrics"], report["pooled"]) == ("annotating", None, None)
+    assert call(service, "carol", "POST", f"/api/tasks/{held['id']}/complete").status_code == 409
+    assert ok(call(service, "dave", "POST", f"/api/tasks/{held['id']}/complete"))["state"] == "done"
+
+    # Frames 1..19 of both points count: point 1 agrees exactly, point 2 is 6 px off.
+    report = ok(call(service, "lead", "GET", f"/api/projects/{pid}/agreement"))
+    [row] = report["videos"]
+    assert (row["status"], row["second_annotator"], row["queries"]) == ("done", "dave", 2)
+    assert row["first_annotators"] == ["annotator", "reviewer"]
+    expected = {
+        "occlusion_accuracy": 1.0,
+        "pts_within_1": 0.5,
+        "pts_within_2": 0.5,
+        "pts_within_4": 0.5,
+        "pts_within_8": 1.0,
+        "pts_within_16": 1.0,
+        "average_pts_within_thresh": 0.7,
+    }
+    assert row["metrics"] == pytest.approx(expected)
+    assert report["pooled"] == pytest.approx(expected) and report["pooled_videos"] == 1
+
+    board = ok(call(service, "lead", "GET", f"/api/projects/{pid}/dashboard"))
+    [dave] = [u for u in board["users"] if u["username"] == "dave"]
+    assert (dave["tasks_done"], dave["tracks_created"], dave["revisions_saved"]) == (1, 2, 4)
+
+    # Done: dave may see the first round now; the others still never see dave's tracks.
+    assert call(service, "dave", "GET", f"/api/tracks/{a1['id']}").status_code == 200
+    assert call(service, "annotator", "GET", f"/api/tracks/{b2['id']}").status_code == 403
+
+
+def test_marking_needs_a_first_round(service: LiveServer, video: dict) -> None:
+    refused = call(service, "lead", "POST", f"/api/videos/{video['id']}/double")
+    assert refused.status_code == 409 and "ENTER" in refused.json()["detail"]
+    assert call(service, "lead", "POST", "/api/videos/999999/double").status_code == 404
+    tasks = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}/tasks"))
+    assert not [t for t in tasks if t["kind"] == "double"], "nothing stored"
