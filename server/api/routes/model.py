@@ -16,7 +16,7 @@ from server.model_schemas import (
     TrackScorePublic,
 )
 from server.schemas import JobPublic, TrackPublic
-from server.services import prelabels, scores
+from server.services import double, prelabels, scores
 
 router = APIRouter(tags=["model"])
 MODEL_JOBS = ("prelabel", "score")
@@ -85,12 +85,13 @@ def accept_suggestion(
 @router.get("/tracks/{track_id}/score", response_model=TrackScorePublic)
 def get_score(
     track_id: int,
-    _: CurrentUser,
+    user: CurrentUser,
     db: Db,
     revision: int | None = Query(default=None, ge=1, description="default: the current one"),
 ) -> TrackScorePublic:
     """The model's score of a submitted revision of the track; 404 until it is scored."""
     with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)  # blind annotators
         return TrackScorePublic.model_validate(
             scores.get_score(session, track_id=track_id, revision=revision)
         )
