@@ -68,7 +68,27 @@ export class Api {
     return this.request('GET', `/tasks/next?kind=${kind}${pid ? `&project_id=${pid}` : ''}`);
   }
   dashboard(pid) { return this.request('GET', `/projects/${pid}/dashboard`); }
+  agreement(pid) { return this.request('GET', `/projects/${pid}/agreement`); }
+  /** The model's score of a track, or null when it has none (404: not scored). */
+  async trackScore(tid) {
+    const response = await this.fetch(`/api/tracks/${tid}/score`, { headers: this.headers() });
+    if (response.status === 404 || !response.ok) return null;
+    return response.json();
+  }
   heartbeat(taskId) { return this.request('POST', `/tasks/${taskId}/heartbeat`); }
+  completeTask(taskId) { return this.request('POST', `/tasks/${taskId}/complete`); }
+  releaseTask(taskId) { return this.request('POST', `/tasks/${taskId}/release`); }
+
+  /** A dashboard table as a CSV Blob (the endpoint needs the Authorization header). */
+  async dashboardCsv(pid, table) {
+    const response = await this.fetch(`/api/projects/${pid}/dashboard.csv?table=${table}`,
+      { headers: this.headers() });
+    if (!response.ok) {
+      const data = await response.json().catch(() => ({}));
+      throw new ApiError(response.status, data.detail ?? `HTTP ${response.status}`);
+    }
+    return response.blob();
+  }
 
   /** Frame t as an ImageBitmap (the endpoint needs the Authorization header). */
   async frame(vid, t, { signal } = {}) {

@@ -69,6 +69,11 @@ store.on('save', () => chrome.renderSave(store.saveSummary()));
 store.on('notice', (s) => chrome.toast(s.notice));
 store.on('help', (s) => help.render(s.help));
 store.on('review', (s) => chrome.renderReview(s.review));
+const renderTask = (s) => chrome.renderTask(s.task, s.route.name === 'video' ? s.video : null,
+  s.docs.object);
+store.on('task', renderTask);
+store.on('docs', renderTask);
+store.on('route', renderTask);
 store.on('projects', (s) => projects.render(s));
 chrome.bind('help', () => store.setHelp(!store.state.help));
 help.bind('close', () => store.setHelp(false));
@@ -84,6 +89,8 @@ const actions = {
   play: () => workspace.togglePlay(),
   'next-key': () => workspace.jumpKeyframe(1),
   'prev-key': () => workspace.jumpKeyframe(-1),
+  'next-suspicious': () => workspace.jumpSuspicious(1),
+  'prev-suspicious': () => workspace.jumpSuspicious(-1),
   new: () => (store.state.mode === 'objects' ? $('#object-label').focus() : workspace.newTrack()),
   exit: () => workspace.exit(),
   delete: () => workspace.deleteHere(),
@@ -119,26 +126,77 @@ chrome.bind('send', () => workspace.sendCorrection());
 chrome.bind('cancel', () => workspace.cancelCorrection());
 chrome.bind('comment', (text) => workspace.addComment(text));
 chrome.bind('seek', (t) => store.seek(t));
-chrome.bind('nextReview', () => nextReview());
-$('#next-review').addEventListener('click', () => nextReview());
+chrome.bind('nextReview', () => nextTask('review'));
+chrome.bind('completeTask', (task) => completeTask(task));
+chrome.bind('releaseTask', (task) => releaseTask(task));
+$('#next-review').addEventListener('click', () => nextTask('review'));
+for (const b of document.querySelectorAll('#task-buttons button')) {
+  b.addEventListener('click', () => nextTask(b.dataset.kind));
+}
+dashboard.bind('csv', (table) => downloadCsv(table));
 for (const type of ['pointerdown', 'keydown']) {
   document.addEventListener(type, () => workspace.noteInput(), { capture: true });
 }
 
-/** Claim (or resume) a review task and open it. */
-async function nextReview() {
+const KIND_NAMES = { objects: 'objects', points: 'points', review: 'review',
+  double: 'double-annotation' };
+
+/** Claim (or resume) a task of `kind` and open it (204: say there is none). */
+async function nextTask(kind) {
   try {
-    const task = await api.nextTask('review', store.state.project?.id);
+    const task = await api.nextTask(kind, store.state.project?.id);
     if (!task) {
-      store.notify('No review task for you now');
+      store.notify(`No ${KIND_NAMES[kind]} task for you now`);
       return;
     }
     store.setTask(task);
-    const target = `#/videos/${task.video_id}/review/${task.track_id}`;
+    const target = kind === 'review' ? `#/videos/${task.video_id}/review/${task.track_id}`
+      : `#/videos/${task.video_id}`;
     if (location.hash === target) route();
     else location.hash = target;
   } catch (err) {
     store.notify(err.detail ?? String(err));
+  }
+}
+
+async function completeTask(task) {
+  try {
+    await sync.flushAll();
+    const done = await api.completeTask(task.id);
+    store.setTask(null);
+    clearInterval(workspace.beatTimer);
+    store.notify(`Task ${done.id} done: ${KIND_NAMES[done.kind]} complete`);
+  } catch (err) {
+    store.notify(err.detail ?? String(err));
+  }
+}
+
+async function releaseTask(task) {
+  try {
+    await api.releaseTask(task.id);
+    store.setTask(null);
+    clearInterval(workspace.beatTimer);
+    store.notify(`Task ${task.id} is back in the queue`);
+  } catch (err) {
+    store.notify(err.detail ?? String(err));
+  }
+}
+
+/** Fetch a dashboard table with the bearer token and hand it to the browser as a file. */
+async function downloadCsv(table) {
+  const pid = store.state.route.params.pid;
+  try {
+    const blob = await api.dashboardCsv(pid, table);
+    const url = URL.createObjectURL(blob);
+    const link = document.createElement('a');
+    link.href = url;
+    link.download = `project-${pid}-${table}.csv`;
+    document.body.append(link);
+    link.click();
+    link.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
   }
 }
 
@@ -197,6 +255,7 @@ async function openProjects(pid) {
   store.setProject(project, project ? await api.videos(project.id) : []);
   chrome.renderCrumbs(project ? [['Projects', '#/projects'], [project.name, null]] : []);
   $('#next-review').hidden = !project || store.state.session.user.role === 'annotator';
+  $('#task-buttons').hidden = !project;
   $('#dashboard-link').hidden = !project || store.state.session.user.role !== 'lead';
   if (project) $('#dashboard-link').href = `#/projects/${project.id}/dashboard`;
   pollVideos(project);
@@ -206,8 +265,9 @@ async function openDashboard(pid) {
   workspace.close();
   show('dashboard');
   store.setRoute('dashboard', { pid });
-  const [project, data] = await Promise.all([api.project(pid), api.dashboard(pid)]);
-  dashboard.render(project, data);
+  const [project, data, agreement] = await Promise.all([api.project(pid), api.dashboard(pid),
+    api.agreement(pid)]);
+  dashboard.render(project, data, agreement);
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
     ['Dashboard', null]]);
 }
@@ -230,6 +290,13 @@ async function openVideo(vid, reviewTrack) {
   delete annotateRoot.dataset.ready;
   store.setRoute('video', { vid, reviewTrack });
   await workspace.open(vid, reviewTrack);
+  const { task } = store.state;
+  if (task && task.video_id === vid && task.kind !== 'review') {
+    workspace.startHeartbeat(task.id);
+    const obj = store.docs('object').find((o) => o.id === task.object_id);
+    if (obj) store.select('object', obj.key);
+  }
+  renderTask(store.state);
   annotateRoot.dataset.ready = String(vid); // everything loaded: tests and users may start
   const { project, video } = store.state;
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${project.id}`],

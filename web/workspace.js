@@ -7,6 +7,7 @@ import { FrameCache } from './lib/frames.js';
 import { keyframeTimes, linearDense } from './lib/keyframes.js';
 import { cacheCapacity } from './lib/prefetch.js';
 import { SuggestionsPanel } from './views/suggestions.js';
+import { mergeModelFrames, nextFrame, suspiciousFrames } from './lib/suspicious.js';
 
 const HEARTBEAT_MS = 60_000; // while a held task is open and the user is active
 
@@ -72,11 +73,34 @@ export class Workspace {
     const held = this.store.state.task;
     const task = held?.track_id === trackId ? held : null;
     const comments = await this.api.comments(trackId).catch(() => []);
+    const suspicious = await this.modelSuspicious(doc.server ?? doc,
+      suspiciousFrames(doc.points, compare?.points ?? null));
     this.store.setReview({ trackId, videoId: this.store.state.video.id, revision: doc.revision,
-      previous: compare, task, comments, correcting: false, outcome: null });
+      previous: compare, task, comments, correcting: false, outcome: null, suspicious });
     if (task) this.startHeartbeat(task.id);
     const first = doc.keyframes[0];
     if (first) this.store.seek(first.t);
+  }
+
+  /** `frames` with the model's suspicious frames of the track merged in. The score endpoint
+   * answers 404 for a track the model has not scored, and Chromium logs every 404 as a
+   * console error, so it is asked only when the track says it has a score. */
+  async modelSuspicious(track, frames) {
+    if (track?.score === undefined || track.score === null) return frames;
+    const score = await this.api.trackScore(track.id).catch(() => null);
+    return mergeModelFrames(frames, score, this.store.state.video.n_frames);
+  }
+
+  /** Jump to the next (direction > 0) or previous suspicious frame of the review. */
+  jumpSuspicious(direction) {
+    const frames = this.store.state.review?.suspicious;
+    if (!frames) { this.store.notify('Suspicious frames are marked in the review view'); return; }
+    const target = nextFrame(frames, this.store.state.t, direction);
+    if (target === null) {
+      this.store.notify(`No suspicious frame ${direction > 0 ? 'after' : 'before'} this one`);
+    } else {
+      this.store.seek(target);
+    }
   }
 
   close() {
@@ -430,10 +454,12 @@ export class Workspace {
   }
 
   renderTimeline() {
-    const { video, t, selected } = this.store.state;
+    const { video, t, selected, review } = this.store.state;
     if (video) {
+      const reviewed = review?.suspicious ? this.reviewedDoc() : null;
       this.views.timeline.render({ tracks: this.store.docs('track'), selected: selected.track, t,
-        n: video.n_frames });
+        n: video.n_frames,
+        suspicious: reviewed ? { key: reviewed.key, frames: review.suspicious } : null });
     }
   }
 

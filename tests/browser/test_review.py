@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from playwright.sync_api import Page, expect
@@ -118,7 +119,7 @@ def test_lead_dashboard_shows_progress_and_people(
     page.get_by_test_id("dashboard-link").click()
     board = page.get_by_test_id("dashboard")
     expect(board).to_contain_text("Videos")
-    row = board.locator("tr", has_text=video["name"]).last
+    row = board.get_by_test_id("dash-videos").locator("tr", has_text=video["name"]).last
     expect(row).to_contain_text("objects")  # its stage: the objects task is not done
     expect(row).to_contain_text("0 / 1")  # accepted of all tracks
     data = api(live, "lead", "GET", f"/api/projects/{live.project_id}/dashboard")
@@ -127,3 +128,9 @@ def test_lead_dashboard_shows_progress_and_people(
         v["video_id"] == video["id"] and v["tracks"]["in_review"] == 1 for v in data["videos"]
     ), track
     screenshot(page, "dashboard")
+    with page.expect_download() as download:  # fetched with the token, saved from a Blob
+        page.get_by_test_id("csv-videos").click()
+    assert download.value.suggested_filename == f"project-{live.project_id}-videos.csv"
+    lines = Path(download.value.path()).read_text().splitlines()
+    assert lines[0].startswith("video_id,name,stage,")
+    assert any(line.startswith(f"{video['id']},{video['name']},objects,") for line in lines)

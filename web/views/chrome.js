@@ -1,7 +1,8 @@
 // Everything around the canvas: top bar (crumbs, save state, user), stage tabs and action
 // buttons, the review bar, the HUD and the toast. Events: logout, help, mode, new, exit,
 // delete, linear, newObject, deleteBox, nextDue, submit, and from the review bar agree,
-// correct, send, cancel, nextReview, comment (text), seek (t).
+// correct, send, cancel, nextReview, comment (text), seek (t), and from the task bar
+// completeTask, releaseTask.
 
 import { clear, h } from '../lib/dom.js';
 
@@ -15,6 +16,7 @@ export class ChromeView {
       exit: q('#track-exit'), del: q('#track-delete'), submit: q('#track-submit'),
       newTrack: q('#track-new'), linear: q('#track-linear'), label: q('#object-label'),
       newObject: q('#object-new'), review: q('#review-bar'), hud: q('#hud'), toast: q('#toast'),
+      task: q('#task-bar'),
     };
     this.handlers = {};
     const on = (el, ev, name, detail) => el.addEventListener(ev, () => this.fire(name, detail?.()));
@@ -118,15 +120,44 @@ export class ChromeView {
       ...(review.comments ?? []).map((c) => h('li', { onclick: () => this.fire('seek', c.t) },
         h('b', {}, `frame ${c.t}`), ' ', c.text)));
     const round = review.task ? ` · round ${review.task.round}` : '';
+    const marks = review.suspicious ?? [];
+    const suspicious = h('span', { class: 'muted', dataset: { testid: 'suspicious',
+      frames: marks.join(',') } }, marks.length
+      ? `${marks.length} suspicious frame${marks.length > 1 ? 's' : ''} (orange on the timeline; `
+        + 's / Shift+S to jump)' : 'no suspicious frames');
     clear(this.el.review).append(
       h('div', { class: 'row' },
         h('b', {}, `Review of track ${review.trackId} r${review.revision}${round}`),
         h('span', { class: 'muted' }, review.correcting ? 'correcting: edits are sent with the '
-          + 'verdict' : prev),
+          + 'verdict' : prev), suspicious,
         h('span', { class: 'spacer' }), ...verdicts,
         button('Next review task', 'nextReview', 'review-next'),
         h('a', { href: `#/videos/${review.videoId}` }, 'Leave review')),
       h('div', { class: 'row' }, input, comments));
+  }
+
+  /** The held objects, points or double task of the open video, with Complete / Release. */
+  renderTask(task, video, objects = []) {
+    const shown = Boolean(task && video && task.video_id === video.id && task.kind !== 'review');
+    this.el.task.hidden = !shown;
+    if (!shown) return;
+    const label = objects.find((o) => o.id === task.object_id)?.label;
+    const what = {
+      objects: 'choose the objects of this video, a box on every due frame, a label each',
+      points: `track the points of object ${label === undefined ? task.object_id : `"${label}"`}`,
+      double: 'track each query point on from its ENTER, independently: the first round is '
+        + 'hidden from you until this task is done',
+    }[task.kind] ?? task.kind;
+    const lease = task.lease_expires_at
+      ? `lease until ${new Date(task.lease_expires_at).toLocaleTimeString()}` : '';
+    const button = (text, event, testid, attrs = {}) => h('button', { type: 'button',
+      dataset: { testid }, onclick: () => this.fire(event, task), ...attrs }, text);
+    clear(this.el.task).append(h('div', { class: 'row' },
+      h('b', { dataset: { testid: 'task-title' } }, `Task ${task.id} · ${task.kind}`),
+      h('span', {}, what), h('span', { class: 'muted' }, lease), h('span', { class: 'spacer' }),
+      button('Complete task', 'completeTask', 'task-complete', { class: 'primary' }),
+      button('Release', 'releaseTask', 'task-release',
+        { title: 'Give the task back to the queue' })));
   }
 
   renderHud(p, zoom) {

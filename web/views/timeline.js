@@ -1,5 +1,5 @@
-// One strip per track: visible spans, occluded spans, keyframes, and the current frame.
-// Events: select key, seek t.
+// One strip per track: visible spans, occluded spans, keyframes, the current frame, and on
+// the reviewed track its suspicious frames (orange marks below). Events: select key, seek t.
 
 import { clear, colorOf, h } from '../lib/dom.js';
 
@@ -11,10 +11,12 @@ export class TimelineView {
 
   bind(event, handler) { this.handlers[event] = handler; }
 
-  render({ tracks, selected, t, n }) {
+  render({ tracks, selected, t, n, suspicious = null }) {
     clear(this.root);
     for (const tr of tracks) {
-      const canvas = h('canvas', { dataset: { testid: 'timeline-strip' } });
+      const marks = suspicious?.key === tr.key ? suspicious.frames : null;
+      const canvas = h('canvas', { dataset: { testid: 'timeline-strip',
+        ...(marks ? { suspicious: marks.join(',') } : {}) } });
       const row = h('div', { class: `timeline-row${tr.key === selected ? ' selected' : ''}` },
         h('span', { class: 'name' }, tr.tag || (tr.id ? `track ${tr.id}` : 'new track')), canvas);
       canvas.addEventListener('pointerdown', (e) => {
@@ -23,12 +25,12 @@ export class TimelineView {
         this.handlers.seek?.(Math.floor(((e.clientX - r.left) / r.width) * n));
       });
       this.root.append(row);
-      requestAnimationFrame(() => strip(canvas, tr, t, n));
+      requestAnimationFrame(() => strip(canvas, tr, t, n, marks));
     }
   }
 }
 
-function strip(canvas, tr, t, n) {
+function strip(canvas, tr, t, n, marks) {
   const w = canvas.clientWidth;
   const hgt = canvas.clientHeight;
   if (!w) return;
@@ -57,6 +59,8 @@ function strip(canvas, tr, t, n) {
     ctx.fillStyle = kf.kind === 'ENTER' ? '#7bd88f' : kf.kind === 'EXIT' ? '#ff5d73' : '#fff';
     ctx.fillRect(x(kf.t) - 1, 0, 3, 14);
   }
+  ctx.fillStyle = '#ff9f1c';
+  for (const f of marks ?? []) ctx.fillRect(x(f), 11, Math.max(2, x(f + 1) - x(f)), 3);
   ctx.fillStyle = '#4cc9f0';
   ctx.fillRect(x(t), 0, 1.5, 14);
 }
