@@ -55,7 +55,7 @@ from model.tapvid.formats import SHARD_PATTERN, Format, kinetics_shards, load_pi
 from model.tapvid.writers import Resolution
 from server.config import Settings
 from server.db.engine import Database
-from server.db.models import Export, Import, Track, TrackRevision, Video
+from server.db.models import DoubleTrack, Export, Import, Track, TrackRevision, Video
 from server.jobs.queue import JobContext, enqueue
 from server.media import MediaStore
 
@@ -86,7 +86,10 @@ class SelectedVideo:
 
 
 def _chosen(tracks: TrackSelection) -> list[Any]:
-    return [Track.state == "accepted"] if tracks == "accepted" else []
+    """Which tracks a dataset holds: accepted ones (or all), never an independent second
+    annotation (``services.double``: it repeats the first round's points, for agreement)."""
+    second = Track.id.not_in(select(DoubleTrack.second_track_id))
+    return [second, Track.state == "accepted"] if tracks == "accepted" else [second]
 
 
 def select_videos(

@@ -139,6 +139,10 @@ def test_double_annotation_is_blind_and_gives_the_agreement_report(
     [dave] = [u for u in board["users"] if u["username"] == "dave"]
     assert (dave["tasks_done"], dave["tracks_created"], dave["revisions_saved"]) == (1, 2, 4)
 
+    # Datasets hold the first round only: the second annotation repeats its points.
+    stats = ok(call(service, "lead", "GET", f"/api/projects/{pid}/stats", params={"tracks": "all"}))
+    assert stats["points"] == 2
+
     # Done: dave may see the first round now; the others still never see dave's tracks.
     assert call(service, "dave", "GET", f"/api/tracks/{a1['id']}").status_code == 200
     assert call(service, "annotator", "GET", f"/api/tracks/{b2['id']}").status_code == 403
