@@ -69,6 +69,7 @@ export class Api {
   }
   dashboard(pid) { return this.request('GET', `/projects/${pid}/dashboard`); }
   agreement(pid) { return this.request('GET', `/projects/${pid}/agreement`); }
+  markDouble(vid) { return this.request('POST', `/videos/${vid}/double`); }
   /** The model's score of a track, or null when it has none (404: not scored). */
   async trackScore(tid) {
     const response = await this.fetch(`/api/tracks/${tid}/score`, { headers: this.headers() });

@@ -134,6 +134,15 @@ for (const b of document.querySelectorAll('#task-buttons button')) {
   b.addEventListener('click', () => nextTask(b.dataset.kind));
 }
 dashboard.bind('csv', (table) => downloadCsv(table));
+projects.bind('double', async (video) => {
+  try {
+    const marked = await api.markDouble(video.id);
+    store.notify(`${video.name}: a double-annotation task with ${marked.queries.length} query `
+      + 'points, for someone who has not seen the first round');
+  } catch (err) {
+    store.notify(err.detail ?? String(err));
+  }
+});
 for (const type of ['pointerdown', 'keydown']) {
   document.addEventListener(type, () => workspace.noteInput(), { capture: true });
 }

@@ -86,3 +86,18 @@ def test_task_buttons_claim_say_when_there_is_none_and_complete(
     expect(page.locator("#toast")).to_contain_text(f"Task {task_id} done: objects complete")
     expect(page.get_by_test_id("task-bar")).to_be_hidden()
     assert api(live, "annotator", "GET", f"/api/tasks/{task_id}")["state"] == "done"
+
+
+def test_lead_marks_a_video_for_double_annotation(
+    page: Page, live: LiveServer, video: dict[str, Any]
+) -> None:
+    body = {"keyframes": LINE, "interpolation": "linear"}
+    api(live, "annotator", "POST", f"/api/videos/{video['id']}/tracks", json=body)
+    sign_in(page, live, "lead")
+    row = page.locator("#video-list li", has=page.get_by_test_id("mark-double")).last
+    row.get_by_test_id("mark-double").click()  # the newest video: this test's
+    expect(page.locator("#toast")).to_contain_text("a double-annotation task with 1 query points")
+    tasks = api(live, "lead", "GET", f"/api/projects/{live.project_id}/tasks")
+    assert [t["video_id"] for t in tasks if t["kind"] == "double"] == [video["id"]]
+    page.get_by_test_id("dashboard-link").click()
+    expect(page.get_by_test_id("agreement")).to_contain_text("waiting")

@@ -1,4 +1,5 @@
-// Projects and the selected project's videos, with ingest and flow progress bars.
+// Projects and the selected project's videos, with ingest and flow progress bars; for leads
+// a button per ready video to mark it for double annotation (event double, video id).
 
 import { clear, h } from '../lib/dom.js';
 
@@ -8,11 +9,14 @@ export class ProjectsView {
     this.projectList = root.querySelector('#project-list');
     this.videoList = root.querySelector('#video-list');
     this.heading = root.querySelector('#video-heading');
+    this.handlers = {};
   }
+
+  bind(event, handler) { this.handlers[event] = handler; }
 
   show(visible) { this.root.hidden = !visible; }
 
-  render({ projects, project, videos }) {
+  render({ projects, project, videos, session }) {
     clear(this.projectList).append(...projects.map((p) => h('li', {},
       h('a', { href: `#/projects/${p.id}`, class: p.id === project?.id ? 'current' : '' }, p.name))));
     if (!projects.length) this.projectList.append(h('li', { class: 'muted' }, 'No projects yet.'));
@@ -23,7 +27,17 @@ export class ProjectsView {
       return;
     }
     if (!videos.length) this.videoList.append(h('li', { class: 'muted' }, 'No videos yet.'));
-    for (const v of videos) this.videoList.append(videoRow(v));
+    const lead = session?.user.role === 'lead';
+    for (const v of videos) {
+      const row = videoRow(v);
+      if (lead && v.status === 'ready') {
+        row.append(h('button', { type: 'button', class: 'link', dataset: { testid: 'mark-double' },
+          title: 'A second annotator tracks the first round\'s query points independently, '
+            + 'for the agreement report', onclick: () => this.handlers.double?.(v) },
+        'double-annotate'));
+      }
+      this.videoList.append(row);
+    }
   }
 }
 
