@@ -4,6 +4,7 @@ and the agreement report scores the second annotation against the first."""
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import pytest
@@ -154,3 +155,34 @@ def test_marking_needs_a_first_round(service: LiveServer, video: dict) -> None:
     assert call(service, "lead", "POST", "/api/videos/999999/double").status_code == 404
     tasks = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}/tasks"))
     assert not [t for t in tasks if t["kind"] == "double"], "nothing stored"
+
+
+def test_parallel_claims_give_the_double_task_to_one_person_with_one_set_of_tracks(
+    service: LiveServer, video: dict
+) -> None:
+    vid = video["id"]
+    new_track(service, "annotator", vid, keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    names = ["p0", "p1", "p2", "p0", "p0", "p1"]  # some claim twice at once
+    for name in sorted(set(names)):
+        add_user(service, name, role="annotator")
+    barrier = threading.Barrier(len(names))
+    got: list[tuple[str, int | None]] = []
+
+    def take(name: str) -> None:
+        barrier.wait()
+        task = claim(service, name, "double")
+        got.append((name, task["id"] if task else None))
+
+    threads = [threading.Thread(target=take, args=(name,)) for name in names]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    holders = {name for name, task_id in got if task_id is not None}
+    assert len(holders) == 1, got
+    [holder] = holders
+    tracks = ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))
+    assert len(tracks) == 2, "the first round's track and one second track"
+    mine = ok(call(service, holder, "GET", f"/api/videos/{vid}/tracks"))
+    assert [t["keyframes"] for t in mine] == [A1[:1]]
