@@ -22,7 +22,7 @@ import math
 from typing import Any
 
 import numpy as np
-from sqlalchemy import delete, or_, select
+from sqlalchemy import delete, func, or_, select
 from sqlalchemy.orm import Session
 
 from model.tapvid.agreement import AGREEMENT_KEYS, agreement
@@ -306,6 +306,12 @@ def report(session: Session, *, project_id: int) -> dict[str, Any]:
             "status": status,
             "task_id": double.task_id,
             "queries": len(double.queries),
+            "first_round_accepted": session.scalar(
+                select(func.count()).where(
+                    Track.id.in_([q["track_id"] for q in double.queries]),
+                    Track.state == "accepted",
+                )
+            ),
             "first_annotators": sorted(users.get(u, "?") for u in excluded(session, double)),
             "second_annotator": users.get(double.second_annotator_id or 0),
             "metrics": None,
@@ -340,8 +346,9 @@ def report(session: Session, *, project_id: int) -> dict[str, Any]:
         "project_id": project_id,
         "metric_keys": list(AGREEMENT_KEYS),
         "note": (
-            "the first round is the ground truth; frames after each query's first visible "
-            "frame, at 256x256; pooled is the mean over videos with something to compare"
+            "the first round (its current revisions: see first_round_accepted) is the ground "
+            "truth; frames after each query's first visible frame, at 256x256; pooled is the "
+            "mean over videos with something to compare"
         ),
         "videos": rows,
         "pooled": pooled,

@@ -124,6 +124,7 @@ def test_double_annotation_is_blind_and_gives_the_agreement_report(
     [row] = report["videos"]
     assert (row["status"], row["second_annotator"], row["queries"]) == ("done", "dave", 2)
     assert row["first_annotators"] == ["annotator", "reviewer"]
+    assert row["first_round_accepted"] == 1  # a2 is still in review
     expected = {
         "occlusion_accuracy": 1.0,
         "pts_within_1": 0.5,
