@@ -85,10 +85,13 @@ export class ChromeView {
       b.disabled = readOnly;
     }
     this.el.linear.checked = track?.interpolation === 'linear';
-    const submittable = !readOnly && track?.id != null && track.state === 'draft';
+    const double = state.task?.kind === 'double' && state.task.video_id === state.video?.id;
+    const submittable = !readOnly && !double && track?.id != null && track.state === 'draft';
     this.el.submit.disabled = !submittable;
-    this.el.submit.title = submittable ? 'Hand this track to review (another annotator)'
-      : `Only a saved draft can be submitted${track?.state ? ` (this track is ${track.state})` : ''}`;
+    this.el.submit.title = double ? 'Double-annotation tracks are not reviewed: Complete task '
+      + 'when every query point is tracked'
+      : submittable ? 'Hand this track to review (another annotator)'
+        : `Only a saved draft can be submitted${track?.state ? ` (this track is ${track.state})` : ''}`;
     const full = state.docs.object.length >= (state.project?.max_objects ?? Infinity);
     this.el.newObject.disabled = full;
     this.el.newObject.title = full ? `at most ${state.project.max_objects} objects` : 'NEW object (n)';
