@@ -138,6 +138,10 @@ class TrackPublic(BaseModel):
     method: str
     note: str | None
     provenance: dict[str, Any] | None = None
+    score: float | None = Field(
+        default=None,
+        description="TAP-Net score of this revision (GET /api/tracks/{id}/score); null until then",
+    )
     created_by: int | None
     updated_by: int | None
     created_at: datetime

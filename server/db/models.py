@@ -18,8 +18,10 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    event,
+    select,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+from sqlalchemy.orm import DeclarativeBase, Mapped, column_property, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
 ROLES = ("annotator", "reviewer", "lead")
@@ -425,3 +427,20 @@ class TrackScore(Base):
     model: Mapped[str] = mapped_column(String(64))
     checkpoint_sha256: Mapped[str | None] = mapped_column(String(64))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+# The score of a track's current revision (None until scored), read with every track row so
+# that a client asks GET /api/tracks/{id}/score only for tracks that have one. ``score`` is
+# None where the row was not read (a new track) or the revision changed since.
+Track._score = column_property(
+    select(TrackScore.score)
+    .where(TrackScore.track_id == Track.id, TrackScore.revision == Track.revision)
+    .correlate_except(TrackScore)
+    .scalar_subquery()
+)
+Track.score = property(lambda track: track.__dict__.get("_score"))
+
+
+@event.listens_for(Track.revision, "set")
+def _forget_score(target: Track, value: int, old: int, initiator: Any) -> None:
+    target.__dict__.pop("_score", None)

@@ -240,6 +240,7 @@ def submitted_track(service: LiveServer, video_id: int) -> dict[str, Any]:
         201,
     )
     assert call(service, "reviewer", "GET", f"/api/tracks/{track['id']}/score").status_code == 404
+    assert track["score"] is None
     return ok(call(service, "annotator", "POST", f"/api/tracks/{track['id']}/submit"))
 
 
@@ -259,6 +260,11 @@ def test_a_submitted_track_is_scored_and_reviews_can_go_most_suspicious_first(
         "checkpoint_sha256",
     }
     assert (score["track_id"], score["revision"]) == (older["id"], 1)
+    # The track says it has a score, so a client knows to ask for it.
+    assert (
+        ok(call(service, "reviewer", "GET", f"/api/tracks/{older['id']}"))["score"]
+        == score["score"]
+    )
     assert (score["model"], score["checkpoint_sha256"]) == ("tapnet:tapnet_small", SHA)
     assert 0.0 <= score["score"] <= 1.0 and len(score["per_frame_distance"]) == n
     for t, d in enumerate(score["per_frame_distance"]):
