@@ -39,7 +39,7 @@ def predictor(checkpoint: Path | None, threads: int) -> TapNetPredictor:
     key = str(checkpoint or "")
     if key not in _PREDICTORS:
         torch.set_num_threads(max(1, threads))
-        _PREDICTORS[key] = TapNetPredictor(checkpoint, device="cpu")
+        _PREDICTORS[key] = TapNetPredictor(checkpoint)  # CUDA when present, else the CPU
     return _PREDICTORS[key]
 
 
