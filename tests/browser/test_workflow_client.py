@@ -69,7 +69,7 @@ def test_task_buttons_claim_say_when_there_is_none_and_complete(
 
     sign_in(page, live, "annotator")
     page.goto(f"{live.base_url}/#/projects/{project['id']}")
-    expect(page.get_by_test_id("video-link").filter(has_text=video["name"])).to_be_visible()
+    expect(page.locator("#video-heading")).to_have_text("Videos of Task buttons")
     page.get_by_test_id("next-double").click()
     expect(page.locator("#toast")).to_contain_text("No double-annotation task for you now")
     page.get_by_test_id("next-objects").click()
