@@ -201,9 +201,8 @@ def check_complete(session: Session, *, task: Task, user: User) -> None:
 
 # --- who sees what ------------------------------------------------------------------------
 def blind_videos(session: Session, *, user: User) -> set[int]:
-    """Videos whose other tracks ``user`` may not see now (their double task is not done)."""
-    if has_role(user.role, "lead"):
-        return set()
+    """Videos whose other tracks ``user`` may not see now (their double task is not done;
+    a lead who took a double task is as blind as anyone else)."""
     return set(
         session.scalars(
             select(DoubleAnnotation.video_id)
@@ -215,25 +214,21 @@ def blind_videos(session: Session, *, user: User) -> set[int]:
 
 def hidden_tracks(session: Session, *, user: User, video_id: int) -> set[int]:
     """Ids of the tracks of ``video_id`` that ``user`` may not see."""
-    if has_role(user.role, "lead"):
-        return set()
     double = for_video(session, video_id)
     if double is None:
         return set()
     seconds = {d.second_track_id for d in second_tracks(session, double)}
-    if double.second_annotator_id != user.id:
-        return seconds
-    if video_id in blind_videos(session, user=user):
+    if double.second_annotator_id == user.id:
+        if video_id not in blind_videos(session, user=user):
+            return set()
         others = session.scalars(select(Track.id).where(Track.video_id == video_id))
         return {t for t in others if t not in seconds}
-    return set()
+    return set() if has_role(user.role, "lead") else seconds
 
 
 def check_visible(session: Session, *, user: User, track_id: int) -> None:
     """403 when ``user`` may not see the track (see the module rules); unknown ids pass (the
     caller answers 404)."""
-    if has_role(user.role, "lead"):
-        return
     video_id = session.scalar(select(Track.video_id).where(Track.id == track_id))
     if video_id is None or track_id not in hidden_tracks(session, user=user, video_id=video_id):
         return

@@ -187,3 +187,16 @@ def test_parallel_claims_give_the_double_task_to_one_person_with_one_set_of_trac
     assert len(tracks) == 2, "the first round's track and one second track"
     mine = ok(call(service, holder, "GET", f"/api/videos/{vid}/tracks"))
     assert [t["keyframes"] for t in mine] == [A1[:1]]
+
+
+def test_a_lead_who_takes_the_double_task_is_blind_too(service: LiveServer, video: dict) -> None:
+    vid = video["id"]
+    first = new_track(service, "annotator", vid, keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    task = claim(service, "lead", "double")
+    assert task is not None
+    [mine] = ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))
+    assert mine["keyframes"] == A1[:1] and mine["id"] != first["id"]
+    assert call(service, "lead", "GET", f"/api/tracks/{first['id']}").status_code == 403
+    ok(call(service, "lead", "POST", f"/api/tasks/{task['id']}/complete"))
+    assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 2
