@@ -1,5 +1,5 @@
 """Alembic migrations both ways, on SQLite and PostgreSQL: ``downgrade base`` removes every
-table, ``upgrade heads`` builds the schema the models describe, and the server works on it."""
+table, ``upgrade head`` builds the schema the models describe, and the server works on it."""
 
 from __future__ import annotations
 
@@ -31,10 +31,10 @@ def _schema(db: Database) -> dict[str, set[str]]:
         }
 
 
-def test_downgrade_to_base_then_upgrade_heads_leaves_a_working_schema(
+def test_downgrade_to_base_then_upgrade_head_leaves_a_working_schema(
     settings: Settings,
 ) -> None:
-    with LiveServer(settings) as live:  # the server migrates to the heads on start
+    with LiveServer(settings) as live:  # the server migrates to the head on start
         live.seed()
     db = Database(settings.sqlalchemy_url)
     try:
@@ -42,7 +42,7 @@ def test_downgrade_to_base_then_upgrade_heads_leaves_a_working_schema(
         assert _schema(db) == models, "the migrations and the models disagree"
         _alembic(db, "downgrade", "base")
         assert _schema(db) == {}
-        _alembic(db, "upgrade", "heads")
+        _alembic(db, "upgrade", "head")
         assert _schema(db) == models
     finally:
         db.dispose()

@@ -1,7 +1,7 @@
 """TAP-Net in the service: machine-made suggestions, scores of submitted tracks, review order
 
 Revision ID: 0005
-Revises: 0003
+Revises: 0004
 
 - ``suggestions``: pre-labels (one predicted track per query point) with provenance (model,
   checkpoint SHA-256, who asked, when) and, once accepted, the track made from it;
@@ -16,7 +16,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision = "0005"
-down_revision = "0003"
+down_revision = "0004"
 branch_labels = None
 depends_on = None
 
