@@ -164,16 +164,7 @@ def start(session: Session, *, media: MediaStore, task: Task, user: User) -> Non
         )
         session.add(track)
         session.flush()
-        session.add(
-            TrackRevision(
-                track_id=track.id,
-                revision=1,
-                keyframes=track.keyframes,
-                tag=track.tag,
-                interpolation=track.interpolation,
-                author_id=user.id,
-            )
-        )
+        session.add(track_service.revision_of(track, user))
         session.add(
             DoubleTrack(
                 double_id=double.id,

@@ -141,12 +141,13 @@ def create_track(
     )
     session.add(track)
     session.flush()
-    session.add(_revision(track, user))
+    session.add(revision_of(track, user))
     session.commit()
     return track
 
 
-def _revision(track: Track, user: User) -> TrackRevision:
+def revision_of(track: Track, user: User) -> TrackRevision:
+    """The revision row that records ``track`` as it is now, saved by ``user``."""
     return TrackRevision(
         track_id=track.id,
         revision=track.revision,
@@ -219,7 +220,7 @@ def update_track(
     if data.tag is not None:
         track.tag = data.tag
     track.updated_by, track.updated_at = user.id, utcnow()
-    session.add(_revision(track, user))
+    session.add(revision_of(track, user))
     if reviewing:
         session.flush()
     else:
