@@ -28,6 +28,7 @@ from sqlalchemy.orm import Session
 
 from server.db.models import (
     Activity,
+    DoubleTrack,
     Project,
     ReviewRound,
     Task,
@@ -150,6 +151,10 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
     )
     users = {u.id: u.username for u in session.scalars(select(User))}
     time = active_time(session, project=project)
+    # Second annotations (double annotation) are work, counted per person, but not the
+    # video's tracks: they are never submitted, so they would keep it at "points" for good.
+    seconds = set(session.scalars(select(DoubleTrack.second_track_id)))
+    first_round = [t for t in tracks if t.id not in seconds]
 
     reviewed: Counter[int] = Counter(r.track_id for r in rounds if r.verdict is not None)
     people: dict[int, set[int]] = defaultdict(set)
@@ -178,7 +183,7 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
     per_video = []
     all_segments: list[tuple[int, int]] = []
     for video in videos:
-        mine = [t for t in tracks if t.video_id == video.id]
+        mine = [t for t in first_round if t.video_id == video.id]
         segs = [
             s
             for t in mine
@@ -222,7 +227,7 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
         "progress": {
             **{kind: _counts(tasks, kind) for kind in (*STAGES, DOUBLE)},
             "tracks": {
-                s: sum(1 for t in tracks if t.state == s)
+                s: sum(1 for t in first_round if t.state == s)
                 for s in ("draft", "in_review", "accepted")
             },
         },

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import delete, func, or_, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from model.tapvid.agreement import AGREEMENT_KEYS, agreement
@@ -78,7 +79,11 @@ def mark(session: Session, *, video_id: int, user: User) -> DoubleAnnotation:
         status="open",
     )
     session.add(task)
-    session.flush()
+    try:
+        session.flush()
+    except IntegrityError:  # another lead marked it at the same moment (PostgreSQL)
+        session.rollback()
+        raise Conflict(f"video {video_id} is marked for double annotation already") from None
     double = DoubleAnnotation(
         project_id=video.project_id,
         video_id=video_id,
@@ -236,6 +241,26 @@ def check_may_create(session: Session, *, user: User, video_id: int) -> None:
         raise Conflict(
             f"you are annotating video {video_id} independently: its tracks are the query "
             "tracks of your double-annotation task"
+        )
+
+
+def check_editable(session: Session, *, user: User, track_id: int) -> None:
+    """A second annotation's track changes only by its annotator while the double task is
+    not done: once they have seen the first round (or anyone else has), editing it would
+    bend the agreement report towards it."""
+    row = session.execute(
+        select(DoubleAnnotation.second_annotator_id, Task.status)
+        .join(DoubleTrack, DoubleTrack.double_id == DoubleAnnotation.id)
+        .join(Task, Task.id == DoubleAnnotation.task_id)
+        .where(DoubleTrack.second_track_id == track_id)
+    ).first()
+    if row is None:
+        return
+    annotator, status = row
+    if annotator != user.id or status == "done":
+        raise Conflict(
+            f"track {track_id} is an independent second annotation: it changes only by its "
+            "annotator, before the double-annotation task is completed"
         )
 
 

@@ -134,7 +134,8 @@ def claim_next(
     if held is not None:
         session.commit()
         return held
-    blind = double.blind_videos(session, user=user) if kind == "review" else set()
+    # While someone annotates a video blind, no other task of it may show them its tracks.
+    blind = double.blind_videos(session, user=user) if kind != "double" else set()
     candidates = session.execute(
         select(Task.id, ReviewRound.excluded, Project.lease_minutes, Task.video_id)
         .join(Project, Project.id == Task.project_id)

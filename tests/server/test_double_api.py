@@ -138,6 +138,8 @@ def test_double_annotation_is_blind_and_gives_the_agreement_report(
     assert report["pooled"] == pytest.approx(expected) and report["pooled_videos"] == 1
 
     board = ok(call(service, "lead", "GET", f"/api/projects/{pid}/dashboard"))
+    [progress] = board["videos"]  # the second tracks are not the video's (never submitted)
+    assert progress["tracks"] == {"draft": 0, "in_review": 1, "accepted": 1}
     [dave] = [u for u in board["users"] if u["username"] == "dave"]
     assert (dave["tasks_done"], dave["tracks_created"], dave["revisions_saved"]) == (1, 2, 4)
 
@@ -148,6 +150,11 @@ def test_double_annotation_is_blind_and_gives_the_agreement_report(
     # Done: dave may see the first round now; the others still never see dave's tracks.
     assert call(service, "dave", "GET", f"/api/tracks/{a1['id']}").status_code == 200
     assert call(service, "annotator", "GET", f"/api/tracks/{b2['id']}").status_code == 403
+    # ... and the second annotation is frozen: neither dave nor a lead may bend it now.
+    body = {"base_revision": 2, "keyframes": A1, "interpolation": "linear"}
+    for who in ("dave", "lead"):
+        frozen = call(service, who, "PUT", f"/api/tracks/{b1['id']}", json=body)
+        assert frozen.status_code == 409 and "second annotation" in frozen.json()["detail"]
 
 
 def test_marking_needs_a_first_round(service: LiveServer, video: dict) -> None:

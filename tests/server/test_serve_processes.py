@@ -42,6 +42,7 @@ def test_one_process_runs_the_jobs_and_another_takes_over(settings: Settings) ->
     first.start()
     second.start()  # the lock is taken: it waits
     try:
+        assert [t.name for t in second._threads] == ["job-lock"]  # no workers of its own
         first.stop()
         with db.write() as session:  # a job for a video that does not exist: it fails fast
             job = enqueue(session, "flow", {"video_id": 12345})

@@ -72,6 +72,8 @@ def accept_suggestion(
     """Make a draft track of the suggestion: sparse keyframes that reproduce the prediction
     within about 1 px; the track's ``provenance`` names the suggestion."""
     with db.read() as session:
+        video_id = prelabels.get_suggestion(session, suggestion_id=suggestion_id).video_id
+        double.check_may_create(session, user=user, video_id=video_id)
         prepared, create = prelabels.prepare_accept(
             session, media=state.media, suggestion_id=suggestion_id, data=body
         )
