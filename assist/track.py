@@ -15,7 +15,7 @@ assist engine can grow here without its callers changing. Rules (DESIGN.md, "Tra
   simulated-annotator measurements that chose it);
 - a flow gap whose exact search runs past :data:`MAX_SOLVE_SECONDS` (clicks far from where
   the flow leads) takes the best path near the flow instead (``SearchTooLarge``), and
-  ``DenseTrack.note`` names the gap, so that one save does not take many seconds;
+  ``DenseTrack.note`` names the gap, so that no gap keeps a save waiting long;
 - after the last keyframe of a segment without ``EXIT``: with flow, the point follows the
   forward flow to the end of the video (:func:`propagate`), occluded on frames where it lies
   outside the image; without flow it is held where it was clicked.
@@ -131,7 +131,8 @@ def dense_track(
 
     ``flow`` is the video's flow (``n_frames - 1`` pairs), or ``None`` when it is not ready:
     then every mode interpolates linearly and a non-linear request says so in ``note``.
-    With a ``cache`` and a ``flow_key`` that names this flow, solved gaps are reused.
+    With a ``cache`` and a ``flow_key`` that names this flow, solved gaps are reused (only
+    exact ones: a gap cut off at :data:`MAX_SOLVE_SECONDS` is solved again next time).
     """
     points = np.full((n_frames, 2), np.nan)
     occluded = np.ones(n_frames, dtype=bool)
@@ -144,9 +145,9 @@ def dense_track(
             key = (flow_key, method, a.t, a.x, a.y, b.t, b.x, b.y)
             gap = cache.get(key) if cache is not None and flow_key is not None else None
             if gap is None:
-                gap = interpolate_gap(a, b, method, flow)
-                if cache is not None and flow_key is not None:
-                    cache.put(key, gap)
+                gap = interpolate_gap(a, b, method, flow, MAX_SOLVE_SECONDS)
+                if cache is not None and flow_key is not None and gap[1] is None:
+                    cache.put(key, gap)  # a cut-off gap is solved again next time
             points[a.t : b.t + 1] = gap[0]
             if gap[1] is not None:
                 notes.append(gap[1])

@@ -221,3 +221,21 @@ def test_points_json_refuses_a_visible_frame_without_a_position() -> None:
     track.points[4] = np.nan
     with pytest.raises(ValueError, match=r"\[4\]"):
         track.points_json()
+
+
+def test_a_gap_cut_off_is_not_cached_and_methods_are_kept_apart(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import assist.track
+
+    flow = uniform_flow(0.0, 0.0)
+    raw = keys(kf(0, 2, 2, "ENTER"), kf(20, 38, 28, "EXIT"))
+    cache = GapCache()
+    monkeypatch.setattr(assist.track, "MAX_SOLVE_SECONDS", 0.0)  # every search is cut off
+    cut = dense_track(raw, T, "paper", flow, cache=cache, flow_key="v")
+    assert cut.note is not None and "cut off" in cut.note
+    monkeypatch.undo()
+    exact = dense_track(raw, T, "paper", flow, cache=cache, flow_key="v")
+    assert exact.note is None  # solved again, not taken from the cache
+    refined = dense_track(raw, T, "assist", flow, cache=cache, flow_key="v")
+    assert refined.method == "assist" and not np.array_equal(refined.points, exact.points)
