@@ -72,7 +72,7 @@ store.on('review', (s) => chrome.renderReview(s.review));
 const renderTask = (s) => chrome.renderTask(s.task, s.route.name === 'video' ? s.video : null,
   s.docs.object);
 store.on('task', renderTask);
-store.on('docs', renderTask);
+store.on('docs', (s, kind) => { if (kind === 'object') renderTask(s); });
 store.on('route', renderTask);
 store.on('projects', (s) => projects.render(s));
 chrome.bind('help', () => store.setHelp(!store.state.help));
@@ -171,6 +171,11 @@ async function nextTask(kind) {
 async function completeTask(task) {
   try {
     await sync.flushAll();
+    const saved = store.saveSummary();
+    if (saved.state !== 'saved') {
+      store.notify('Not completed: some edits are not saved yet; wait for "saved" and try again');
+      return;
+    }
     const done = await api.completeTask(task.id);
     store.setTask(null);
     clearInterval(workspace.beatTimer);
@@ -275,7 +280,7 @@ async function openDashboard(pid) {
   show('dashboard');
   store.setRoute('dashboard', { pid });
   const [project, data, agreement] = await Promise.all([api.project(pid), api.dashboard(pid),
-    api.agreement(pid)]);
+    api.agreement(pid).catch(() => null)]);
   dashboard.render(project, data, agreement);
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
     ['Dashboard', null]]);

@@ -105,6 +105,7 @@ export class Workspace {
 
   close() {
     this.stopPlay();
+    this.suggestions.close();
     clearTimeout(this.pollTimer);
     clearInterval(this.beatTimer);
     this.frames?.close();
@@ -168,14 +169,18 @@ export class Workspace {
     try {
       const out = await this.api.review(review.trackId, { ...body,
         base_revision: review.revision });
+      const reviewed = doc.server?.points ?? null;
       this.store.docSaved('track', doc.key, out.track, doc.pending.length);
       clearInterval(this.beatTimer);
       const done = body.verdict === 'agree' ? 'Agreed' : 'Corrected';
       const outcome = out.next_round
         ? `${done}: round ${out.next_round} goes to another reviewer`
         : `${done}: track accepted`;
+      // After a correction the marks show what it changed against the reviewed revision.
+      const suspicious = body.verdict === 'correct'
+        ? suspiciousFrames(out.track.points, reviewed) : review.suspicious;
       this.store.setReview({ ...review, revision: out.track.revision, correcting: false,
-        outcome });
+        outcome, suspicious });
       this.store.setTask(null);
     } catch (err) {
       this.store.notify(err.detail ?? String(err));
@@ -220,7 +225,13 @@ export class Workspace {
     clearInterval(this.beatTimer);
     this.lastInput = Date.now();
     this.beatTimer = setInterval(() => {
-      if (Date.now() - this.lastInput < HEARTBEAT_MS) this.api.heartbeat(taskId).catch(() => {});
+      if (Date.now() - this.lastInput >= HEARTBEAT_MS) return;
+      this.api.heartbeat(taskId).then((task) => this.store.setTask(task)).catch((err) => {
+        if (err.status !== 403 && err.status !== 409) return; // offline: the next beat retries
+        clearInterval(this.beatTimer);
+        this.store.setTask(null);
+        this.store.notify(`Task ${taskId} is no longer yours: ${err.detail}`);
+      });
     }, HEARTBEAT_MS);
   }
 

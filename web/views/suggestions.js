@@ -6,6 +6,7 @@
 import { clear, h } from '../lib/dom.js';
 
 const POLL_MS = 1000;
+const MAX_POLL_FAILURES = 10; // consecutive failed polls before giving up
 
 export class SuggestionsPanel {
   /** `store`: the annotation store; `api`: the Api (its generic `request`). The panel puts
@@ -35,6 +36,12 @@ export class SuggestionsPanel {
     await this.refresh();
   }
 
+  /** Stop polling (the workspace is leaving this video). */
+  close() {
+    clearTimeout(this.timer);
+    this.videoId = null;
+  }
+
   async refresh() {
     const videoId = this.videoId;
     const items = await this.api.request('GET', `/videos/${videoId}/suggestions?status=open`)
@@ -57,14 +64,19 @@ export class SuggestionsPanel {
     }
   }
 
-  poll(jobId, videoId) {
+  poll(jobId, videoId, failures = 0) {
     this.timer = setTimeout(async () => {
       const job = await this.api.request('GET', `/jobs/${jobId}`).catch(() => null);
       if (videoId !== this.videoId) return;
+      if (!job && failures + 1 >= MAX_POLL_FAILURES) {
+        this.status = `lost track of pre-label job ${jobId}; reopen the video to see its results`;
+        this.render();
+        return;
+      }
       if (!job || job.status === 'queued' || job.status === 'running') {
         if (job) this.status = `pre-labelling… ${Math.round(job.progress * 100)}%`;
         this.render();
-        this.poll(jobId, videoId);
+        this.poll(jobId, videoId, job ? 0 : failures + 1);
         return;
       }
       this.status = job.status === 'done' ? '' : `pre-labels failed: ${job.error}`;
