@@ -52,10 +52,13 @@ class JobContext:
 
 @dataclass(frozen=True)
 class JobKind:
-    """``run`` does the work; ``on_failed`` records a final failure in the domain tables."""
+    """``run`` does the work; ``on_failed`` records a final failure in the domain tables.
+    ``one_at_a_time``: a process runs one job of such kinds at a time (they share one model
+    and its lock), so they never take every worker thread from the other kinds."""
 
     run: Callable[[JobContext, dict[str, Any]], None]
     on_failed: Callable[[JobContext, dict[str, Any], str], None]
+    one_at_a_time: bool = False
 
 
 KINDS: dict[str, JobKind] = {}
@@ -87,17 +90,21 @@ def claim(db: Database, job_id: int) -> bool:
     return claimed == 1
 
 
-def claim_next(db: Database) -> int | None:
-    """Mark the oldest queued job running and return its id, or None when there is none."""
+def claim_next(db: Database, skip: frozenset[str] = frozenset()) -> tuple[int, str] | None:
+    """Mark the oldest queued job whose kind is not in ``skip`` running; return its id and
+    kind, or None when there is none."""
     for _ in range(5):
         with db.read() as session:
-            job_id = session.scalar(
-                select(Job.id).where(Job.status == "queued").order_by(Job.id).limit(1)
-            )
-        if job_id is None:
+            row = session.execute(
+                select(Job.id, Job.kind)
+                .where(Job.status == "queued", Job.kind.not_in(skip))
+                .order_by(Job.id)
+                .limit(1)
+            ).first()
+        if row is None:
             return None
-        if claim(db, job_id):
-            return job_id
+        if claim(db, row.id):
+            return row.id, row.kind
     return None
 
 

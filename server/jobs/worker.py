@@ -3,7 +3,9 @@
 Of the processes serving one data folder (``serve --processes N``), only the one holding the
 folder's ``jobs.lock`` (an exclusive ``flock``) runs jobs: it alone may requeue jobs it finds
 ``running``, since their process is gone. The others wait for the lock and take over if its
-holder exits; the operating system releases the lock of a process that dies.
+holder exits; the operating system releases the lock of a process that dies. Within the
+process, jobs of ``one_at_a_time`` kinds (TAP-Net's, sharing one model) run one at a time and
+the other threads take the other kinds meanwhile.
 """
 
 from __future__ import annotations
@@ -13,9 +15,13 @@ import logging
 import threading
 from typing import IO
 
-from server.jobs.queue import JobContext, claim_next, recover_interrupted, run_job
+from server.jobs.queue import KINDS, JobContext, claim_next, recover_interrupted, run_job
 
 log = logging.getLogger(__name__)
+
+
+def _one_at_a_time() -> frozenset[str]:
+    return frozenset(name for name, kind in KINDS.items() if kind.one_at_a_time)
 
 
 class InProcessWorkers:
@@ -30,6 +36,8 @@ class InProcessWorkers:
         self._wakeup = threading.Event()
         self._threads: list[threading.Thread] = []
         self._lock_file: IO[bytes] | None = None
+        self._claiming = threading.Lock()
+        self._one_running = False  # a one-at-a-time job (see JobKind) runs in this process
 
     def start(self) -> None:
         """Start the workers now if this process gets the job lock, else once it does."""
@@ -76,16 +84,32 @@ class InProcessWorkers:
         if self._lock_file is not None:
             self._lock_file.close()  # releases the lock
 
+    def _claim(self) -> tuple[int, str] | None:
+        """The next job, skipping one-at-a-time kinds while one of them runs here."""
+        with self._claiming:
+            one_at_a_time = _one_at_a_time()
+            skip = one_at_a_time if self._one_running else frozenset()
+            claimed = claim_next(self._context.db, skip)
+            if claimed is not None and claimed[1] in one_at_a_time:
+                self._one_running = True
+            return claimed
+
     def _loop(self) -> None:
         while not self._stop.is_set():
             try:
-                job_id = claim_next(self._context.db)
+                claimed = self._claim()
             except Exception:  # a database hiccup must not kill the worker
                 log.exception("could not claim a job")
-                job_id = None
-            if job_id is None:
+                claimed = None
+            if claimed is None:
                 self._wakeup.wait(0.5)
                 self._wakeup.clear()
                 continue
+            job_id, kind = claimed
             context = JobContext(self._context.db, self._context.media, self._context.settings)
-            run_job(context, job_id)
+            try:
+                run_job(context, job_id)
+            finally:
+                if kind in _one_at_a_time():
+                    with self._claiming:
+                        self._one_running = False

@@ -1,5 +1,6 @@
-"""Several serving processes on one data folder: only the holder of ``jobs.lock`` runs jobs,
-another takes over when it stops, and ``serve --processes N`` serves the whole API."""
+"""The job workers: of several serving processes on one data folder only the holder of
+``jobs.lock`` runs jobs and another takes over when it stops; ``serve --processes N`` serves
+the whole API; one-at-a-time kinds (the model's) never take every worker."""
 
 from __future__ import annotations
 
@@ -134,3 +135,22 @@ def test_serve_refuses_fewer_than_one_process(processes: str, tmp_path: Path) ->
         timeout=60,
     )
     assert result.returncode != 0 and "at least 1" in result.stderr
+
+
+def test_model_jobs_run_one_at_a_time_and_leave_workers_for_the_rest(
+    settings: Settings,
+) -> None:
+    db, media = open_storage(settings)
+    workers = InProcessWorkers(JobContext(db, media, settings), 2)  # not started: claims only
+    with db.write() as session:
+        jobs = [
+            enqueue(session, kind, {"video_id": 1})
+            for kind in ("prelabel", "prelabel", "flow", "score")
+        ]
+        session.commit()
+    try:
+        assert workers._claim() == (jobs[0].id, "prelabel")
+        assert workers._claim() == (jobs[2].id, "flow")  # not the second model job
+        assert workers._claim() is None
+    finally:
+        db.dispose()
