@@ -55,3 +55,26 @@ def test_downgrade_to_base_then_upgrade_head_leaves_a_working_schema(
             assert board.status_code == 200, board.text
             report = lead.get(f"/api/projects/{live.project_id}/agreement")
             assert report.status_code == 200 and report.json()["videos"] == []
+
+
+def test_downgrades_remove_second_tracks_and_keep_everything_else(
+    service: LiveServer, video: dict
+) -> None:
+    from tests.server.test_double_api import A1
+    from tests.server.test_workflow_api import call, claim, new_track, ok
+
+    first = new_track(service, "annotator", video["id"], keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{video['id']}/double"), 201)
+    assert claim(service, "reviewer", "double") is not None  # makes the second track
+    assert len(ok(call(service, "lead", "GET", f"/api/videos/{video['id']}/tracks"))) == 2
+    _alembic(service.db, "downgrade", "0003")
+    with service.db.writer.connect() as connection:
+        tracks = connection.exec_driver_sql("SELECT id FROM tracks").scalars().all()
+        kinds = connection.exec_driver_sql("SELECT DISTINCT kind FROM tasks").scalars().all()
+    assert tracks == [first["id"]] and "double" not in kinds
+    _alembic(service.db, "downgrade", "0001")  # and no downgrade takes other rows with it
+    with service.db.writer.connect() as connection:
+        tracks = connection.exec_driver_sql("SELECT id FROM tracks").scalars().all()
+        videos = connection.exec_driver_sql("SELECT id FROM videos").scalars().all()
+    assert (tracks, videos) == ([first["id"]], [video["id"]])
+    _alembic(service.db, "upgrade", "head")

@@ -71,14 +71,14 @@ def upgrade() -> None:
 
 
 def downgrade() -> None:
+    # Plain column drops, not batches: a batch recreates the table on SQLite, and dropping
+    # the old one cascades to the rows that reference it (every video, track...).
     with op.batch_alter_table("imports", schema=None) as batch_op:
         batch_op.drop_index(batch_op.f("ix_imports_project_id"))
     op.drop_table("imports")
     with op.batch_alter_table("exports", schema=None) as batch_op:
         batch_op.drop_index(batch_op.f("ix_exports_project_id"))
     op.drop_table("exports")
-    with op.batch_alter_table("tracks", schema=None) as batch_op:
-        batch_op.drop_column("provenance")
-    with op.batch_alter_table("videos", schema=None) as batch_op:
-        batch_op.drop_column("provenance")
-        batch_op.drop_column("frame_ext")
+    op.drop_column("tracks", "provenance")
+    op.drop_column("videos", "provenance")
+    op.drop_column("videos", "frame_ext")

@@ -133,11 +133,12 @@ def upgrade() -> None:
 
 
 def downgrade() -> None:
+    # Plain column drops, not batches: a batch recreates the table on SQLite, and dropping
+    # the old one cascades to the rows that reference it (every video, track...).
     op.drop_table("activity")
     op.drop_table("track_comments")
     op.drop_table("tasks")
     op.drop_table("review_rounds")
-    with op.batch_alter_table("projects", schema=None) as batch_op:
-        batch_op.drop_column("idle_seconds")
-        batch_op.drop_column("lease_minutes")
-        batch_op.drop_column("min_review_rounds")
+    op.drop_column("projects", "idle_seconds")
+    op.drop_column("projects", "lease_minutes")
+    op.drop_column("projects", "min_review_rounds")

@@ -75,5 +75,9 @@ def upgrade() -> None:
 
 
 def downgrade() -> None:
+    # Without these tables the second annotations would become ordinary, visible draft
+    # tracks (and their tasks unknown kinds): remove them (revisions cascade) with the tables.
+    op.execute("DELETE FROM tracks WHERE id IN (SELECT second_track_id FROM double_tracks)")
+    op.execute("DELETE FROM tasks WHERE kind = 'double'")
     op.drop_table("double_tracks")
     op.drop_table("double_annotations")

@@ -8,8 +8,7 @@ Revises: 0004
 - ``track_scores``: the model's disagreement with each submitted revision of a track;
 - ``projects.review_order``: ``submitted`` (default) or ``model_score``.
 
-``0004`` (double annotation) also revises ``0003``; the two touch different tables, and the
-integrator points this revision's ``down_revision`` at ``0004`` when both are in.
+Written beside ``0004`` (double annotation); the two touch different tables.
 """
 
 import sqlalchemy as sa
@@ -70,5 +69,6 @@ def upgrade() -> None:
 def downgrade() -> None:
     op.drop_table("track_scores")
     op.drop_table("suggestions")
-    with op.batch_alter_table("projects", schema=None) as batch_op:
-        batch_op.drop_column("review_order")
+    # Not a batch (copy-and-drop) on SQLite: dropping ``projects`` there cascades to every
+    # video and track. SQLite drops a plain column in place since 3.35.
+    op.drop_column("projects", "review_order")
