@@ -257,8 +257,8 @@ def report(tallies: dict[str, Tally], tolerance: float) -> None:
     assist, paper, linear = (tallies[m].clicks for m in METHODS)
     if PRELABEL in tallies:
         print(
-            f"\nclicks from scratch (assist) / from TAP-Net pre-labels: "
-            f"{assist / tallies[PRELABEL].clicks:.2f}x ({assist} vs {tallies[PRELABEL].clicks})"
+            f"\nclicks from TAP-Net pre-labels / from scratch (assist): "
+            f"{tallies[PRELABEL].clicks / assist:.2f}x ({tallies[PRELABEL].clicks} vs {assist})"
         )
     print(
         f"\nclicks linear/assist {linear / assist:.2f}x (target >= 4), "
