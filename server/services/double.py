@@ -264,6 +264,23 @@ def check_editable(session: Session, *, user: User, track_id: int) -> None:
         )
 
 
+def check_sees_project(session: Session, *, user: User, project_id: int) -> None:
+    """409 while ``user`` annotates a video of the project blind: exports and statistics
+    would show them its first round (a lead who takes a double task is blind too)."""
+    blind = blind_videos(session, user=user)
+    if not blind:
+        return
+    video = session.scalar(
+        select(Video.id).where(Video.id.in_(blind), Video.project_id == project_id).limit(1)
+    )
+    if video is not None:
+        raise Conflict(
+            f"you are annotating video {video} of this project independently (double "
+            "annotation): exports and statistics would show you its first round; complete "
+            "that task first"
+        )
+
+
 def is_second_track(session: Session, track_id: int) -> bool:
     return (
         session.scalar(select(DoubleTrack.id).where(DoubleTrack.second_track_id == track_id))

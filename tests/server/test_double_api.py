@@ -205,5 +205,12 @@ def test_a_lead_who_takes_the_double_task_is_blind_too(service: LiveServer, vide
     [mine] = ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))
     assert mine["keyframes"] == A1[:1] and mine["id"] != first["id"]
     assert call(service, "lead", "GET", f"/api/tracks/{first['id']}").status_code == 403
+    pid = service.project_id  # nor through a dataset export or the statistics
+    export = call(
+        service, "lead", "POST", f"/api/projects/{pid}/exports", json={"format": "tapvid-davis"}
+    )
+    assert export.status_code == 409 and "independently" in export.json()["detail"]
+    assert call(service, "lead", "GET", f"/api/projects/{pid}/stats").status_code == 409
     ok(call(service, "lead", "POST", f"/api/tasks/{task['id']}/complete"))
+    assert call(service, "lead", "GET", f"/api/projects/{pid}/stats").status_code == 200
     assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 2

@@ -6,7 +6,7 @@ from fastapi.responses import FileResponse
 from server.api.deps import Db, Lead, State
 from server.db.models import Export
 from server.schemas import ExportCreate, ExportPublic
-from server.services import datasets
+from server.services import datasets, double
 
 router = APIRouter(tags=["exports"])
 
@@ -37,6 +37,7 @@ def create_export(
     """Queue an export as a TAP-Vid dataset (``tapvid-davis``, ``tapvid-kinetics`` or
     ``tapvid-rgb-stacking``); poll ``GET /api/exports/{id}``, then download it."""
     with db.write() as session:
+        double.check_sees_project(session, user=user, project_id=project_id)
         export = export_public(
             datasets.create_export(session, project_id=project_id, data=body, user=user)
         )
@@ -57,9 +58,11 @@ def get_export(export_id: int, _: Lead, db: Db) -> ExportPublic:
     response_class=FileResponse,
     responses={200: {"content": {"application/octet-stream": {}, "application/zip": {}}}},
 )
-def download_export(export_id: int, _: Lead, state: State, db: Db) -> FileResponse:
+def download_export(export_id: int, user: Lead, state: State, db: Db) -> FileResponse:
     """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards."""
     with db.read() as session:
+        project_id = datasets.get_export(session, export_id=export_id).project_id
+        double.check_sees_project(session, user=user, project_id=project_id)
         path = datasets.export_file(session, media=state.media, export_id=export_id)
     media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
     return FileResponse(path, media_type=media_type, filename=path.name)

@@ -5,18 +5,19 @@ from fastapi import APIRouter, Response
 from server.api.deps import Db, Lead
 from server.datasets import stats_png
 from server.schemas import ProjectStatsPublic, TrackSelection
-from server.services import datasets
+from server.services import datasets, double
 
 router = APIRouter(tags=["stats"])
 
 
 @router.get("/projects/{project_id}/stats", response_model=ProjectStatsPublic)
 def get_stats(
-    project_id: int, _: Lead, db: Db, tracks: TrackSelection = "accepted"
+    project_id: int, user: Lead, db: Db, tracks: TrackSelection = "accepted"
 ) -> ProjectStatsPublic:
     """Points per video, trajectory diameters (fractions of the image), visible segments,
     occluded fractions and trajectory clusters of the tracks an export would write."""
     with db.read() as session:
+        double.check_sees_project(session, user=user, project_id=project_id)
         summary, _ = datasets.stats(session, project_id=project_id, tracks=tracks)
     return ProjectStatsPublic.model_validate(summary)
 
@@ -27,9 +28,10 @@ def get_stats(
     responses={200: {"content": {"image/png": {}}}},
 )
 def get_stats_plot(
-    project_id: int, _: Lead, db: Db, tracks: TrackSelection = "accepted"
+    project_id: int, user: Lead, db: Db, tracks: TrackSelection = "accepted"
 ) -> Response:
     """The statistics as histograms (PNG), as a figure for a paper."""
     with db.read() as session:
+        double.check_sees_project(session, user=user, project_id=project_id)
         _, dataset = datasets.stats(session, project_id=project_id, tracks=tracks)
     return Response(stats_png(dataset), media_type="image/png")
