@@ -71,11 +71,7 @@ export class Api {
   agreement(pid) { return this.request('GET', `/projects/${pid}/agreement`); }
   markDouble(vid) { return this.request('POST', `/videos/${vid}/double`); }
   /** The model's score of a track, or null when it has none (404: not scored). */
-  async trackScore(tid) {
-    const response = await this.fetch(`/api/tracks/${tid}/score`, { headers: this.headers() });
-    if (response.status === 404 || !response.ok) return null;
-    return response.json();
-  }
+  trackScore(tid) { return this.request('GET', `/tracks/${tid}/score`); }
   heartbeat(taskId) { return this.request('POST', `/tasks/${taskId}/heartbeat`); }
   completeTask(taskId) { return this.request('POST', `/tasks/${taskId}/complete`); }
   releaseTask(taskId) { return this.request('POST', `/tasks/${taskId}/release`); }
