@@ -222,11 +222,24 @@ def hidden_tracks(session: Session, *, user: User, video_id: int) -> set[int]:
     return set() if has_role(user.role, "lead") else seconds
 
 
-def check_visible(session: Session, *, user: User, track_id: int) -> None:
-    """403 when ``user`` may not see the track (see the module rules); unknown ids pass (the
-    caller answers 404)."""
-    video_id = session.scalar(select(Track.video_id).where(Track.id == track_id))
-    if video_id is None or track_id not in hidden_tracks(session, user=user, video_id=video_id):
+def check_visible(
+    session: Session, *, user: User, track_id: int, editing: bool = False
+) -> None:
+    """403 when ``user`` may not see the track (see the module rules), and with ``editing``
+    409 when it is a second annotation they may not change (:func:`check_editable`); unknown
+    ids pass (the caller answers 404). One query when the video has no double annotation,
+    as nearly every video has not: this runs on every track request."""
+    row = session.execute(
+        select(Track.video_id, DoubleAnnotation.id)
+        .outerjoin(DoubleAnnotation, DoubleAnnotation.video_id == Track.video_id)
+        .where(Track.id == track_id)
+    ).first()
+    if row is None or row[1] is None:
+        return
+    video_id = row[0]
+    if track_id not in hidden_tracks(session, user=user, video_id=video_id):
+        if editing:
+            check_editable(session, user=user, track_id=track_id)
         return
     if video_id in blind_videos(session, user=user):
         raise Forbidden(

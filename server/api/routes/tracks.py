@@ -58,8 +58,7 @@ def update_track(
 ) -> TrackPublic:
     """Save a new revision; 409 when ``base_revision`` is not the current revision."""
     with db.read() as session:
-        double.check_visible(session, user=user, track_id=track_id)
-        double.check_editable(session, user=user, track_id=track_id)
+        double.check_visible(session, user=user, track_id=track_id, editing=True)
         prepared = tracks.prepare_update(session, media=state.media, track_id=track_id, data=body)
     with db.write() as session:
         track = tracks.update_track(
