@@ -55,7 +55,7 @@ def first_enter(keyframes: list[dict[str, Any]]) -> dict[str, Any] | None:
 def mark(session: Session, *, video_id: int, user: User) -> DoubleAnnotation:
     """Mark a video for double annotation: fix its query points and queue a ``double`` task."""
     video = ready_video(session, video_id=video_id)
-    if session.scalar(select(DoubleAnnotation.id).where(DoubleAnnotation.video_id == video_id)):
+    if for_video(session, video_id) is not None:
         raise Conflict(f"video {video_id} is marked for double annotation already")
     queries = []
     for track in session.scalars(
@@ -116,10 +116,16 @@ def excluded(session: Session, double: DoubleAnnotation) -> set[int]:
     return {p for p in people if p is not None}
 
 
+def may_take(session: Session, *, video_id: int, user: User) -> bool:
+    """Whether ``user`` may hold the ``double`` task of ``video_id`` (never touched its first
+    round)."""
+    double = for_video(session, video_id)
+    return double is None or user.id not in excluded(session, double)
+
+
 def check_may_take(session: Session, *, task: Task, user: User) -> None:
     """409 unless ``user`` may hold this ``double`` task."""
-    double = for_video(session, task.video_id)
-    if double is not None and user.id in excluded(session, double):
+    if not may_take(session, video_id=task.video_id, user=user):
         raise Conflict(
             f"{user.username} worked on the first round of video {task.video_id}; the double "
             "annotation needs someone who has not seen it"
@@ -222,9 +228,7 @@ def hidden_tracks(session: Session, *, user: User, video_id: int) -> set[int]:
     return set() if has_role(user.role, "lead") else seconds
 
 
-def check_visible(
-    session: Session, *, user: User, track_id: int, editing: bool = False
-) -> None:
+def check_visible(session: Session, *, user: User, track_id: int, editing: bool = False) -> None:
     """403 when ``user`` may not see the track (see the module rules), and with ``editing``
     409 when it is a second annotation they may not change (:func:`check_editable`); unknown
     ids pass (the caller answers 404). One query when the video has no double annotation,

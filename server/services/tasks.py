@@ -148,10 +148,8 @@ def claim_next(
     for task_id, excluded, lease_minutes, video_id in candidates:
         if (excluded and user.id in excluded) or video_id in blind:
             continue
-        if kind == "double":
-            marked = double.for_video(session, video_id)
-            if marked is not None and user.id in double.excluded(session, marked):
-                continue
+        if kind == "double" and not double.may_take(session, video_id=video_id, user=user):
+            continue
         claimed = session.execute(
             update(Task)
             .where(Task.id == task_id, _available(now))
@@ -237,14 +235,13 @@ def release(session: Session, *, task_id: int, user: User) -> Task:
                 action="release",
                 task=task,
             )
-    task.status, task.assignee_id, task.lease_expires_at, task.claimed_at = (
-        "open",
-        None,
-        None,
-        None,
-    )
+    _to_queue(task)
     session.commit()
     return task
+
+
+def _to_queue(task: Task) -> None:
+    task.status, task.assignee_id, task.lease_expires_at, task.claimed_at = "open", None, None, None
 
 
 def assign(session: Session, *, task_id: int, user_id: int | None) -> Task:
@@ -253,12 +250,7 @@ def assign(session: Session, *, task_id: int, user_id: int | None) -> Task:
     if task.status == "done":
         raise Conflict(f"task {task.id} is done already")
     if user_id is None:
-        task.status, task.assignee_id, task.lease_expires_at, task.claimed_at = (
-            "open",
-            None,
-            None,
-            None,
-        )
+        _to_queue(task)
         session.commit()
         return task
     target = session.get(User, user_id)
