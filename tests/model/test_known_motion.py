@@ -20,6 +20,7 @@ from model.config import TapNetConfig
 from model.losses import tapnet_loss
 from model.network import TapNet
 from model.tapnet import TapNetPredictor
+from tests.model.test_tapnet import aim_heads_at_cost_peak
 
 SIZE, N_FRAMES, N_QUERIES, STEPS = 128, 8, 16, 60
 CONFIG = TapNetConfig(resolution=SIZE, width=0.25)
@@ -57,13 +58,7 @@ def translating_texture(
 def peak_picking_model() -> TapNet:
     """A random backbone under heads whose softmax sits on the cost volume's peak."""
     torch.manual_seed(0)
-    model = TapNet(CONFIG)
-    with torch.no_grad():
-        for p in model.heads.parameters():
-            p.zero_()
-        model.heads.shared.weight[0, 0, 1, 1] = 1.0
-        model.heads.position.weight[0, 0, 1, 1] = 60.0
-    return model
+    return aim_heads_at_cost_peak(TapNet(CONFIG))
 
 
 def train_on_translations(model: TapNet, steps: int) -> None:
