@@ -58,9 +58,9 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
-        # The ~140k objects of the loaded libraries never become garbage; frozen, they are
-        # left out of every collection. Otherwise each full collection walks them all and
-        # stalls every request in flight (133 ms pauses, measured with api_load.py).
+        # The loaded libraries' objects never become garbage; frozen, they are left out of
+        # every collection. Otherwise each full collection walks them all and stalls every
+        # request in flight (the p99 of benchmarks/api_load.py; docs/benchmarks.md).
         gc.collect()
         gc.freeze()
         if workers is not None:
