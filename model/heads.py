@@ -9,6 +9,10 @@ Every (query, frame) cost slice ``[h, w]`` goes through a 3x3 conv (16) + ReLU, 
   ReLU and a linear layer to one logit (positive = occluded).
 
 No normalisation layers here (appendix: no batch norm in or after the cost volume).
+
+:meth:`TrackHeads.pick_cost_peak` is an optional starting point (not in the paper): the
+position branch then begins as a softmax on the cost volume itself, so from the first step
+the prediction is the best feature match and training shapes the features around it.
 """
 
 from __future__ import annotations
@@ -82,3 +86,14 @@ class TrackHeads(nn.Module):
         occ = F.relu(self.occlusion_conv(x)).mean(dim=(2, 3))  # [BNT, 32]
         occ = self.occlusion_out(F.relu(self.occlusion_hidden(occ)))  # [BNT, 1]
         return positions.view(b, n, t, 2), occ.view(b, n, t)
+
+    @torch.no_grad()
+    def pick_cost_peak(self, sharpness: float) -> None:
+        """Make the position branch ``softmax(sharpness * cost)``: channel 0 of the shared
+        conv copies the cost slice, the position conv reads only that channel. The other
+        shared channels and the occlusion branch keep their weights and stay trainable."""
+        self.shared.weight[0].zero_()
+        self.shared.weight[0, 0, 1, 1] = 1.0
+        self.shared.bias[0] = 0.0
+        self.position.weight.zero_()
+        self.position.weight[0, 0, 1, 1] = sharpness

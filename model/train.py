@@ -27,6 +27,17 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     p.add_argument("--lr", type=float, default=defaults.learning_rate)
     p.add_argument("--warmup", type=int, default=defaults.warmup_steps)
     p.add_argument("--scene-reuse", type=int, default=defaults.scene_reuse)
+    p.add_argument(
+        "--head-init-sharpness",
+        type=float,
+        default=defaults.head_init_sharpness,
+        help="start the position head as softmax(sharpness * cost); 0: default init",
+    )
+    p.add_argument(
+        "--init-weights",
+        default=None,
+        help="start from this weights file (e.g. a lower-resolution run's best.pt)",
+    )
     p.add_argument("--seed", type=int, default=defaults.seed)
     p.add_argument("--validate-every", type=int, default=defaults.validate_every)
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
@@ -42,6 +53,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         n_queries=args.n_queries,
         learning_rate=args.lr,
         warmup_steps=args.warmup,
+        head_init_sharpness=args.head_init_sharpness,
+        init_weights=args.init_weights,
         seed=args.seed,
         validate_every=args.validate_every,
         checkpoint_every=args.validate_every,

@@ -13,6 +13,14 @@ queries); the validation clips picked for the best checkpoint use ``VALIDATION_S
 contrast, saturation, per-channel gain). Queries are ground-truth points visible in the
 crop at a uniformly random query frame.
 
+**Initialisation.** PyTorch's defaults, except that the position head starts by picking
+the cost volume's peak (``head_init_sharpness``; not in the paper, which trains for 50,000
+steps on 64 TPU cores): the first predictions are then the best match of random features,
+and a short CPU run spends its steps on the features, not on finding the peak.
+
+``init_weights`` starts a run from another run's weights instead (the CPU recipe trains at
+128x128, then goes on at 256x256: see ``model/README.md``).
+
 **Optimisation** (paper appendix): AdamW, betas (0.9, 0.95), weight decay 1e-2, linear
 warm-up then cosine decay to 0; gradient norm clipped.
 
@@ -28,7 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -37,7 +45,7 @@ import torch
 from tqdm import tqdm
 
 from assist.synthetic import make_video
-from model.checkpoint import save_weights
+from model.checkpoint import load_model, save_weights
 from model.config import TapNetConfig
 from model.losses import tapnet_loss
 from model.network import TapNet
@@ -62,6 +70,12 @@ class TrainConfig:
     weight_decay: float = 1e-2
     betas: tuple[float, float] = (0.9, 0.95)
     grad_clip: float = 1.0
+    # The position head starts as softmax(sharpness * cost) (TrackHeads.pick_cost_peak), so
+    # the first predictions are the best feature match; 0 keeps PyTorch's default init.
+    head_init_sharpness: float = 60.0
+    # A weights file (model.checkpoint.save_weights) to start from instead, e.g. a run at a
+    # lower resolution: the architecture must be the same apart from ``resolution``.
+    init_weights: str | None = None
     scene_reuse: int = 1  # consecutive clips cut from one rendered scene (rendering is slow)
     min_crop: float = 0.75  # smallest crop side, as a fraction of the frame side
     seed: int = 0
@@ -197,6 +211,30 @@ def validate(model: TapNet, clips: list[Clip], device: torch.device) -> dict[str
     }
 
 
+def start_from(model: TapNet, weights: str | Path) -> None:
+    """Load a weights file into ``model``; its architecture must match but for resolution
+    (the network is fully convolutional, so a low-resolution run can seed a full one)."""
+    seed, _ = load_model(weights)
+    if replace(seed.config, resolution=model.config.resolution) != model.config:
+        raise ValueError(
+            f"{weights}: its architecture ({seed.config}) differs from this run's "
+            f"({model.config}) in more than the resolution"
+        )
+    model.load_state_dict(seed.state_dict())
+
+
+def initial_model(config: TrainConfig) -> TapNet:
+    """The network a fresh run starts from: seeded by ``config.seed``, then
+    ``init_weights`` loaded, or the position head set to pick the cost peak."""
+    torch.manual_seed(config.seed)
+    model = TapNet(config.model)
+    if config.init_weights:
+        start_from(model, config.init_weights)
+    elif config.head_init_sharpness:
+        model.heads.pick_cost_peak(config.head_init_sharpness)
+    return model
+
+
 def train(
     config: TrainConfig,
     out_dir: str | Path,
@@ -210,8 +248,7 @@ def train(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    torch.manual_seed(config.seed)
-    model = TapNet(config.model).to(dev)
+    model = initial_model(config).to(dev)
     optimiser = torch.optim.AdamW(
         model.parameters(),
         lr=config.learning_rate,

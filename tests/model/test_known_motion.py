@@ -20,7 +20,6 @@ from model.config import TapNetConfig
 from model.losses import tapnet_loss
 from model.network import TapNet
 from model.tapnet import TapNetPredictor
-from tests.model.test_tapnet import aim_heads_at_cost_peak
 
 SIZE, N_FRAMES, N_QUERIES, STEPS = 128, 8, 16, 60
 CONFIG = TapNetConfig(resolution=SIZE, width=0.25)
@@ -58,7 +57,9 @@ def translating_texture(
 def peak_picking_model() -> TapNet:
     """A random backbone under heads whose softmax sits on the cost volume's peak."""
     torch.manual_seed(0)
-    return aim_heads_at_cost_peak(TapNet(CONFIG))
+    model = TapNet(CONFIG)
+    model.heads.pick_cost_peak(60.0)
+    return model
 
 
 def train_on_translations(model: TapNet, steps: int) -> None:

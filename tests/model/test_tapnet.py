@@ -24,21 +24,12 @@ class OneHotCells(nn.Module):
         return eye.expand(b, t, 64, 8, 8)
 
 
-def aim_heads_at_cost_peak(model: TapNet) -> TapNet:
-    """Set ``model``'s heads so that the position softmax sits on the cost volume's peak."""
-    with torch.no_grad():
-        for p in model.heads.parameters():
-            p.zero_()
-        model.heads.shared.weight[0, 0, 1, 1] = 1.0
-        model.heads.position.weight[0, 0, 1, 1] = 60.0
-    return model
-
-
 def _peak_picker() -> TapNet:
     """TAP-Net with the one-hot backbone and heads that put the softmax on the cost peak."""
     model = TapNet(CONFIG)
     model.backbone = OneHotCells()
-    return aim_heads_at_cost_peak(model)
+    model.heads.pick_cost_peak(60.0)
+    return model
 
 
 def test_positions_come_back_in_image_coordinates() -> None:

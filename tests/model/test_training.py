@@ -6,6 +6,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 from model.checkpoint import load_model, save_weights
@@ -16,6 +17,7 @@ from model.training import (
     TRAIN_SEED_BASE,
     TrainConfig,
     collate,
+    initial_model,
     learning_rate,
     make_clip,
     render_scene,
@@ -87,13 +89,34 @@ def test_a_tiny_training_run_reduces_the_loss(tmp_path: Path) -> None:
             positions, logits = model(video, queries)
         return float(tapnet_loss(positions, logits, points, occluded, config.model)[0])
 
-    torch.manual_seed(config.seed)  # train() initialises the model from this seed
-    before = loss_of(TapNet(config.model))
+    before = loss_of(initial_model(config))
     train(config, tmp_path, "cpu")
     trained = TapNet(config.model)
     trained.load_state_dict(torch.load(tmp_path / "last.pt", weights_only=False)["model"])
     after = loss_of(trained)
     assert after < 0.9 * before, f"loss {before:.3f} -> {after:.3f}"
+
+
+def test_a_run_starts_from_a_lower_resolution_runs_weights(tmp_path: Path) -> None:
+    torch.set_num_threads(1)
+    low = train(TINY, tmp_path / "low", "cpu")
+    full = replace(TINY, model=replace(TINY.model, resolution=96), init_weights=str(low))
+    started = initial_model(full)
+    for key, value in load_model(low)[0].state_dict().items():
+        assert torch.equal(started.state_dict()[key], value), key
+    assert train(replace(full, steps=1), tmp_path / "full", "cpu").exists()
+    wider = replace(full, model=replace(full.model, width=0.25))
+    with pytest.raises(ValueError, match="more than the resolution"):
+        initial_model(wider)
+
+
+def test_position_head_starts_on_the_cost_peak() -> None:
+    """A fresh run's heatmap is softmax(sharpness * cost): its argmax is the cost's."""
+    model = initial_model(TINY)
+    cost = torch.rand(1, 3, 2, 8, 8)
+    x = torch.relu(model.heads.shared(cost.reshape(6, 1, 8, 8)))
+    logits = model.heads.position(x)[:, 0]
+    assert torch.allclose(logits, TINY.head_init_sharpness * cost.reshape(6, 8, 8), atol=1e-5)
 
 
 def test_saved_weights_load_back_as_the_same_network(tmp_path: Path) -> None:
