@@ -145,6 +145,16 @@ export class Store {
     this.emit('save');
   }
 
+  /** A doc the server just made elsewhere (an accepted suggestion): appended, selected. */
+  addServerDoc(kind, server) {
+    const docs = this.state.docs[kind];
+    const doc = { ...this.fromServer(kind, server, this.state.video?.n_frames ?? 0),
+      colorIndex: docs.length };
+    docs.push(doc);
+    this.select(kind, doc.key);
+    this.emit('docs', kind);
+  }
+
   fromServer(kind, s, n) {
     const doc = { key: nextKey++, ...KINDS[kind].fromServer(s), server: s, pending: [],
       save: 'saved', error: null, conflicts: 0, seq: 0, drag: null };

@@ -462,6 +462,7 @@ export class Workspace {
       tracks: this.store.docs('track').map((tr) => ({ ...tr, objectLabel: labels.get(tr.objectId) })),
       selectedTrack: selected.track, readOnly: this.readOnly, boxInfo: (o) => this.boxInfo(o) });
     this.views.chrome.renderMode(mode, this.readOnly, this.store.selected('track'), this.store.state);
+    this.suggestions.setReadOnly(Boolean(this.store.state.review)); // reviews change one track
   }
 
   renderTimeline() {

@@ -48,6 +48,8 @@ def test_claim_a_review_task_comment_and_agree(
     track = submitted_track(live, video)
     assert track["state"] == "in_review"
     open_next_review(page, live, video, track["id"])
+    # A review changes the reviewed track only: no pre-labels, no accepting suggestions.
+    expect(page.get_by_test_id("prelabel")).to_be_disabled()
     go_to(page, 12)
     comment = page.get_by_test_id("comment-text")
     comment.fill("<i>check</i> the knee here")
@@ -73,6 +75,7 @@ def test_correct_in_the_review_view_opens_a_round_for_someone_else(
     go_to(page, 15)
     click_at(page, 0.5, 0.5)  # read-only until Correct: nothing changes
     page.get_by_test_id("review-correct").click()
+    expect(page.get_by_test_id("prelabel")).to_be_disabled()  # correcting: still one track
     click_at(page, 0.5, 0.5)
     expect(page.get_by_test_id("save-state")).to_have_attribute("data-state", "pending")
     assert api(live, "annotator", "GET", f"/api/tracks/{track['id']}")["revision"] == 1

@@ -18,6 +18,15 @@ export class SuggestionsPanel {
     this.items = [];
     this.status = '';
     this.timer = null;
+    this.readOnly = false;
+  }
+
+  /** In a review (read-only, or correcting the one reviewed track) nothing here may be
+   * asked for or accepted. */
+  setReadOnly(readOnly) {
+    if (readOnly === this.readOnly) return;
+    this.readOnly = readOnly;
+    this.render();
   }
 
   mount() {
@@ -87,7 +96,7 @@ export class SuggestionsPanel {
   async accept(suggestion) {
     try {
       const track = await this.api.request('POST', `/suggestions/${suggestion.id}/accept`, {});
-      addServerTrack(this.store, track);
+      this.store.addServerDoc('track', track);
       this.status = `suggestion ${suggestion.id} is now track ${track.id}`;
       await this.refresh();
     } catch (err) {
@@ -102,7 +111,7 @@ export class SuggestionsPanel {
     this.root.append(h('h3', {}, `Suggestions (${this.items.length})`),
       h('button', { type: 'button', dataset: { testid: 'prelabel' },
         title: 'TAP-Net pre-labels for M points inside each object\u2019s boxes',
-        onclick: () => this.prelabel() }, 'Pre-label with TAP-Net'));
+        disabled: this.readOnly, onclick: () => this.prelabel() }, 'Pre-label with TAP-Net'));
     if (this.status) this.root.append(h('p', { class: 'legend' }, this.status));
     const list = h('ul', { class: 'plain' });
     for (const s of this.items) {
@@ -112,18 +121,8 @@ export class SuggestionsPanel {
         h('span', {}, ` visible on ${seen} of ${s.occluded.length} frames`),
         h('span', { class: 'legend', title: s.checkpoint_sha256 ?? '' }, ` ${s.model}`),
         h('button', { type: 'button', dataset: { testid: 'accept-suggestion' },
-          onclick: () => this.accept(s) }, 'Accept')));
+          disabled: this.readOnly, onclick: () => this.accept(s) }, 'Accept')));
     }
     this.root.append(list);
   }
-}
-
-/** Put a track the server just made into the store's track list, selected. */
-export function addServerTrack(store, track) {
-  const docs = store.state.docs.track;
-  const doc = { ...store.fromServer('track', track, store.state.video?.n_frames ?? 0),
-    colorIndex: docs.length };
-  docs.push(doc);
-  store.select('track', doc.key);
-  store.emit('docs', 'track');
 }
