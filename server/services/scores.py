@@ -2,9 +2,10 @@
 
 Every round opened for review (``services.workflow.open_round``: a submit, a correction, a
 further round) queues a ``score`` job for the revision under review, unless that revision
-has a score already. The job (``server.jobs.model_jobs``) predicts the point from the
-track's own first visible position and compares, frame by frame, with the track's dense
-points (:func:`score_track`). ``GET /api/tracks/{id}/score`` serves the result.
+has a score already or a job on its way to one. The job (``server.jobs.model_jobs``)
+predicts the point from the track's own first visible position and compares, frame by
+frame, with the track's dense points (:func:`score_track`). ``GET /api/tracks/{id}/score``
+serves the result.
 
 A project whose ``review_order`` is ``model_score`` hands out its review tasks most
 suspicious first (:func:`order_reviews`, used by ``services.tasks.claim_next``); tasks not
@@ -21,7 +22,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from server.db.models import Project, ReviewRound, Task, Track, TrackScore
+from server.db.models import Job, Project, ReviewRound, Task, Track, TrackScore
 from server.errors import NotFound
 from server.jobs.queue import enqueue
 
@@ -34,19 +35,24 @@ def enqueue_score(session: Session, *, round_: ReviewRound, user_id: int | None)
     """Queue the scoring of the round's submitted revision (the caller commits)."""
     import server.jobs.tasks  # noqa: F401 - registers the job kinds (a cycle at import time)
 
+    track_id, revision = round_.track_id, round_.submitted_revision
     scored = session.scalar(
         select(TrackScore.id).where(
-            TrackScore.track_id == round_.track_id,
-            TrackScore.revision == round_.submitted_revision,
+            TrackScore.track_id == track_id, TrackScore.revision == revision
         )
     )
-    if scored is None:
+    pending = session.scalars(
+        select(Job.payload).where(Job.kind == "score", Job.status.in_(("queued", "running")))
+    )
+    if scored is None and not any(
+        (p["track_id"], p["revision"]) == (track_id, revision) for p in pending
+    ):
         enqueue(
             session,
             "score",
             {
-                "track_id": round_.track_id,
-                "revision": round_.submitted_revision,
+                "track_id": track_id,
+                "revision": revision,
                 "round_id": round_.id,
                 "user_id": user_id,
             },

@@ -16,7 +16,8 @@ import numpy as np
 from sqlalchemy import func, select, update
 
 from model.checkpoint import DEFAULT_CHECKPOINT
-from server.db.models import Job, Suggestion, TrackScore
+from server.db.models import Job, ReviewRound, Suggestion, TrackScore
+from server.services.scores import enqueue_score
 from tests.live import LiveServer
 
 SHA = hashlib.sha256(DEFAULT_CHECKPOINT.read_bytes()).hexdigest()
@@ -300,3 +301,20 @@ def test_a_submitted_track_is_scored_and_reviews_can_go_most_suspicious_first(
     assert first["track_id"] == newer["id"]
     bad = call(service, "lead", "PATCH", project, json={"review_order": "random"})
     assert bad.status_code == 422 and "review_order" in bad.json()["detail"]
+
+
+def test_a_revision_is_scored_once_however_many_rounds_ask(
+    service: LiveServer, video: dict
+) -> None:
+    track = submitted_track(service, video["id"])
+    with service.db.write() as session:  # two more rounds of the same revision ask again
+        round_ = session.scalars(
+            select(ReviewRound).where(ReviewRound.track_id == track["id"])
+        ).one()
+        enqueue_score(session, round_=round_, user_id=None)
+        enqueue_score(session, round_=round_, user_id=None)
+        session.commit()
+    wait_score(service, track["id"])
+    with service.db.read() as session:
+        payloads = session.scalars(select(Job.payload).where(Job.kind == "score")).all()
+    assert [p["revision"] for p in payloads if p["track_id"] == track["id"]] == [1]
