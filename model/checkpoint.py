@@ -5,7 +5,8 @@ Two kinds of file, both ``torch.save`` dicts with a ``"config"`` (``TapNetConfig
 - a **weights** file (``save_weights``): ``"model"`` the state dict, float16 by default (the
   shipped checkpoint), plus free-form ``"meta"`` (step, validation metrics, ...);
 - a **training state** file (``model.training``): weights in float32 with the optimiser and
-  schedule, for resuming.
+  schedule, for resuming; :func:`load_model` reads its network too (to start another run
+  from it, or to evaluate it).
 """
 
 from __future__ import annotations
@@ -36,10 +37,16 @@ def save_weights(
 def load_model(
     path: str | Path, device: str | torch.device = "cpu"
 ) -> tuple[TapNet, dict[str, Any]]:
-    """A :class:`TapNet` in eval mode, float32, on ``device``, and the file's ``meta``."""
+    """A :class:`TapNet` in eval mode, float32, on ``device``, and the file's ``meta``.
+
+    ``path`` is a weights file, or a training state file (its network; ``meta`` its step)."""
     saved = torch.load(path, map_location="cpu", weights_only=True)
-    model = TapNet(TapNetConfig.from_dict(saved["config"]))
+    if "config" in saved:
+        config, meta = saved["config"], saved.get("meta", {})
+    else:
+        config, meta = saved["train_config"]["model"], {"step": saved["step"]}
+    model = TapNet(TapNetConfig.from_dict(config))
     model.load_state_dict(
         {k: v.float() if v.is_floating_point() else v for k, v in saved["model"].items()}
     )
-    return model.to(device).eval(), saved.get("meta", {})
+    return model.to(device).eval(), meta

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     p.add_argument(
         "--init-weights",
         default=None,
-        help="start from this weights file (e.g. a lower-resolution run's best.pt)",
+        help="start from this weights or state file (e.g. a lower-resolution run's last.pt)",
     )
     p.add_argument("--seed", type=int, default=defaults.seed)
     p.add_argument("--validate-every", type=int, default=defaults.validate_every)

@@ -73,8 +73,8 @@ class TrainConfig:
     # The position head starts as softmax(sharpness * cost) (TrackHeads.pick_cost_peak), so
     # the first predictions are the best feature match; 0 keeps PyTorch's default init.
     head_init_sharpness: float = 60.0
-    # A weights file (model.checkpoint.save_weights) to start from instead, e.g. a run at a
-    # lower resolution: the architecture must be the same apart from ``resolution``.
+    # A weights or training state file (model.checkpoint) to start from instead, e.g. a
+    # run at a lower resolution: the architecture must be the same apart from ``resolution``.
     init_weights: str | None = None
     scene_reuse: int = 1  # consecutive clips cut from one rendered scene (rendering is slow)
     min_crop: float = 0.75  # smallest crop side, as a fraction of the frame side
@@ -212,8 +212,9 @@ def validate(model: TapNet, clips: list[Clip], device: torch.device) -> dict[str
 
 
 def start_from(model: TapNet, weights: str | Path) -> None:
-    """Load a weights file into ``model``; its architecture must match but for resolution
-    (the network is fully convolutional, so a low-resolution run can seed a full one)."""
+    """Load a weights or training state file into ``model``; its architecture must match
+    but for resolution (the network is fully convolutional, so a low-resolution run can seed
+    a full one)."""
     seed, _ = load_model(weights)
     if replace(seed.config, resolution=model.config.resolution) != model.config:
         raise ValueError(

@@ -71,6 +71,10 @@ def test_resumed_run_equals_a_straight_run(tmp_path: Path) -> None:
     model, meta = load_model(straight)
     assert meta["step"] == 2 and not model.training
     assert resumed.exists()
+    final, meta = load_model(tmp_path / "a" / "last.pt")  # a state file: its network
+    assert meta == {"step": 3}
+    for key, value in a["model"].items():
+        assert torch.equal(final.state_dict()[key], value), key
 
 
 def test_a_tiny_training_run_reduces_the_loss(tmp_path: Path) -> None:
