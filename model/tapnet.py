@@ -8,7 +8,8 @@ pixel-centre aligned).
 
 Long videos are processed ``chunk_frames`` at a time so memory stays bounded: a first pass
 computes features only for chunks holding query frames and samples the query features, a
-second computes each chunk's features again and tracks every query through it. Each chunk
+second computes each chunk's features again (but the first query chunk's, kept from the
+first pass) and tracks every query through it. Each chunk
 carries ``config.shift_units`` frames of context on either side, the temporal receptive
 field of the backbone, so chunked and unchunked predictions are the same.
 """
@@ -110,8 +111,10 @@ class TapNetPredictor:
         query_features = torch.zeros(
             len(queries), self.model.config.feature_channels, device=self.device
         )
-        kept = None  # a one-chunk video's features serve both passes
-        for start in starts:
+        # Query chunks go last to first and the first of them is kept for the second pass,
+        # which starts there or before: one backbone pass fewer, one chunk more in memory.
+        kept_start, kept = None, None
+        for start in reversed(starts):
             stop = min(n_frames, start + self.chunk_frames)
             here = np.flatnonzero((t >= start) & (t < stop))
             if len(here) == 0:
@@ -120,12 +123,15 @@ class TapNetPredictor:
             local = torch.as_tensor(local, dtype=torch.float32, device=self.device)[None]
             feats = self._features(frames, start, stop)
             query_features[here] = sample_query_features(feats, local, (self.size,) * 2)[0]
-            kept = feats if len(starts) == 1 else None
+            kept_start, kept = start, feats
 
         positions, logits = [], []
         for start in starts:
             stop = min(n_frames, start + self.chunk_frames)
-            feats = kept if kept is not None else self._features(frames, start, stop)
+            if start == kept_start:
+                feats, kept = kept, None
+            else:
+                feats = self._features(frames, start, stop)
             p, o = self.model.track(feats, query_features[None])
             positions.append(p[0])  # [N, t, 2]
             logits.append(o[0])  # [N, t]

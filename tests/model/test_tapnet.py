@@ -50,8 +50,13 @@ def test_chunked_equals_unchunked() -> None:
     model = TapNet(TapNetConfig(resolution=64, width=0.125))
     rng = np.random.default_rng(0)
     frames = rng.integers(0, 256, (11, 40, 50, 3), dtype=np.uint8)
-    queries = np.array([[0, 10.0, 5.0], [4, 49.0, 39.0], [10, 25.0, 20.0]])
-    whole = TapNetPredictor(model=model, chunk_frames=64).predict(frames, queries)
-    chunked = TapNetPredictor(model=model, chunk_frames=3).predict(frames, queries)
-    for a, b in zip(whole, chunked, strict=True):
-        assert np.allclose(a, b, atol=1e-4)
+    # Queries in the first chunk and later ones, then only in later chunks (the features
+    # of the first query chunk are kept for the second pass).
+    for queries in (
+        np.array([[0, 10.0, 5.0], [4, 49.0, 39.0], [10, 25.0, 20.0]]),
+        np.array([[7, 10.0, 5.0], [4, 49.0, 39.0]]),
+    ):
+        whole = TapNetPredictor(model=model, chunk_frames=64).predict(frames, queries)
+        chunked = TapNetPredictor(model=model, chunk_frames=3).predict(frames, queries)
+        for a, b in zip(whole, chunked, strict=True):
+            assert np.allclose(a, b, atol=1e-4)
