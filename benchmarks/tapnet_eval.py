@@ -30,6 +30,7 @@ from assist.synthetic import make_video
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.tapnet import TapNetPredictor
 from model.tapvid import (
+    THRESHOLDS,
     average_over_videos,
     compute_tapvid_metrics,
     sample_queries_first,
@@ -132,7 +133,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
 
 
 def main() -> None:
-    """Run the evaluation and print AJ, <delta^x_avg and OA per method, subset and mode."""
+    """Run the evaluation and print AJ, <delta^x_avg and OA per method, subset and mode, and
+    each <delta^d (d = 1, 2, 4, 8, 16 px), which says whether points are lost or imprecise."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
     p.add_argument("--n24", type=int, default=44, help="24-frame videos")
@@ -142,7 +144,11 @@ def main() -> None:
     p.add_argument("--device", default=None)
     args = p.parse_args()
     results = evaluate(args)
-    print(f"{'method':10} {'frames':>6} {'mode':8} {'videos':>6} {'AJ':>7} {'<d_avg':>7} {'OA':>7}")
+    within = "".join(f"{'<' + str(d):>6}" for d in THRESHOLDS)
+    print(
+        f"{'method':10} {'frames':>6} {'mode':8} {'videos':>6} {'AJ':>7} {'<d_avg':>7} {'OA':>7}"
+        f"{within}"
+    )
     for method, subsets in results.items():
         for mode in MODES:
             rows = [(s, subsets[s][mode]) for s in subsets]
@@ -156,6 +162,7 @@ def main() -> None:
                     f"{100 * m['average_jaccard']:7.1f} "
                     f"{100 * m['average_pts_within_thresh']:7.1f} "
                     f"{100 * m['occlusion_accuracy']:7.1f}"
+                    + "".join(f"{100 * m[f'pts_within_{d}']:6.1f}" for d in THRESHOLDS)
                 )
 
 
