@@ -1,7 +1,7 @@
 """Inference on video with known motion: after a short training run, the prediction follows it.
 
-The shipped checkpoint is weak (AJ about 10 on the held-out synthetic set), so this test does
-not lean on it. It trains a small TAP-Net inside the test, for 60 steps on textures that
+It does not lean on the shipped checkpoint (``test_shipped_checkpoint.py`` checks that
+one): it trains a small TAP-Net inside the test, for 60 steps on textures that
 translate at a known velocity, starting from heads that pick the cost-volume peak (the
 backbone is random, so nothing is known about the features before training). It then runs
 :class:`model.tapnet.TapNetPredictor` — resizing from 192x192, chunked in time, queries on a
