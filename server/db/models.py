@@ -296,9 +296,7 @@ class Task(Base):
     kind: Mapped[str] = mapped_column(String(16))
     object_id: Mapped[int | None] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
     track_id: Mapped[int | None] = mapped_column(ForeignKey("tracks.id", ondelete="CASCADE"))
-    round_id: Mapped[int | None] = mapped_column(
-        ForeignKey("review_rounds.id", ondelete="CASCADE")
-    )
+    round_id: Mapped[int | None] = mapped_column(ForeignKey("review_rounds.id", ondelete="CASCADE"))
     status: Mapped[str] = mapped_column(String(16), default="open", index=True)
     assignee_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
