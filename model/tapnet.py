@@ -9,9 +9,9 @@ pixel-centre aligned).
 Long videos are processed ``chunk_frames`` at a time so memory stays bounded: a first pass
 computes features only for chunks holding query frames and samples the query features, a
 second computes each chunk's features again (but the first query chunk's, kept from the
-first pass) and tracks every query through it. Each chunk
-carries ``config.shift_units`` frames of context on either side, the temporal receptive
-field of the backbone, so chunked and unchunked predictions are the same.
+first pass) and tracks every query through it. Each chunk carries ``config.shift_units``
+frames of context on either side, the temporal receptive field of the backbone, so chunked
+and unchunked predictions are the same.
 """
 
 from __future__ import annotations
