@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -19,8 +16,14 @@ from sqlalchemy import select
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Job, Video
-
-CLI = [sys.executable, "-m", "server.cli"]
+from tests.server.cli_server import (
+    CLI,
+    add_lead_and_project,
+    cli_env,
+    free_port,
+    lead_headers,
+    start_server,
+)
 
 
 def _long_video(path: Path, n: int = 400) -> Path:
@@ -38,67 +41,17 @@ def _long_video(path: Path, n: int = 400) -> Path:
     return path
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def _start(env: dict[str, str], data_dir: Path, port: int) -> subprocess.Popen:
-    process = subprocess.Popen(
-        [*CLI, "serve", "--data-dir", str(data_dir), "--port", str(port)], env=env
-    )
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/api/health").status_code == 200:
-                return process
-        except httpx.TransportError:
-            time.sleep(0.1)
-    process.kill()
-    raise RuntimeError("server did not start")
-
-
 def test_sigkill_during_ingest_then_restart(database_url: str, tmp_path: Path) -> None:
     data_dir = tmp_path / "data"
-    env = {
-        **os.environ,
-        "TAPVID_DATABASE_URL": database_url,
-        "TAPVID_ARGON2_TIME_COST": "1",
-        "TAPVID_ARGON2_MEMORY_KIB": "8192",
-    }
-    subprocess.run(
-        [
-            *CLI,
-            "user",
-            "add",
-            "boss",
-            "--role",
-            "lead",
-            "--password",
-            "boss-password",
-            "--data-dir",
-            str(data_dir),
-        ],
-        env=env,
-        check=True,
-        capture_output=True,
-    )
-    subprocess.run(
-        [*CLI, "project", "create", "P", "--data-dir", str(data_dir)],
-        env=env,
-        check=True,
-        capture_output=True,
-    )
+    env = cli_env(database_url)
+    add_lead_and_project(env, data_dir)
     source = _long_video(tmp_path / "long.mp4")
-    port = _free_port()
-    server = _start(env, data_dir, port)
+    port = free_port()
+    serve = [*CLI, "serve", "--data-dir", str(data_dir), "--port", str(port)]
+    server = start_server(serve, env, port)
     url = f"http://127.0.0.1:{port}"
     try:
-        token = httpx.post(
-            f"{url}/api/auth/login", json={"username": "boss", "password": "boss-password"}
-        ).json()["token"]
-        headers = {"Authorization": f"Bearer {token}"}
+        headers = lead_headers(url)
         with source.open("rb") as handle:
             response = httpx.post(
                 f"{url}/api/projects/1/videos",
@@ -131,7 +84,7 @@ def test_sigkill_during_ingest_then_restart(database_url: str, tmp_path: Path) -
     frames = settings.media_root / "videos" / str(video_id)
     assert (frames / "frames.partial").exists() and not (frames / "frames").exists()
 
-    server = _start(env, data_dir, port)
+    server = start_server(serve, env, port)
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:

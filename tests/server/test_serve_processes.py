@@ -4,11 +4,8 @@ the whole API; one-at-a-time kinds (the model's) never take every worker."""
 
 from __future__ import annotations
 
-import os
 import signal
-import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,8 +19,14 @@ from server.db.models import Job
 from server.jobs.queue import JobContext, enqueue
 from server.jobs.worker import InProcessWorkers
 from tests.media_samples import make_frames, write_png_zip
-
-CLI = [sys.executable, "-m", "server.cli"]
+from tests.server.cli_server import (
+    CLI,
+    add_lead_and_project,
+    cli_env,
+    free_port,
+    lead_headers,
+    start_server,
+)
 
 
 def _job_status(settings: Settings, job_id: int) -> str:
@@ -57,51 +60,23 @@ def test_one_process_runs_the_jobs_and_another_takes_over(settings: Settings) ->
         db.dispose()
 
 
-def _port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def test_serve_with_two_processes(database_url: str, tmp_path: Path) -> None:
     data_dir = tmp_path / "data"
-    env = {
-        **os.environ,
-        "TAPVID_DATABASE_URL": database_url,
-        "TAPVID_ARGON2_TIME_COST": "1",
-        "TAPVID_ARGON2_MEMORY_KIB": "8192",
-        "TAPVID_FLOW_ENGINE": "off",
-    }
-    port = _port()
+    env = cli_env(database_url, TAPVID_FLOW_ENGINE="off")
+    port = free_port()
     serve = [*CLI, "serve", "--data-dir", str(data_dir), "--port", str(port), "--processes", "2"]
     if database_url.startswith("sqlite"):
         refused = subprocess.run(serve, env=env, capture_output=True, text=True, timeout=60)
         assert refused.returncode != 0 and "needs PostgreSQL" in refused.stderr
         return
-    for args in (
-        ["user", "add", "boss", "--role", "lead", "--password", "boss-password"],
-        ["project", "create", "P"],
-    ):
-        subprocess.run([*CLI, *args, "--data-dir", str(data_dir)], env=env, check=True)
-    server = subprocess.Popen(serve, env=env)
+    add_lead_and_project(env, data_dir)
+    server = start_server(serve, env, port)
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(f"{url}/api/health").status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert time.monotonic() < deadline, "the server did not start"
-            time.sleep(0.2)
         children = Path(f"/proc/{server.pid}/task/{server.pid}/children").read_text().split()
         commands = [Path(f"/proc/{pid}/cmdline").read_bytes() for pid in children]
         assert sum(b"spawn_main" in command for command in commands) == 2  # + a resource tracker
-        token = httpx.post(
-            f"{url}/api/auth/login", json={"username": "boss", "password": "boss-password"}
-        ).json()["token"]
-        headers = {"Authorization": f"Bearer {token}"}
+        headers = lead_headers(url)
         upload = write_png_zip(make_frames(6, 32, 48), tmp_path / "f.zip")
         with upload.open("rb") as handle:
             response = httpx.post(
