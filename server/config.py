@@ -37,6 +37,11 @@ class Settings:
     argon2_time_cost: int = _setting(3, "Argon2id iterations for password hashes.")
     argon2_memory_kib: int = _setting(65536, "Argon2id memory for password hashes, in KiB.")
     workers: int = _setting(2, "In-process job worker threads (embedded mode).")
+    exports_keep: int = _setting(
+        5,
+        "Finished exports per project whose files are kept; when one more finishes, the "
+        "oldest files are deleted (the export stays listed, marked removed). 0 keeps all.",
+    )
     flow_engine: str = _setting(
         "dis",
         "Optical flow engine of the track assist (assist.flow: dis, dis-medium, dis-fast, "

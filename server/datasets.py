@@ -3,7 +3,9 @@
 The bridge between a project's storage (tracks in the database, frames in the media store)
 and ``model.tapvid`` (the pickle formats, their streaming writers and validating reader, the
 dataset statistics). The export and import jobs, the CLI and the statistics endpoint call
-these functions; the rules below are the documented behaviour of all of them.
+these functions; the rules below are the documented behaviour of all of them. The export job
+also keeps the media store bounded: only the newest ``exports_keep`` finished exports of a
+project keep their files (``prune_exports``).
 
 Which tracks: ``"accepted"`` (the default) takes the tracks in state ``accepted``, ``"all"``
 every track whatever its state. A video without such a track, or not ready, is left out of
@@ -55,7 +57,16 @@ from model.tapvid.formats import SHARD_PATTERN, Format, kinetics_shards, load_pi
 from model.tapvid.writers import Resolution
 from server.config import Settings
 from server.db.engine import Database
-from server.db.models import DoubleTrack, Export, Import, Track, TrackRevision, Video
+from server.db.models import (
+    DoubleTrack,
+    Export,
+    Import,
+    Job,
+    Track,
+    TrackRevision,
+    Video,
+    utcnow,
+)
 from server.jobs.queue import JobContext, enqueue
 from server.media import MediaStore
 
@@ -268,9 +279,44 @@ def run_export(context: JobContext, payload: dict[str, Any]) -> None:
     if kinetics:
         zip_shards(folder / "shards", target)
         shutil.rmtree(folder / "shards")
+    summary["bytes"] = target.stat().st_size
     with context.db.write() as session:
         session.execute(update(Export).where(Export.id == export_id).values(summary=summary))
         session.commit()
+        prune_exports(
+            session,
+            media=context.media,
+            project_id=export.project_id,
+            keep=context.settings.exports_keep,
+            finished=export_id,
+        )
+
+
+def prune_exports(
+    session: Session, *, media: MediaStore, project_id: int, keep: int, finished: int
+) -> list[int]:
+    """Delete the files of the project's finished exports but the newest ``keep`` (by id;
+    0 keeps all), counting export ``finished``, whose job is about to be marked done. The
+    rows stay, with ``removed_at`` set, so the list says what went. Returns the pruned ids."""
+    if keep <= 0:
+        return []
+    stored = session.scalars(
+        select(Export)
+        .join(Job, Export.job_id == Job.id)
+        .where(
+            Export.project_id == project_id,
+            Export.removed_at.is_(None),
+            (Job.status == "done") | (Export.id == finished),
+        )
+        .order_by(Export.id.desc())
+    ).all()
+    pruned = stored[keep:]
+    for export in pruned:
+        export.removed_at = utcnow()
+    session.commit()
+    for export in pruned:
+        shutil.rmtree(media.export_dir(export.id), ignore_errors=True)
+    return [export.id for export in pruned]
 
 
 def fail_export(context: JobContext, payload: dict[str, Any], error: str) -> None:

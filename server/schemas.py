@@ -233,6 +233,9 @@ class ExportPublic(BaseModel):
     summary: dict[str, Any] | None
     download: str | None
     created_at: datetime
+    removed_at: datetime | None = Field(
+        description="when retention deleted the file (download is then null)"
+    )
 
 
 class ImportPublic(BaseModel):

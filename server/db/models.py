@@ -228,6 +228,7 @@ class Export(Base):
     summary: Mapped[dict[str, Any] | None] = mapped_column(default=None)  # set when written
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    removed_at: Mapped[datetime | None] = mapped_column(default=None)  # file deleted (retention)
     job: Mapped[Job | None] = relationship(lazy="joined")
 
 

@@ -18,7 +18,7 @@ from sqlalchemy.orm import Session
 from model.tapvid import DatasetStats
 from server.datasets import TrackSelection, project_stats
 from server.db.models import Export, Import, User, Video
-from server.errors import Conflict, NotFound, Unprocessable
+from server.errors import Conflict, Gone, NotFound, Unprocessable
 from server.jobs.queue import enqueue
 from server.media import MediaStore
 from server.schemas import ExportCreate
@@ -79,9 +79,38 @@ def get_export(session: Session, *, export_id: int) -> Export:
     return export
 
 
-def export_file(session: Session, *, media: MediaStore, export_id: int) -> Path:
-    """The finished export's file; 409 while it runs or when it failed."""
+def list_exports(session: Session, *, project_id: int) -> list[Export]:
+    """The project's exports, newest first."""
+    get_project(session, project_id=project_id)
+    return list(
+        session.scalars(
+            select(Export).where(Export.project_id == project_id).order_by(Export.id.desc())
+        ).all()
+    )
+
+
+def delete_export(session: Session, *, media: MediaStore, export_id: int) -> None:
+    """Forget an export and delete its file; 409 while its job is queued or running (the
+    job would write the file again)."""
     export = get_export(session, export_id=export_id)
+    job = export.job
+    if job is not None and job.status in ("queued", "running"):
+        raise Conflict(f"export {export_id} is {job.status}; delete it once it is done or failed")
+    session.delete(export)
+    session.commit()
+    shutil.rmtree(media.export_dir(export_id), ignore_errors=True)
+
+
+def export_file(session: Session, *, media: MediaStore, export_id: int) -> Path:
+    """The finished export's file; 409 while it runs or when it failed, 410 once retention
+    (``server.datasets.prune_exports``) deleted it."""
+    export = get_export(session, export_id=export_id)
+    if export.removed_at is not None:
+        raise Gone(
+            f"the file of export {export_id} was deleted on "
+            f"{export.removed_at:%Y-%m-%d %H:%M} UTC: only the newest exports of a project keep "
+            "their files (setting TAPVID_EXPORTS_KEEP); export again"
+        )
     job = export.job
     if job is None or job.status == "failed":
         error = job.error if job is not None else "its job is gone"

@@ -1,8 +1,10 @@
 """TAP-Vid exports over HTTP: the three formats at native and 256x256, exported, imported
-again and exported again, the job's status and download, and the errors of bad requests."""
+again and exported again, the job's status and download, the list, deletion and retention
+of export files, and the errors of bad requests."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import time
 import zipfile
@@ -11,10 +13,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from sqlalchemy import update
 
 from model.tapvid import fill_occluded, read_dataset
+from server.config import Settings
+from server.db.models import Export, Job
 from tests.live import LiveServer
-from tests.media_samples import decode_jpeg
+from tests.media_samples import decode_jpeg, make_frames, write_png_zip
 
 # Tracks on the 20-frame 64x48 video: always visible (corner to corner), with gaps and a
 # one-frame segment, never visible, and open at the end.
@@ -240,3 +245,57 @@ def test_bad_export_requests_and_downloads(service: LiveServer, video: dict) -> 
         ] == ("project 999 does not exist")
         assert client.get("/api/exports/999").status_code == 404
         assert client.get("/api/exports/999/download").status_code == 404
+
+
+def test_only_the_newest_exports_keep_their_files(settings: Settings, tmp_path: Path) -> None:
+    with LiveServer(dataclasses.replace(settings, exports_keep=2)) as service:
+        service.seed()
+        upload = service.upload(write_png_zip(make_frames(20, 48, 64), tmp_path / "clip.zip"))
+        assert service.wait_video(upload.json()["id"])["status"] == "ready"
+        add_tracks(service, upload.json()["id"])
+        made = [export(service, tmp_path, format="tapvid-davis", tracks="all")[0] for _ in range(3)]
+        folders = [service.settings.media_root / "exports" / str(e["id"]) for e in made]
+        with service.client("lead") as client:
+            listed = client.get(f"/api/projects/{service.project_id}/exports").json()
+            assert [e["id"] for e in listed] == [e["id"] for e in reversed(made)]
+            oldest = listed[-1]
+            assert oldest["removed_at"] is not None and oldest["download"] is None
+            assert oldest["status"] == "done" and oldest["summary"]["tracks"] == 3
+            gone = client.get(f"/api/exports/{oldest['id']}/download")
+            assert gone.status_code == 410
+            assert "TAPVID_EXPORTS_KEEP" in gone.json()["detail"]
+            assert not folders[0].exists()
+            for kept, folder in zip(listed[:2], reversed(folders[1:]), strict=True):
+                assert kept["removed_at"] is None
+                body = client.get(kept["download"]).content
+                assert (
+                    len(body)
+                    == kept["summary"]["bytes"]
+                    == (folder / "project-1-tapvid-davis-256.pkl").stat().st_size
+                )
+
+
+def test_a_lead_deletes_an_export_once_its_job_is_over(
+    service: LiveServer, video: dict, tmp_path: Path
+) -> None:
+    done, _ = export(service, tmp_path, format="tapvid-davis", tracks="all")
+    folder = service.settings.media_root / "exports" / str(done["id"])
+    assert folder.exists()
+    with service.db.write() as session:  # as if its job were still writing the file
+        job_id = session.get(Export, done["id"]).job_id
+        session.execute(update(Job).where(Job.id == job_id).values(status="running"))
+        session.commit()
+    with service.client("lead") as client:
+        busy = client.delete(f"/api/exports/{done['id']}")
+        assert busy.status_code == 409 and "is running" in busy.json()["detail"]
+        assert folder.exists()
+        with service.db.write() as session:
+            session.execute(update(Job).where(Job.id == job_id).values(status="done"))
+            session.commit()
+        assert client.delete(f"/api/exports/{done['id']}").status_code == 204
+        assert not folder.exists()
+        assert client.get(f"/api/exports/{done['id']}").status_code == 404
+        assert client.get(f"/api/projects/{service.project_id}/exports").json() == []
+        again = client.delete(f"/api/exports/{done['id']}")
+        assert again.status_code == 404 and "does not exist" in again.json()["detail"]
+        assert client.get("/api/projects/999/exports").status_code == 404

@@ -1,6 +1,7 @@
-"""TAP-Vid exports of a project (lead only): queue one, poll it, download the file."""
+"""TAP-Vid exports of a project (lead only): queue one, list and poll them, download the
+file, delete one."""
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 from fastapi.responses import FileResponse
 
 from server.api.deps import Db, Lead, State
@@ -13,7 +14,7 @@ router = APIRouter(tags=["exports"])
 
 def export_public(export: Export) -> ExportPublic:
     job = export.job
-    done = job is not None and job.status == "done"
+    done = job is not None and job.status == "done" and export.removed_at is None
     return ExportPublic(
         id=export.id,
         project_id=export.project_id,
@@ -27,6 +28,7 @@ def export_public(export: Export) -> ExportPublic:
         summary=export.summary,
         download=f"/api/exports/{export.id}/download" if done else None,
         created_at=export.created_at,
+        removed_at=export.removed_at,
     )
 
 
@@ -44,6 +46,15 @@ def create_export(
     if state.workers is not None:
         state.workers.wake()
     return export
+
+
+@router.get("/projects/{project_id}/exports", response_model=list[ExportPublic])
+def list_exports(project_id: int, user: Lead, db: Db) -> list[ExportPublic]:
+    """The project's exports, newest first (only the newest ``TAPVID_EXPORTS_KEEP`` finished
+    ones keep their files; the others show ``removed_at``)."""
+    with db.read() as session:
+        double.check_sees_project(session, user=user, project_id=project_id)
+        return [export_public(e) for e in datasets.list_exports(session, project_id=project_id)]
 
 
 @router.get("/exports/{export_id}", response_model=ExportPublic)
@@ -66,3 +77,11 @@ def download_export(export_id: int, user: Lead, state: State, db: Db) -> FileRes
         path = datasets.export_file(session, media=state.media, export_id=export_id)
     media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
     return FileResponse(path, media_type=media_type, filename=path.name)
+
+
+@router.delete("/exports/{export_id}", status_code=204)
+def delete_export(export_id: int, _: Lead, state: State, db: Db) -> Response:
+    """Forget an export and delete its file (409 while it is queued or running)."""
+    with db.write() as session:
+        datasets.delete_export(session, media=state.media, export_id=export_id)
+    return Response(status_code=204)
