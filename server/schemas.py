@@ -232,6 +232,7 @@ class ExportPublic(BaseModel):
     error: str | None
     summary: dict[str, Any] | None
     download: str | None
+    filename: str
     created_at: datetime
     removed_at: datetime | None = Field(
         description="when retention deleted the file (download is then null)"

@@ -70,22 +70,31 @@ export class Api {
   dashboard(pid) { return this.request('GET', `/projects/${pid}/dashboard`); }
   agreement(pid) { return this.request('GET', `/projects/${pid}/agreement`); }
   markDouble(vid) { return this.request('POST', `/videos/${vid}/double`); }
+  exports(pid) { return this.request('GET', `/projects/${pid}/exports`); }
+  createExport(pid, body) { return this.request('POST', `/projects/${pid}/exports`, body); }
+  deleteExport(eid) { return this.request('DELETE', `/exports/${eid}`); }
   /** The model's score of a track, or null when it has none (404: not scored). */
   trackScore(tid) { return this.request('GET', `/tracks/${tid}/score`); }
   heartbeat(taskId) { return this.request('POST', `/tasks/${taskId}/heartbeat`); }
   completeTask(taskId) { return this.request('POST', `/tasks/${taskId}/complete`); }
   releaseTask(taskId) { return this.request('POST', `/tasks/${taskId}/release`); }
 
-  /** A dashboard table as a CSV Blob (the endpoint needs the Authorization header). */
-  async dashboardCsv(pid, table) {
-    const response = await this.fetch(`/api/projects/${pid}/dashboard.csv?table=${table}`,
-      { headers: this.headers() });
+  /** A file the API serves (a path under /api) as a Blob: the endpoints need the
+   * Authorization header, so a plain link cannot fetch them. */
+  async file(path) {
+    const response = await this.fetch(`/api${path}`, { headers: this.headers() });
     if (!response.ok) {
       const data = await response.json().catch(() => ({}));
       throw new ApiError(response.status, data.detail ?? `HTTP ${response.status}`);
     }
     return response.blob();
   }
+
+  /** A dashboard table as a CSV Blob. */
+  dashboardCsv(pid, table) { return this.file(`/projects/${pid}/dashboard.csv?table=${table}`); }
+
+  /** A finished export's file as a Blob. */
+  exportFile(eid) { return this.file(`/exports/${eid}/download`); }
 
   /** Frame t as an ImageBitmap (the endpoint needs the Authorization header). */
   async frame(vid, t, { signal } = {}) {

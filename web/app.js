@@ -9,6 +9,7 @@ import { Sync } from './sync.js';
 import { ChromeView } from './views/chrome.js';
 import { DashboardView } from './views/dashboard.js';
 import { DocListView } from './views/doc-list.js';
+import { ExportsView } from './views/exports.js';
 import { FrameView } from './views/frame-view.js';
 import { HelpView } from './views/help.js';
 import { InfoView } from './views/info.js';
@@ -26,6 +27,7 @@ const login = new LoginView($('#login-view'));
 const projects = new ProjectsView($('#projects-view'));
 const help = new HelpView($('#help-overlay'));
 const dashboard = new DashboardView($('#dashboard-view'));
+const exportsView = new ExportsView($('#dashboard-exports'));
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -133,7 +135,31 @@ $('#next-review').addEventListener('click', () => nextTask('review'));
 for (const b of document.querySelectorAll('#task-buttons button')) {
   b.addEventListener('click', () => nextTask(b.dataset.kind));
 }
-dashboard.bind('csv', (table) => downloadCsv(table));
+dashboard.bind('csv', (table) => {
+  const pid = store.state.route.params.pid;
+  download(() => api.dashboardCsv(pid, table), `project-${pid}-${table}.csv`);
+});
+exportsView.bind('create', async (body) => {
+  const { pid } = store.state.route.params;
+  try {
+    const made = await api.createExport(pid, body);
+    store.notify(`Export ${made.id} queued: ${made.format}, ${made.resolution}, ${made.tracks} `
+      + 'tracks');
+    await refreshExports(pid);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
+exportsView.bind('download', (e) => download(() => api.exportFile(e.id), e.filename));
+exportsView.bind('remove', async (e) => {
+  if (!window.confirm(`Delete export ${e.id} and its file from the server?`)) return;
+  try {
+    await api.deleteExport(e.id);
+    await refreshExports(store.state.route.params.pid);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
 projects.bind('double', async (video) => {
   try {
     const marked = await api.markDouble(video.id);
@@ -196,15 +222,14 @@ async function releaseTask(task) {
   }
 }
 
-/** Fetch a dashboard table with the bearer token and hand it to the browser as a file. */
-async function downloadCsv(table) {
-  const pid = store.state.route.params.pid;
+/** Fetch a file with the bearer token (`fetchBlob`) and hand it to the browser as `name`. */
+async function download(fetchBlob, name) {
   try {
-    const blob = await api.dashboardCsv(pid, table);
+    const blob = await fetchBlob();
     const url = URL.createObjectURL(blob);
     const link = document.createElement('a');
     link.href = url;
-    link.download = `project-${pid}-${table}.csv`;
+    link.download = name;
     document.body.append(link);
     link.click();
     link.remove();
@@ -284,6 +309,20 @@ async function openDashboard(pid) {
   dashboard.render(project, data, agreement);
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
     ['Dashboard', null]]);
+  await refreshExports(pid);
+}
+
+let exportPoll = null;
+/** Show the project's exports, and poll them while one is queued or running. */
+async function refreshExports(pid) {
+  clearTimeout(exportPoll);
+  if (store.state.route.name !== 'dashboard' || store.state.route.params.pid !== pid) return;
+  const list = await api.exports(pid);
+  exportsView.render(list);
+  if (list.some((e) => e.status === 'queued' || e.status === 'running')) {
+    exportPoll = setTimeout(() => refreshExports(pid).catch((err) => chrome.toast(
+      err.detail ?? String(err))), 1000);
+  }
 }
 
 let videoPoll = null;

@@ -14,7 +14,7 @@ def sign_in(page: Page, live: LiveServer, user: str = "annotator") -> None:
     page.get_by_test_id("login-username").fill(user)
     page.get_by_test_id("login-password").fill(f"{user}-password")
     page.get_by_test_id("login-submit").click()
-    expect(page.get_by_test_id("video-link").first).to_be_visible()
+    expect(page.locator("#video-heading")).to_contain_text("Videos of")  # a project is shown
 
 
 def open_video(page: Page, video: dict[str, Any]) -> None:

@@ -33,3 +33,16 @@ export const PALETTE = ['#4cc9f0', '#f72585', '#b8f35b', '#ffb703', '#c77dff', '
 export function colorOf(index) {
   return PALETTE[((index % PALETTE.length) + PALETTE.length) % PALETTE.length];
 }
+
+/** A progress bar: `text` and the percentage while it runs; `status` 'ready' or 'done' fills
+ * it green, 'failed' red, with `error` as its tooltip. */
+export function progressBar(text, fraction, status, error) {
+  const done = status === 'ready' || status === 'done';
+  const failed = status === 'failed';
+  const pct = Math.round(Math.max(0, Math.min(1, fraction ?? 0)) * 100);
+  const fill = h('i');
+  fill.style.width = `${pct}%`;
+  return h('div', { class: `bar${done ? ' done' : ''}${failed ? ' failed' : ''}`,
+    role: 'progressbar', 'aria-valuenow': String(pct), title: error ?? '' },
+  fill, h('span', {}, done || failed ? text : `${text} ${pct}%`));
+}

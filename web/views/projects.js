@@ -1,7 +1,7 @@
 // Projects and the selected project's videos, with ingest and flow progress bars; for leads
 // a button per ready video to mark it for double annotation (event double, video id).
 
-import { clear, h } from '../lib/dom.js';
+import { clear, h, progressBar } from '../lib/dom.js';
 
 export class ProjectsView {
   constructor(root) {
@@ -48,18 +48,7 @@ function videoRow(v) {
     : h('span', { dataset: { testid: 'video-link' }, title: 'not ready yet' }, v.name);
   const size = v.width ? `${v.width}×${v.height} · ${v.n_frames} fr` : '';
   return h('li', {}, name, h('span', { class: 'muted' }, size),
-    bar(`frames ${v.status}`, ready ? 1 : v.progress, v.status, v.error),
-    bar(`flow ${v.flow_status}`, v.flow_status === 'ready' ? 1 : v.flow_progress, v.flow_status,
+    progressBar(`frames ${v.status}`, ready ? 1 : v.progress, v.status, v.error),
+    progressBar(`flow ${v.flow_status}`, v.flow_status === 'ready' ? 1 : v.flow_progress, v.flow_status,
       v.flow_error));
-}
-
-function bar(text, fraction, status, error) {
-  const done = status === 'ready';
-  const failed = status === 'failed';
-  const pct = Math.round(Math.max(0, Math.min(1, fraction ?? 0)) * 100);
-  const fill = h('i');
-  fill.style.width = `${pct}%`;
-  return h('div', { class: `bar${done ? ' done' : ''}${failed ? ' failed' : ''}`,
-    role: 'progressbar', 'aria-valuenow': String(pct), title: error ?? '' },
-  fill, h('span', {}, done || failed ? text : `${text} ${pct}%`));
 }

@@ -27,6 +27,7 @@ def export_public(export: Export) -> ExportPublic:
         error=job.error if job is not None else "the export's job is gone",
         summary=export.summary,
         download=f"/api/exports/{export.id}/download" if done else None,
+        filename=export.filename,
         created_at=export.created_at,
         removed_at=export.removed_at,
     )

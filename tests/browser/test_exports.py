@@ -1,0 +1,61 @@
+"""The lead's exports on the dashboard, in Chromium: queue one, watch it finish, download the
+file (a real TAP-Vid pickle) and delete it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from playwright.sync_api import Page, expect
+
+from model.tapvid import read_dataset
+from tests.browser.conftest import screenshot
+from tests.browser.helpers import sign_in
+from tests.browser.test_review import api
+from tests.browser.test_workflow_client import LINE
+from tests.live import LiveServer
+
+
+def test_lead_exports_downloads_and_deletes_from_the_dashboard(
+    page: Page, live: LiveServer, clip: Path, tmp_path: Path
+) -> None:
+    project = api(live, "lead", "POST", "/api/projects", json={"name": "Exports"})
+    upload = live.upload(clip, project_id=project["id"])
+    assert upload.status_code in (201, 202), upload.text
+    video = live.wait_video(upload.json()["id"])
+    body = {"keyframes": LINE, "interpolation": "linear"}
+    track = api(live, "annotator", "POST", f"/api/videos/{video['id']}/tracks", json=body)
+
+    sign_in(page, live, "lead")
+    page.goto(f"{live.base_url}/#/projects/{project['id']}/dashboard")
+    listing = page.get_by_test_id("export-list")
+    expect(listing).to_contain_text("No exports yet.")
+    page.get_by_test_id("export-resolution").select_option("native")
+    page.get_by_test_id("export-tracks").select_option("all")
+    page.get_by_test_id("export-start").click()
+    row = page.get_by_test_id("export-row")
+    expect(row).to_have_attribute("data-status", "done", timeout=30_000)
+    expect(row).to_contain_text("tapvid-davis")
+    expect(row).to_contain_text("1 video, 1 track")
+    page.get_by_test_id("exports").scroll_into_view_if_needed()
+    screenshot(page, "dashboard-exports")
+
+    with page.expect_download() as download:
+        row.get_by_test_id("export-download").click()
+    path = tmp_path / download.value.suggested_filename
+    download.value.save_as(path)
+    assert path.name == f"project-{project['id']}-tapvid-davis-native.pkl"
+    [(name, frames, points, occluded)] = read_dataset(path, "tapvid-davis")
+    assert name == video["name"] and frames.shape == (60, video["height"], video["width"], 3)
+    visible = ~np.array(track["occluded"])
+    assert np.array_equal(occluded[0], ~visible)
+    expected = np.array([p for p in track["points"] if p is not None]) / (
+        video["width"],
+        video["height"],
+    )
+    np.testing.assert_allclose(points[0][visible], expected, atol=1e-6)
+
+    page.once("dialog", lambda dialog: dialog.accept())
+    row.get_by_test_id("export-delete").click()
+    expect(listing).to_contain_text("No exports yet.")
+    assert api(live, "lead", "GET", f"/api/projects/{project['id']}/exports") == []

@@ -1,0 +1,82 @@
+// The lead's exports on the dashboard: a form that queues a TAP-Vid export (format,
+// resolution, which tracks), and the project's exports with their progress, size and
+// summary, a download button (event download, export) and a delete button (event remove,
+// export). Text goes in as text nodes only.
+
+import { clear, h, progressBar } from '../lib/dom.js';
+
+const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
+
+function size(bytes) {
+  if (bytes === undefined || bytes === null) return '–';
+  const mib = bytes / 2 ** 20;
+  return mib >= 1024 ? `${(mib / 1024).toFixed(2)} GiB` : `${mib.toFixed(1)} MiB`;
+}
+
+const select = (name, values, label) => h('label', {}, `${label} `,
+  h('select', { name, dataset: { testid: `export-${name}` } },
+    ...values.map(([value, text]) => h('option', { value }, text))));
+
+/** What an export holds, for a person: "3 videos, 12 tracks" or the note of an empty one. */
+function contents(e) {
+  if (!e.summary) return e.error ?? '';
+  const { videos, tracks, note } = e.summary;
+  return note ?? `${videos} video${videos === 1 ? '' : 's'}, ${tracks} track${tracks === 1 ? '' : 's'}`;
+}
+
+export class ExportsView {
+  constructor(root) {
+    this.root = root;
+    this.handlers = {};
+    this.form = h('form', { class: 'row', dataset: { testid: 'export-form' } },
+      select('format', FORMATS.map((f) => [f, f]), 'format'),
+      select('resolution', [['256', '256×256'], ['native', 'native']], 'frames'),
+      select('tracks', [['accepted', 'accepted tracks'], ['all', 'all tracks']], 'tracks'),
+      h('button', { type: 'submit', dataset: { testid: 'export-start' } }, 'Export'));
+    this.form.addEventListener('submit', (e) => {
+      e.preventDefault();
+      const f = this.form.elements;
+      const resolution = f.resolution.value === 'native' ? 'native' : 256;
+      this.handlers.create?.({ format: f.format.value, resolution, tracks: f.tracks.value });
+    });
+    this.list = h('div', { dataset: { testid: 'export-list' } });
+    root.append(h('h3', {}, 'Exports'), this.form, this.list,
+      h('p', { class: 'muted' }, 'Only the newest exports keep their files on the server '
+        + '(TAPVID_EXPORTS_KEEP). The browser holds a download in memory until it is saved; '
+        + 'for a very large project, run tapvid-annotator export on the server instead.'));
+  }
+
+  bind(event, handler) { this.handlers[event] = handler; }
+
+  render(exports) {
+    clear(this.list);
+    if (!exports.length) {
+      this.list.append(h('p', { class: 'muted' }, 'No exports yet.'));
+      return;
+    }
+    const head = ['id', 'created', 'format', 'frames', 'tracks', 'status', 'contents', 'size', '']
+      .map((x) => h('th', {}, x));
+    const rows = exports.map((e) => {
+      const removed = e.removed_at !== null;
+      const actions = h('td', {});
+      if (e.download) {
+        actions.append(h('button', { type: 'button', dataset: { testid: 'export-download' },
+          onclick: () => this.handlers.download?.(e) }, 'Download'));
+      }
+      if (e.status === 'done' || e.status === 'failed') {
+        actions.append(h('button', { type: 'button', class: 'link',
+          dataset: { testid: 'export-delete' }, onclick: () => this.handlers.remove?.(e) },
+        'delete'));
+      }
+      const status = removed ? h('span', { class: 'muted', title: e.removed_at },
+        'file removed') : progressBar(e.status, e.progress, e.status, e.error);
+      return h('tr', { dataset: { testid: 'export-row', status: e.status } },
+        h('td', {}, String(e.id)), h('td', {}, new Date(e.created_at).toLocaleString()),
+        h('td', {}, e.format), h('td', {}, String(e.resolution)), h('td', {}, e.tracks),
+        h('td', {}, status), h('td', {}, contents(e)), h('td', {}, size(e.summary?.bytes)),
+        actions);
+    });
+    this.list.append(h('table', { class: 'dash' }, h('thead', {}, h('tr', {}, ...head)),
+      h('tbody', {}, ...rows)));
+  }
+}
