@@ -10,6 +10,10 @@
   nobody but the second annotator and leads ever sees the second tracks (``hidden_tracks``,
   ``check_visible``: the API answers 403 or leaves them out of lists). Second tracks are
   for comparison only: they are never submitted to review.
+- A lead may undo a mark (``unmark``): the ``double`` task, the mark and the second tracks
+  go in one transaction, and the video may be marked again. Work on the second tracks (see
+  ``unmark``) or a completed task is a 409 unless the lead passes ``discard``; an annotator
+  who held the task then gets 404 on it and on its tracks.
 - ``report``: per video, the agreement of the second annotation with the first
   (``model.tapvid.agreement``: occlusion accuracy and ``<delta^x`` at 1, 2, 4, 8, 16 px at
   256x256, the first round as ground truth), and the mean over videos (as the TAP-Vid
@@ -35,15 +39,16 @@ from server.db.models import (
     ReviewRound,
     Task,
     Track,
+    TrackComment,
     TrackRevision,
     User,
     Video,
 )
-from server.errors import Conflict, Forbidden
+from server.errors import Conflict, Forbidden, NotFound
 from server.media import MediaStore
 from server.services import tracks as track_service
 from server.services.projects import get_project
-from server.services.videos import ready_video
+from server.services.videos import get_video, ready_video
 
 
 # --- marking ------------------------------------------------------------------------------
@@ -94,6 +99,79 @@ def mark(session: Session, *, video_id: int, user: User) -> DoubleAnnotation:
     session.add(double)
     session.commit()
     return double
+
+
+def unmark(session: Session, *, video_id: int, discard: bool = False) -> None:
+    """Undo :func:`mark`: delete the video's ``double`` task, its mark and its second tracks
+    in one transaction (so it may be marked again).
+
+    *Work done* is a second track (of whoever holds or held the task) with a saved revision
+    above 1 (``start`` writes revision 1, the bare query point) or with a comment. With work
+    done, or once the task is done (the video would leave the agreement report), this is a
+    409 that says how many tracks and whose, unless ``discard``. The mark, the task and the
+    second tracks are locked in that order, so a save, a claim or a completion running at
+    the same time either lands first (and is counted here) or finds them gone (404)."""
+    get_video(session, video_id=video_id)
+    double = session.scalars(
+        select(DoubleAnnotation)
+        .where(DoubleAnnotation.video_id == video_id)
+        .with_for_update()
+        .execution_options(populate_existing=True)
+    ).one_or_none()
+    if double is None:
+        raise NotFound(f"video {video_id} is not marked for double annotation")
+    task = session.scalars(
+        select(Task)
+        .where(Task.id == double.task_id)
+        .with_for_update()
+        .execution_options(populate_existing=True)
+    ).one_or_none()
+    seconds = list(
+        session.scalars(
+            select(Track.id)
+            .join(DoubleTrack, DoubleTrack.second_track_id == Track.id)
+            .where(DoubleTrack.double_id == double.id)
+            .with_for_update()
+        )
+    )
+    if not discard:
+        if task is not None and task.status == "done":
+            raise Conflict(
+                f"the double annotation of video {video_id} is complete"
+                f"{_by(session, {double.second_annotator_id})}: unmarking deletes its "
+                f"{_second_tracks(len(seconds))} and removes the video from the agreement "
+                "report; pass discard=true to do so"
+            )
+        edited = select(TrackRevision.track_id, TrackRevision.author_id).where(
+            TrackRevision.track_id.in_(seconds), TrackRevision.revision > 1
+        )
+        commented = select(TrackComment.track_id, TrackComment.author_id).where(
+            TrackComment.track_id.in_(seconds)
+        )
+        work = session.execute(edited.union(commented)).all()
+        if work:
+            worked = len({track_id for track_id, _ in work})
+            raise Conflict(
+                f"{_second_tracks(worked)} of video {video_id} "
+                f"{'hold' if worked > 1 else 'holds'} work"
+                f"{_by(session, {author for _, author in work})} (saved edits or comments); "
+                "pass discard=true to delete them with the mark"
+            )
+    # Revisions, comments and the double_tracks rows go with their tracks (ON DELETE CASCADE).
+    session.execute(delete(Track).where(Track.id.in_(seconds)))
+    session.execute(delete(DoubleAnnotation).where(DoubleAnnotation.id == double.id))
+    if task is not None:
+        session.execute(delete(Task).where(Task.id == task.id))
+    session.commit()
+
+
+def _second_tracks(n: int) -> str:
+    return f"{n} second track{'' if n == 1 else 's'}"
+
+
+def _by(session: Session, user_ids: set[int | None]) -> str:
+    names = sorted(session.scalars(select(User.username).where(User.id.in_(user_ids - {None}))))
+    return f" by {', '.join(names)}" if names else ""
 
 
 def for_video(session: Session, video_id: int) -> DoubleAnnotation | None:
@@ -152,7 +230,8 @@ def start(session: Session, *, media: MediaStore, task: Task, user: User) -> Non
         .with_for_update()
         .execution_options(populate_existing=True)
     ).one_or_none()
-    assert double is not None, f"task {task.id} has no double annotation"
+    if double is None:  # a lead unmarked the video between the claim and now
+        raise NotFound(f"video {task.video_id} is no longer marked for double annotation")
     if double.second_annotator_id == user.id and second_tracks(session, double):
         return
     old = [d.second_track_id for d in second_tracks(session, double)]
@@ -234,18 +313,20 @@ def check_visible(session: Session, *, user: User, track_id: int, editing: bool 
     ids pass (the caller answers 404). One query when the video has no double annotation,
     as nearly every video has not: this runs on every track request."""
     row = session.execute(
-        select(Track.video_id, DoubleAnnotation.id)
+        select(Track.video_id, DoubleAnnotation.id, DoubleAnnotation.second_annotator_id)
         .outerjoin(DoubleAnnotation, DoubleAnnotation.video_id == Track.video_id)
         .where(Track.id == track_id)
     ).first()
     if row is None or row[1] is None:
         return
-    video_id = row[0]
+    video_id, _, annotator = row
     if track_id not in hidden_tracks(session, user=user, video_id=video_id):
         if editing:
             check_editable(session, user=user, track_id=track_id)
         return
-    if video_id in blind_videos(session, user=user):
+    # ``hidden_tracks`` hides anything from the second annotator only while the video is in
+    # their ``blind_videos``: it has answered that already.
+    if annotator == user.id:
         raise Forbidden(
             f"track {track_id} is hidden from you while you annotate video {video_id} "
             "independently (double annotation); complete that task first"

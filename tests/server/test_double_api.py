@@ -5,8 +5,11 @@ and the agreement report scores the second annotation against the first."""
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
+from functools import partial
 from typing import Any
 
+import httpx
 import pytest
 
 from tests.live import LiveServer
@@ -214,3 +217,209 @@ def test_a_lead_who_takes_the_double_task_is_blind_too(service: LiveServer, vide
     ok(call(service, "lead", "POST", f"/api/tasks/{task['id']}/complete"))
     assert call(service, "lead", "GET", f"/api/projects/{pid}/stats").status_code == 200
     assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 2
+
+
+# --- unmarking ------------------------------------------------------------------------------
+def double_tasks(service: LiveServer) -> list[dict[str, Any]]:
+    tasks = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}/tasks"))
+    return [t for t in tasks if t["kind"] == "double"]
+
+
+def agreement_videos(service: LiveServer) -> list[int]:
+    report = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}/agreement"))
+    return [row["video_id"] for row in report["videos"]]
+
+
+def unmark(service: LiveServer, who: str, video_id: int, **params: Any) -> httpx.Response:
+    return call(service, who, "DELETE", f"/api/videos/{video_id}/double", params=params)
+
+
+def test_unmarking_an_unclaimed_mark_lets_the_video_be_marked_again(
+    service: LiveServer, video: dict
+) -> None:
+    vid = video["id"]
+    first = new_track(service, "annotator", vid, keyframes=A1)
+    marked = ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    assert agreement_videos(service) == [vid]
+
+    assert ok(unmark(service, "lead", vid), 204) is None
+    assert double_tasks(service) == [] and agreement_videos(service) == []
+    assert ids(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == [first["id"]]
+
+    again = ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    assert again["task_id"] != marked["task_id"] and again["queries"] == marked["queries"]
+    [task] = double_tasks(service)
+    assert (task["id"], task["state"]) == (again["task_id"], "open")
+    assert agreement_videos(service) == [vid]
+
+
+def test_unmarking_what_is_not_marked_is_a_404(service: LiveServer, video: dict) -> None:
+    vid = video["id"]
+    missing = unmark(service, "lead", vid)
+    assert missing.status_code == 404
+    assert missing.json()["detail"] == f"video {vid} is not marked for double annotation"
+    nowhere = unmark(service, "lead", 999999, discard="true")
+    assert nowhere.status_code == 404 and nowhere.json()["detail"] == "video 999999 does not exist"
+    new_track(service, "annotator", vid, keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    ok(unmark(service, "lead", vid), 204)
+    twice = unmark(service, "lead", vid)
+    assert twice.status_code == 404 and "not marked" in twice.json()["detail"]
+
+
+def test_only_leads_unmark(service: LiveServer, video: dict) -> None:
+    vid = video["id"]
+    new_track(service, "annotator", vid, keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    add_user(service, "carol", role="annotator")
+    assert claim(service, "carol", "double") is not None
+    before = ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))
+    for who in ("annotator", "reviewer", "carol"):
+        for params in ({}, {"discard": "true"}):
+            refused = unmark(service, who, vid, **params)
+            assert refused.status_code == 403, (who, refused.text)
+            assert "needs the lead role" in refused.json()["detail"]
+    assert ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks")) == before
+    [task] = double_tasks(service)
+    assert (task["state"], task["assignee"]) == ("claimed", "carol")
+    assert agreement_videos(service) == [vid]
+
+
+def test_unmarking_a_claimed_untouched_task_leaves_its_holder_clear_4xx(
+    service: LiveServer, video: dict
+) -> None:
+    vid = video["id"]
+    first = new_track(service, "annotator", vid, keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    add_user(service, "carol", role="annotator")
+    held = claim(service, "carol", "double")
+    assert held is not None
+    [mine] = ok(call(service, "carol", "GET", f"/api/videos/{vid}/tracks"))
+
+    ok(unmark(service, "lead", vid), 204)  # revision 1 is the query point, nobody's work
+    assert ids(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == [first["id"]]
+    assert double_tasks(service) == [] and agreement_videos(service) == []
+
+    body = {"base_revision": 1, "keyframes": A1, "interpolation": "linear"}
+    save = call(service, "carol", "PUT", f"/api/tracks/{mine['id']}", json=body)
+    assert save.status_code == 404 and save.json()["detail"] == f"track {mine['id']} does not exist"
+    for action in ("heartbeat", "complete", "release"):
+        late = call(service, "carol", "POST", f"/api/tasks/{held['id']}/{action}")
+        assert late.status_code == 404, (action, late.text)
+        assert late.json()["detail"] == f"task {held['id']} does not exist"
+    assert claim(service, "carol", "double") is None
+
+
+def test_unmarking_work_needs_discard_which_deletes_it(service: LiveServer, video: dict) -> None:
+    vid = video["id"]
+    new_track(service, "annotator", vid, keyframes=A1)
+    new_track(service, "annotator", vid, keyframes=A2)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    add_user(service, "carol", role="annotator")
+    held = claim(service, "carol", "double")
+    assert held is not None
+    b1, b2 = ok(call(service, "carol", "GET", f"/api/videos/{vid}/tracks"))
+
+    # A comment is work too; then a saved edit of the other track.
+    comment = {"t": 3, "text": "occluded by the hand here"}
+    ok(call(service, "carol", "POST", f"/api/tracks/{b1['id']}/comments", json=comment), 201)
+    refused = unmark(service, "lead", vid)
+    assert refused.status_code == 409
+    assert refused.json()["detail"] == (
+        f"1 second track of video {vid} holds work by carol (saved edits or comments); "
+        "pass discard=true to delete them with the mark"
+    )
+    body = {"base_revision": 1, "keyframes": B2, "interpolation": "linear"}
+    ok(call(service, "carol", "PUT", f"/api/tracks/{b2['id']}", json=body))
+    refused = unmark(service, "lead", vid, discard="false")
+    assert refused.status_code == 409
+    assert f"2 second tracks of video {vid} hold work by carol" in refused.json()["detail"]
+
+    # Nothing changed: carol goes on.
+    assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 4
+    assert ok(call(service, "carol", "POST", f"/api/tasks/{held['id']}/heartbeat"))["id"]
+    assert agreement_videos(service) == [vid]
+
+    ok(unmark(service, "lead", vid, discard="true"), 204)
+    assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 2
+    for track in (b1, b2):
+        for url in ("", "/revisions", "/comments"):
+            gone = call(service, "lead", "GET", f"/api/tracks/{track['id']}{url}")
+            assert gone.status_code == 404, (url, gone.text)
+    assert double_tasks(service) == [] and agreement_videos(service) == []
+    body = {"base_revision": 2, "keyframes": B2, "interpolation": "linear"}
+    assert call(service, "carol", "PUT", f"/api/tracks/{b2['id']}", json=body).status_code == 404
+    assert call(service, "carol", "POST", f"/api/tasks/{held['id']}/complete").status_code == 404
+    # ... and carol, no longer blind, sees the first round.
+    assert len(ok(call(service, "carol", "GET", f"/api/videos/{vid}/tracks"))) == 2
+
+
+def test_a_completed_double_annotation_unmarks_only_with_discard(
+    service: LiveServer, video: dict
+) -> None:
+    vid = video["id"]
+    new_track(service, "annotator", vid, keyframes=A1)
+    ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+    add_user(service, "carol", role="annotator")
+    held = claim(service, "carol", "double")
+    assert held is not None
+    ok(call(service, "carol", "POST", f"/api/tasks/{held['id']}/complete"))  # untouched
+    [row] = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}/agreement"))[
+        "videos"
+    ]
+    assert (row["video_id"], row["status"]) == (vid, "done")
+
+    refused = unmark(service, "lead", vid)
+    assert refused.status_code == 409
+    assert refused.json()["detail"] == (
+        f"the double annotation of video {vid} is complete by carol: unmarking deletes its 1 "
+        "second track and removes the video from the agreement report; pass discard=true to "
+        "do so"
+    )
+    assert agreement_videos(service) == [vid]
+    ok(unmark(service, "lead", vid, discard="true"), 204)
+    assert agreement_videos(service) == [] and double_tasks(service) == []
+    assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 1
+
+
+def race(*requests: Callable[[], httpx.Response]) -> list[int]:
+    """Send the requests at the same moment; their status codes, in order."""
+    barrier = threading.Barrier(len(requests))
+    codes = [0] * len(requests)
+
+    def send(i: int) -> None:
+        barrier.wait()
+        codes[i] = requests[i]().status_code
+
+    threads = [threading.Thread(target=send, args=(i,)) for i in range(len(requests))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    return codes
+
+
+def test_unmarking_beside_a_save_or_a_claim_loses_nothing(service: LiveServer, video: dict) -> None:
+    """A save that lands first is counted (409); one that comes after finds its track gone
+    (404); a claim beside an unmark gets the task or nothing, never a 500."""
+    vid = video["id"]
+    new_track(service, "annotator", vid, keyframes=A1)
+    add_user(service, "carol", role="annotator")
+    body = {"base_revision": 1, "keyframes": A1, "interpolation": "linear"}
+    for _ in range(3):
+        ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+        assert claim(service, "carol", "double") is not None
+        [mine] = ok(call(service, "carol", "GET", f"/api/videos/{vid}/tracks"))
+        save = partial(call, service, "carol", "PUT", f"/api/tracks/{mine['id']}", json=body)
+        codes = race(save, partial(unmark, service, "lead", vid))
+        assert tuple(codes) in {(200, 409), (404, 204)}, codes
+        if codes[1] == 409:
+            ok(unmark(service, "lead", vid, discard="true"), 204)
+
+    for _ in range(3):
+        ok(call(service, "lead", "POST", f"/api/videos/{vid}/double"), 201)
+        take = partial(call, service, "carol", "GET", "/api/tasks/next", params={"kind": "double"})
+        claimed, unmarked = race(take, partial(unmark, service, "lead", vid))
+        assert claimed in (200, 204, 404) and unmarked == 204, (claimed, unmarked)
+        assert double_tasks(service) == []
+        assert len(ok(call(service, "lead", "GET", f"/api/videos/{vid}/tracks"))) == 1

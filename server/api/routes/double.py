@@ -1,8 +1,9 @@
-"""Double annotation for inter-rater agreement: mark a video, read the agreement report."""
+"""Double annotation for inter-rater agreement: mark (and unmark) a video, read the agreement
+report."""
 
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
 from server.api.deps import Db, Lead
 from server.services import double
@@ -22,6 +23,16 @@ def mark_double(video_id: int, user: Lead, db: Db) -> dict[str, Any]:
             "queries": marked.queries,
             "second_annotator_id": marked.second_annotator_id,
         }
+
+
+@router.delete("/videos/{video_id}/double", status_code=204)
+def unmark_double(video_id: int, _: Lead, db: Db, discard: bool = False) -> Response:
+    """Undo the mark: its ``double`` task, the mark and the second tracks go, and the video may
+    be marked again. 409 when a second track has saved edits or comments, or when the task is
+    done (the video would leave the agreement report), unless ``discard=true``."""
+    with db.write() as session:
+        double.unmark(session, video_id=video_id, discard=discard)
+    return Response(status_code=204)
 
 
 @router.get("/projects/{project_id}/agreement")
