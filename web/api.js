@@ -96,6 +96,33 @@ export class Api {
   /** A finished export's file as a Blob. */
   exportFile(eid) { return this.file(`/exports/${eid}/download`); }
 
+  createProject(body) { return this.request('POST', '/projects', body); }
+
+  /** Upload a video file (or a zip of frames) into project `pid`; `onProgress(fraction)` as
+   * its bytes go out (XMLHttpRequest: fetch reports no upload progress). Resolves with the
+   * new video, rejects with ApiError (the server's detail: too large, not a video, ...). */
+  uploadVideo(pid, file, onProgress = () => {}) {
+    return new Promise((resolve, reject) => {
+      const xhr = new XMLHttpRequest();
+      xhr.open('POST', `/api/projects/${pid}/videos`);
+      if (this.token) xhr.setRequestHeader('Authorization', `Bearer ${this.token}`);
+      xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); };
+      xhr.onerror = () => reject(new ApiError(0, 'the server cannot be reached'));
+      xhr.onload = () => {
+        let data = {};
+        try { data = JSON.parse(xhr.responseText); } catch { /* not JSON: keep {} */ }
+        if (xhr.status >= 200 && xhr.status < 300) resolve(data);
+        else {
+          if (xhr.status === 401 && this.token) this.onUnauthorized();
+          reject(new ApiError(xhr.status, data.detail ?? `HTTP ${xhr.status}`));
+        }
+      };
+      const form = new FormData();
+      form.append('file', file, file.name);
+      xhr.send(form);
+    });
+  }
+
   /** Frame t as an ImageBitmap (the endpoint needs the Authorization header). */
   async frame(vid, t, { signal } = {}) {
     const response = await this.fetch(`/api/videos/${vid}/frames/${t}`,

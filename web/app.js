@@ -160,6 +160,16 @@ exportsView.bind('remove', async (e) => {
     chrome.toast(err.detail ?? String(err));
   }
 });
+projects.bind('createProject', async (name) => {
+  try {
+    const made = await api.createProject({ name });
+    projects.clearNewProject();
+    location.hash = `#/projects/${made.id}`;
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
+projects.bind('upload', (files) => uploadVideos(store.state.project, files));
 projects.bind('double', async (video) => {
   try {
     const marked = await api.markDouble(video.id);
@@ -322,6 +332,30 @@ async function refreshExports(pid) {
   if (list.some((e) => e.status === 'queued' || e.status === 'running')) {
     exportPoll = setTimeout(() => refreshExports(pid).catch((err) => chrome.toast(
       err.detail ?? String(err))), 1000);
+  }
+}
+
+/** Upload files one after the other into `project`, each with its progress bar; the list
+ * shows each video as soon as the server has it, with its ingest progress. */
+async function uploadVideos(project, files) {
+  const items = files.map((f) => ({ name: `${f.name} → ${project.name}`, fraction: 0,
+    status: 'running', error: null }));
+  projects.renderUploads(items);
+  for (const [i, file] of files.entries()) {
+    try {
+      await api.uploadVideo(project.id, file, (fraction) => {
+        items[i].fraction = fraction;
+        projects.renderUploads(items);
+      });
+      Object.assign(items[i], { fraction: 1, status: 'done' });
+    } catch (err) {
+      Object.assign(items[i], { status: 'failed', error: err.detail ?? String(err) });
+    }
+    projects.renderUploads(items);
+    if (store.state.route.name === 'projects' && store.state.project?.id === project.id) {
+      store.setVideos(await api.videos(project.id).catch(() => store.state.videos));
+      pollVideos(project);
+    }
   }
 }
 

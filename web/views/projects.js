@@ -1,5 +1,7 @@
-// Projects and the selected project's videos, with ingest and flow progress bars; for leads
-// a button per ready video to mark it for double annotation (event double, video id).
+// Projects and the selected project's videos, with ingest and flow progress bars. For leads:
+// a form to create a project (event createProject, name), a file picker that adds videos
+// (event upload, File[]) with a progress bar per upload (renderUploads), and a button per
+// ready video to mark it for double annotation (event double, video).
 
 import { clear, h, progressBar } from '../lib/dom.js';
 
@@ -9,8 +11,32 @@ export class ProjectsView {
     this.projectList = root.querySelector('#project-list');
     this.videoList = root.querySelector('#video-list');
     this.heading = root.querySelector('#video-heading');
+    this.newProject = root.querySelector('#new-project');
+    this.addVideos = root.querySelector('#add-videos');
+    this.uploads = root.querySelector('#upload-status');
     this.handlers = {};
+    this.newProject.addEventListener('submit', (e) => {
+      e.preventDefault();
+      const name = this.newProject.elements.name.value.trim();
+      if (name) this.handlers.createProject?.(name);
+    });
+    const picker = this.addVideos.querySelector('input[type=file]');
+    picker.addEventListener('change', () => {
+      const files = [...picker.files];
+      picker.value = '';
+      if (files.length) this.handlers.upload?.(files);
+    });
   }
+
+  /** Uploads in progress or finished: [{name, fraction, status: 'running'|'done'|'failed',
+   * error}]. */
+  renderUploads(items) {
+    clear(this.uploads).append(...items.map((u) => h('div', { dataset: { testid: 'upload',
+      status: u.status } }, progressBar(u.status === 'failed' ? `${u.name}: ${u.error}`
+      : `upload ${u.name}`, u.fraction, u.status, u.error))));
+  }
+
+  clearNewProject() { this.newProject.reset(); }
 
   bind(event, handler) { this.handlers[event] = handler; }
 
@@ -21,13 +47,15 @@ export class ProjectsView {
       h('a', { href: `#/projects/${p.id}`, class: p.id === project?.id ? 'current' : '' }, p.name))));
     if (!projects.length) this.projectList.append(h('li', { class: 'muted' }, 'No projects yet.'));
     this.heading.textContent = project ? `Videos of ${project.name}` : 'Videos';
+    const lead = session?.user.role === 'lead';
+    this.newProject.hidden = !lead;
+    this.addVideos.hidden = !lead || !project;
     clear(this.videoList);
     if (!project) {
       this.videoList.append(h('li', { class: 'muted' }, 'Choose a project.'));
       return;
     }
     if (!videos.length) this.videoList.append(h('li', { class: 'muted' }, 'No videos yet.'));
-    const lead = session?.user.role === 'lead';
     for (const v of videos) {
       const row = videoRow(v);
       if (lead && v.status === 'ready') {

@@ -1,0 +1,48 @@
+"""A lead creates a project and adds videos from the browser, in Chromium: each upload has a
+progress bar, the video then shows its ingest, and a file that is no video says why."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from playwright.sync_api import Page, expect
+
+from tests.browser.conftest import PageErrors, screenshot
+from tests.browser.helpers import sign_in
+from tests.browser.test_review import api
+from tests.live import LiveServer
+
+
+def test_lead_creates_a_project_and_uploads_videos(
+    page: Page, live: LiveServer, clip: Path, tmp_path: Path, errors: PageErrors
+) -> None:
+    sign_in(page, live, "lead")
+    page.get_by_test_id("new-project-name").fill("Uploaded <b>birds</b>")
+    page.get_by_test_id("new-project-create").click()
+    heading = page.locator("#video-heading")
+    expect(heading).to_have_text("Videos of Uploaded <b>birds</b>")  # text, never HTML
+    [project] = [p for p in api(live, "lead", "GET", "/api/projects") if "birds" in p["name"]]
+    expect(page.get_by_test_id("video-link")).to_have_count(0)
+
+    notes = tmp_path / "notes.txt"
+    notes.write_text("not a video")
+    errors.allow_http(415)
+    errors.allow_http(422)
+    page.get_by_test_id("add-videos").set_input_files([str(clip), str(notes)])
+    uploads = page.get_by_test_id("upload")
+    expect(uploads).to_have_count(2)
+    expect(uploads.nth(0)).to_have_attribute("data-status", "done", timeout=30_000)
+    expect(uploads.nth(1)).to_have_attribute("data-status", "failed", timeout=30_000)
+    expect(uploads.nth(1)).to_contain_text("notes.txt")
+    link = page.locator("a[data-testid=video-link]", has_text="scene.mp4")
+    expect(link).to_be_visible(timeout=60_000)  # a link once ingest is done
+    screenshot(page, "projects-uploads")
+    [video] = api(live, "lead", "GET", f"/api/projects/{project['id']}/videos")
+    assert (video["name"], video["status"], video["n_frames"]) == ("scene.mp4", "ready", 60)
+
+    for role in ("annotator", "reviewer"):
+        page.locator("#logout").click()
+        expect(page.get_by_test_id("login-username")).to_be_visible()
+        sign_in(page, live, role)
+        expect(page.get_by_test_id("new-project")).to_be_hidden()
+        expect(page.get_by_test_id("add-videos")).to_be_hidden()
