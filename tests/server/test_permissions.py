@@ -62,6 +62,7 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("POST", "/api/suggestions/{suggestion_id}/accept"): ANY,
     ("GET", "/api/tracks/{track_id}/score"): ANY,
     ("POST", "/api/videos/{video_id}/double"): LEAD,
+    ("DELETE", "/api/videos/{video_id}/double"): LEAD,
     ("GET", "/api/projects/{project_id}/agreement"): LEAD,
 }
 RANK = {"annotator": 0, "reviewer": 1, "lead": 2}
