@@ -70,6 +70,9 @@ export class Api {
   dashboard(pid) { return this.request('GET', `/projects/${pid}/dashboard`); }
   agreement(pid) { return this.request('GET', `/projects/${pid}/agreement`); }
   markDouble(vid) { return this.request('POST', `/videos/${vid}/double`); }
+  unmarkDouble(vid, discard = false) {
+    return this.request('DELETE', `/videos/${vid}/double${discard ? '?discard=true' : ''}`);
+  }
   exports(pid) { return this.request('GET', `/projects/${pid}/exports`); }
   createExport(pid, body) { return this.request('POST', `/projects/${pid}/exports`, body); }
   deleteExport(eid) { return this.request('DELETE', `/exports/${eid}`); }

@@ -139,6 +139,20 @@ dashboard.bind('csv', (table) => {
   const pid = store.state.route.params.pid;
   download(() => api.dashboardCsv(pid, table), `project-${pid}-${table}.csv`);
 });
+dashboard.bind('unmark', async (video) => {
+  if (!window.confirm(`Unmark ${video.name} for double annotation?`)) return;
+  try {
+    await api.unmarkDouble(video.video_id).catch(async (err) => {
+      // 409: the second annotation holds work (or is complete); delete it only when asked.
+      if (err.status !== 409 || !window.confirm(`${err.detail}\n\nDelete it?`)) throw err;
+      await api.unmarkDouble(video.video_id, true);
+    });
+    store.notify(`${video.name} is no longer marked for double annotation`);
+    await openDashboard(store.state.route.params.pid);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
 exportsView.bind('create', async (body) => {
   const { pid } = store.state.route.params;
   try {

@@ -88,7 +88,7 @@ def test_task_buttons_claim_say_when_there_is_none_and_complete(
     assert api(live, "annotator", "GET", f"/api/tasks/{task_id}")["state"] == "done"
 
 
-def test_lead_marks_a_video_for_double_annotation(
+def test_lead_marks_a_video_for_double_annotation_and_unmarks_it(
     page: Page, live: LiveServer, video: dict[str, Any]
 ) -> None:
     body = {"keyframes": LINE, "interpolation": "linear"}
@@ -101,3 +101,11 @@ def test_lead_marks_a_video_for_double_annotation(
     assert [t["video_id"] for t in tasks if t["kind"] == "double"] == [video["id"]]
     page.get_by_test_id("dashboard-link").click()
     expect(page.get_by_test_id("agreement")).to_contain_text("waiting")
+
+    # Unmarking it again, from the agreement table (nobody worked on it: one question).
+    page.once("dialog", lambda dialog: dialog.accept())
+    page.get_by_test_id("agreement").get_by_test_id("unmark-double").click()
+    expect(page.locator("#toast")).to_contain_text("no longer marked for double annotation")
+    expect(page.get_by_test_id("agreement")).to_have_count(0)
+    tasks = api(live, "lead", "GET", f"/api/projects/{live.project_id}/tasks")
+    assert [t for t in tasks if t["kind"] == "double"] == []

@@ -1,6 +1,7 @@
 // The lead's dashboard: progress per stage and video, active time per user, task, video and
-// stage, accounting figures (GET /api/projects/P/dashboard), and CSV downloads of its
-// tables (event csv with the table's name). Text goes in as text nodes only.
+// stage, accounting figures (GET /api/projects/P/dashboard), CSV downloads of its tables
+// (event csv with the table's name) and the agreement report, whose rows unmark a video
+// (event unmark, report row). Text goes in as text nodes only.
 
 import { clear, h } from '../lib/dom.js';
 
@@ -18,19 +19,23 @@ const pct = (v) => (v === null || v === undefined ? '–' : `${(100 * v).toFixed
 const AGREEMENT = ['occlusion_accuracy', 'pts_within_1', 'pts_within_2', 'pts_within_4',
   'pts_within_8', 'pts_within_16', 'average_pts_within_thresh'];
 
-/** The inter-rater table (GET /api/projects/P/agreement): a row per double-annotated video
- * and the pooled mean. */
-function agreementSection(report) {
+/** The inter-rater table (GET /api/projects/P/agreement): a row per double-annotated video,
+ * with a button that unmarks it (`unmark(video)`), and the pooled mean. */
+function agreementSection(report, unmark) {
   if (!report?.videos.length) return [];
   const cells = (m) => AGREEMENT.map((k) => pct(m?.[k]));
   const rows = report.videos.map((v) => [v.name, v.status, v.second_annotator ?? '–',
-    String(v.queries), ...cells(v.metrics)]);
+    String(v.queries), ...cells(v.metrics), h('button', { type: 'button', class: 'link',
+      dataset: { testid: 'unmark-double' }, title: 'Undo the mark: the double task and its '
+        + 'tracks go; you are asked before work is deleted', onclick: () => unmark(v) },
+    'unmark')]);
   if (report.pooled) {
-    rows.push([`pooled (${report.pooled_videos} videos)`, '', '', '', ...cells(report.pooled)]);
+    rows.push([`pooled (${report.pooled_videos} videos)`, '', '', '', ...cells(report.pooled),
+      '']);
   }
   return [h('h3', {}, 'Inter-rater agreement (double annotation)'),
     h('div', { dataset: { testid: 'agreement' } }, table(['video', 'status', 'second annotator',
-      'points', 'OA', '<δ1', '<δ2', '<δ4', '<δ8', '<δ16', '<δavg'], rows)),
+      'points', 'OA', '<δ1', '<δ2', '<δ4', '<δ8', '<δ16', '<δavg', ''], rows)),
     h('p', { class: 'muted' }, report.note)];
 }
 
@@ -80,6 +85,6 @@ export class DashboardView {
       table(['user', 'task', 'video', 'stage', 'active'], data.time.map((r) => [r.username,
         r.task_id === null ? '–' : String(r.task_id), names.get(r.video_id) ?? String(r.video_id),
         r.stage, minutes(r.active_seconds)])),
-      ...agreementSection(agreement));
+      ...agreementSection(agreement, (v) => this.handlers.unmark?.(v)));
   }
 }
