@@ -100,6 +100,9 @@ export class Api {
   exportFile(eid) { return this.file(`/exports/${eid}/download`); }
 
   createProject(body) { return this.request('POST', '/projects', body); }
+  updateProject(pid, body) { return this.request('PATCH', `/projects/${pid}`, body); }
+  users() { return this.request('GET', '/users'); }
+  createUser(body) { return this.request('POST', '/users', body); }
 
   /** Upload a video file (or a zip of frames) into project `pid`; `onProgress(fraction)` as
    * its bytes go out (XMLHttpRequest: fetch reports no upload progress). Resolves with the

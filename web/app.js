@@ -16,6 +16,7 @@ import { InfoView } from './views/info.js';
 import { LoginView } from './views/login.js';
 import { PlayerView } from './views/player.js';
 import { ProjectsView } from './views/projects.js';
+import { SettingsView } from './views/settings.js';
 import { TimelineView } from './views/timeline.js';
 import { Workspace } from './workspace.js';
 
@@ -28,6 +29,7 @@ const projects = new ProjectsView($('#projects-view'));
 const help = new HelpView($('#help-overlay'));
 const dashboard = new DashboardView($('#dashboard-view'));
 const exportsView = new ExportsView($('#dashboard-exports'));
+const settingsView = new SettingsView($('#dashboard-settings'));
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -149,6 +151,25 @@ dashboard.bind('unmark', async (video) => {
     });
     store.notify(`${video.name} is no longer marked for double annotation`);
     await openDashboard(store.state.route.params.pid);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
+settingsView.bind('save', async (changes) => {
+  try {
+    const project = await api.updateProject(store.state.route.params.pid, changes);
+    settingsView.render(project);
+    store.notify(`Settings saved: ${Object.keys(changes).join(', ')}`);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
+settingsView.bind('addUser', async (body) => {
+  try {
+    const user = await api.createUser(body);
+    settingsView.clearUserForm();
+    settingsView.renderUsers(await api.users());
+    store.notify(`User ${user.username} added as ${user.role}`);
   } catch (err) {
     chrome.toast(err.detail ?? String(err));
   }
@@ -331,6 +352,8 @@ async function openDashboard(pid) {
   const [project, data, agreement] = await Promise.all([api.project(pid), api.dashboard(pid),
     api.agreement(pid).catch(() => null)]);
   dashboard.render(project, data, agreement);
+  settingsView.render(project);
+  settingsView.renderUsers(await api.users());
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
     ['Dashboard', null]]);
   await refreshExports(pid);

@@ -1,0 +1,59 @@
+"""The lead's project settings and team on the dashboard, in Chromium: change the workflow
+numbers and the review order, add a user who can then sign in, and a refused user name."""
+
+from __future__ import annotations
+
+from playwright.sync_api import Page, expect
+
+from tests.browser.conftest import PageErrors, screenshot
+from tests.browser.helpers import sign_in
+from tests.browser.test_review import api
+from tests.live import LiveServer
+
+
+def test_lead_changes_settings_and_adds_a_user(
+    page: Page, live: LiveServer, errors: PageErrors
+) -> None:
+    project = api(live, "lead", "POST", "/api/projects", json={"name": "Settings"})
+    sign_in(page, live, "lead")
+    page.goto(f"{live.base_url}/#/projects/{project['id']}/dashboard")
+    rounds = page.get_by_test_id("setting-min_review_rounds")
+    expect(rounds).to_have_value("1")
+    expect(page.get_by_test_id("setting-review_order")).to_have_value("submitted")
+    rounds.fill("2")
+    page.get_by_test_id("setting-review_order").select_option("model_score")
+    page.get_by_test_id("setting-description").fill("Birds <i>in flight</i>")
+    page.get_by_test_id("settings-save").click()
+    expect(page.locator("#toast")).to_contain_text(
+        "Settings saved: min_review_rounds, review_order, description"
+    )
+    stored = api(live, "lead", "GET", f"/api/projects/{project['id']}")
+    assert (stored["min_review_rounds"], stored["review_order"]) == (2, "model_score")
+    assert stored["description"] == "Birds <i>in flight</i>" and stored["box_interval"] == 30
+
+    page.get_by_test_id("setting-lease_minutes").fill("0")  # below the minimum: not sent
+    page.get_by_test_id("settings-save").click()
+    assert api(live, "lead", "GET", f"/api/projects/{project['id']}")["lease_minutes"] == 30
+    page.reload()
+    expect(page.get_by_test_id("setting-min_review_rounds")).to_have_value("2")
+    expect(page.get_by_test_id("setting-lease_minutes")).to_have_value("30")
+
+    page.get_by_test_id("add-user-name").fill("carol")
+    page.get_by_test_id("add-user-role").select_option("reviewer")
+    page.get_by_test_id("add-user-password").fill("carol-password")
+    page.get_by_test_id("add-user-submit").click()
+    expect(page.locator("#toast")).to_contain_text("User carol added as reviewer")
+    expect(page.get_by_test_id("user-row").filter(has_text="carol")).to_contain_text("reviewer")
+    expect(page.get_by_test_id("add-user-name")).to_have_value("")
+
+    errors.allow_http(409)
+    page.get_by_test_id("add-user-name").fill("carol")
+    page.get_by_test_id("add-user-password").fill("another-password")
+    page.get_by_test_id("add-user-submit").click()
+    expect(page.locator("#toast")).to_contain_text("carol")
+    page.get_by_test_id("project-settings").scroll_into_view_if_needed()
+    screenshot(page, "dashboard-settings")
+    assert [
+        u["role"] for u in api(live, "lead", "GET", "/api/users") if u["username"] == "carol"
+    ] == ["reviewer"]
+    assert live.login("carol", "carol-password").status_code == 200

@@ -1,0 +1,99 @@
+// The lead's project settings on the dashboard: the workflow numbers and the review order
+// (PATCH /api/projects/P), sent as one change of the fields that differ (event save,
+// changes); and the team: every user with their role, and a form that adds one (event
+// addUser, {username, role, password}). Text goes in as text nodes only.
+
+import { clear, h } from '../lib/dom.js';
+
+// [field, label, help, min, max] for the numbers ProjectUpdate takes.
+const NUMBERS = [
+  ['max_objects', 'objects per video', 'most objects annotators select in a video', 1, 100],
+  ['points_per_object', 'points per object', 'points tracked on each object', 1, 100],
+  ['box_interval', 'box every … frames', 'a box is due every this many frames', 1, 10000],
+  ['min_review_rounds', 'review rounds', 'rounds a track goes through at least', 1, 100],
+  ['lease_minutes', 'task lease (min)', 'a claimed task is freed after this long unheard', 1,
+    10080],
+  ['idle_seconds', 'idle after (s)', 'a gap longer than this is not counted as active time', 1,
+    86400],
+];
+const ORDERS = [['submitted', 'oldest submission first'],
+  ['model_score', 'most suspicious first (TAP-Net score)']];
+const ROLES = ['annotator', 'reviewer', 'lead'];
+
+export class SettingsView {
+  constructor(root) {
+    this.root = root;
+    this.handlers = {};
+    this.project = null;
+    const numbers = NUMBERS.map(([name, label, help, min, max]) => h('label', { title: help },
+      `${label} `, h('input', { type: 'number', name, min: String(min), max: String(max),
+        step: '1', required: true, dataset: { testid: `setting-${name}` } })));
+    this.form = h('form', { class: 'settings-form', dataset: { testid: 'project-settings' } },
+      ...numbers,
+      h('label', {}, 'review order ', h('select', { name: 'review_order',
+        dataset: { testid: 'setting-review_order' } },
+      ...ORDERS.map(([value, text]) => h('option', { value }, text)))),
+      h('label', { class: 'wide' }, 'description ', h('textarea', { name: 'description',
+        rows: 2, maxlength: '10000', dataset: { testid: 'setting-description' } })),
+      h('button', { type: 'submit', dataset: { testid: 'settings-save' } }, 'Save settings'));
+    this.form.addEventListener('submit', (e) => {
+      e.preventDefault();
+      const changes = this.changes();
+      if (Object.keys(changes).length) this.handlers.save?.(changes);
+    });
+    this.people = h('div', { dataset: { testid: 'people' } });
+    this.userForm = h('form', { class: 'inline-form', dataset: { testid: 'add-user' } },
+      h('input', { name: 'username', placeholder: 'user name', required: true, maxlength: '64',
+        pattern: '[A-Za-z0-9_.@\\-]+', title: 'letters, digits and _ . @ -',
+        autocomplete: 'off', dataset: { testid: 'add-user-name' } }),
+      h('select', { name: 'role', dataset: { testid: 'add-user-role' } },
+        ...ROLES.map((r) => h('option', { value: r }, r))),
+      h('input', { name: 'password', type: 'password', placeholder: 'password (8+ characters)',
+        minlength: '8', required: true, autocomplete: 'new-password',
+        dataset: { testid: 'add-user-password' } }),
+      h('button', { type: 'submit', dataset: { testid: 'add-user-submit' } }, 'Add user'));
+    this.userForm.addEventListener('submit', (e) => {
+      e.preventDefault();
+      const f = this.userForm.elements;
+      this.handlers.addUser?.({ username: f.username.value, role: f.role.value,
+        password: f.password.value });
+    });
+    root.append(h('h3', {}, 'Project settings'), this.form, h('h3', {}, 'Team (every user)'),
+      this.people,
+      this.userForm);
+  }
+
+  bind(event, handler) { this.handlers[event] = handler; }
+
+  /** The fields whose value differs from the project's. */
+  changes() {
+    const f = this.form.elements;
+    const out = {};
+    for (const [name] of NUMBERS) {
+      const value = Number(f[name].value);
+      if (value !== this.project[name]) out[name] = value;
+    }
+    if (f.review_order.value !== this.project.review_order) {
+      out.review_order = f.review_order.value;
+    }
+    if (f.description.value !== this.project.description) out.description = f.description.value;
+    return out;
+  }
+
+  render(project) {
+    this.project = project;
+    const f = this.form.elements;
+    for (const [name] of NUMBERS) f[name].value = String(project[name]);
+    f.review_order.value = project.review_order;
+    f.description.value = project.description;
+  }
+
+  renderUsers(users) {
+    clear(this.people).append(h('table', { class: 'dash' },
+      h('thead', {}, h('tr', {}, h('th', {}, 'user'), h('th', {}, 'role'))),
+      h('tbody', {}, ...users.map((u) => h('tr', { dataset: { testid: 'user-row' } },
+        h('td', {}, u.username), h('td', {}, u.role))))));
+  }
+
+  clearUserForm() { this.userForm.reset(); }
+}
