@@ -78,6 +78,11 @@ export class Api {
   deleteExport(eid) { return this.request('DELETE', `/exports/${eid}`); }
   /** The model's score of a track, or null when it has none (404: not scored). */
   trackScore(tid) { return this.request('GET', `/tracks/${tid}/score`); }
+  tasks(pid) { return this.request('GET', `/projects/${pid}/tasks`); }
+  /** Give a task to user `userId`, or back to the queue (null). */
+  assignTask(taskId, userId) {
+    return this.request('POST', `/tasks/${taskId}/assign`, { user_id: userId });
+  }
   heartbeat(taskId) { return this.request('POST', `/tasks/${taskId}/heartbeat`); }
   completeTask(taskId) { return this.request('POST', `/tasks/${taskId}/complete`); }
   releaseTask(taskId) { return this.request('POST', `/tasks/${taskId}/release`); }

@@ -17,6 +17,7 @@ import { LoginView } from './views/login.js';
 import { PlayerView } from './views/player.js';
 import { ProjectsView } from './views/projects.js';
 import { SettingsView } from './views/settings.js';
+import { TasksView } from './views/tasks.js';
 import { TimelineView } from './views/timeline.js';
 import { Workspace } from './workspace.js';
 
@@ -30,6 +31,7 @@ const help = new HelpView($('#help-overlay'));
 const dashboard = new DashboardView($('#dashboard-view'));
 const exportsView = new ExportsView($('#dashboard-exports'));
 const settingsView = new SettingsView($('#dashboard-settings'));
+const tasksView = new TasksView($('#dashboard-tasks'));
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -155,6 +157,17 @@ dashboard.bind('unmark', async (video) => {
     chrome.toast(err.detail ?? String(err));
   }
 });
+tasksView.bind('assign', async (task, userId) => {
+  const { pid } = store.state.route.params;
+  try {
+    const done = await api.assignTask(task.id, userId);
+    store.notify(userId === null ? `Task ${task.id} is back in the queue`
+      : `Task ${task.id} given to ${done.assignee}`);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+  await refreshTasks(pid).catch((err) => chrome.toast(err.detail ?? String(err)));
+});
 settingsView.bind('save', async (changes) => {
   try {
     const project = await api.updateProject(store.state.route.params.pid, changes);
@@ -168,7 +181,9 @@ settingsView.bind('addUser', async (body) => {
   try {
     const user = await api.createUser(body);
     settingsView.clearUserForm();
-    settingsView.renderUsers(await api.users());
+    const users = await api.users();
+    settingsView.renderUsers(users);
+    tasksView.render(tasksView.tasks, users, tasksView.videoNames);
     store.notify(`User ${user.username} added as ${user.role}`);
   } catch (err) {
     chrome.toast(err.detail ?? String(err));
@@ -353,10 +368,17 @@ async function openDashboard(pid) {
     api.agreement(pid).catch(() => null)]);
   dashboard.render(project, data, agreement);
   settingsView.render(project);
-  settingsView.renderUsers(await api.users());
+  const users = await api.users();
+  settingsView.renderUsers(users);
+  tasksView.render(await api.tasks(pid), users,
+    new Map(data.videos.map((v) => [v.video_id, v.name])));
   chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
     ['Dashboard', null]]);
   await refreshExports(pid);
+}
+
+async function refreshTasks(pid) {
+  tasksView.render(await api.tasks(pid), tasksView.users, tasksView.videoNames);
 }
 
 let exportPoll = null;
