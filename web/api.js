@@ -101,6 +101,10 @@ export class Api {
   /** A dashboard table as a CSV Blob. */
   dashboardCsv(pid, table) { return this.file(`/projects/${pid}/dashboard.csv?table=${table}`); }
 
+  /** The project's dataset statistics (`tracks`: 'accepted' or 'all'), and as a PNG Blob. */
+  stats(pid, tracks) { return this.request('GET', `/projects/${pid}/stats?tracks=${tracks}`); }
+  statsPlot(pid, tracks) { return this.file(`/projects/${pid}/stats/plot?tracks=${tracks}`); }
+
   /** A finished export's file as a Blob. */
   exportFile(eid) { return this.file(`/exports/${eid}/download`); }
 

@@ -17,6 +17,7 @@ import { LoginView } from './views/login.js';
 import { PlayerView } from './views/player.js';
 import { ProjectsView } from './views/projects.js';
 import { SettingsView } from './views/settings.js';
+import { StatsView } from './views/stats.js';
 import { TasksView } from './views/tasks.js';
 import { TimelineView } from './views/timeline.js';
 import { Workspace } from './workspace.js';
@@ -32,6 +33,7 @@ const dashboard = new DashboardView($('#dashboard-view'));
 const exportsView = new ExportsView($('#dashboard-exports'));
 const settingsView = new SettingsView($('#dashboard-settings'));
 const tasksView = new TasksView($('#dashboard-tasks'));
+const statsView = new StatsView($('#dashboard-stats'));
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -153,6 +155,15 @@ dashboard.bind('unmark', async (video) => {
     });
     store.notify(`${video.name} is no longer marked for double annotation`);
     await openDashboard(store.state.route.params.pid);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+});
+statsView.bind('show', async (tracks) => {
+  const { pid } = store.state.route.params;
+  try {
+    const stats = await api.stats(pid, tracks);
+    statsView.render(stats, stats.points ? await api.statsPlot(pid, tracks) : null);
   } catch (err) {
     chrome.toast(err.detail ?? String(err));
   }

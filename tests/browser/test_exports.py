@@ -1,5 +1,6 @@
-"""The lead's exports on the dashboard, in Chromium: queue one, watch it finish, download the
-file (a real TAP-Vid pickle) and delete it."""
+"""The lead's exports and dataset statistics on the dashboard, in Chromium: queue an export,
+watch it finish, download the file (a real TAP-Vid pickle) and delete it; the statistics of
+accepted and of all tracks, with their histograms."""
 
 from __future__ import annotations
 
@@ -59,3 +60,27 @@ def test_lead_exports_downloads_and_deletes_from_the_dashboard(
     row.get_by_test_id("export-delete").click()
     expect(listing).to_contain_text("No exports yet.")
     assert api(live, "lead", "GET", f"/api/projects/{project['id']}/exports") == []
+
+
+def test_lead_sees_the_dataset_statistics(page: Page, live: LiveServer, clip: Path) -> None:
+    project = api(live, "lead", "POST", "/api/projects", json={"name": "Statistics"})
+    upload = live.upload(clip, project_id=project["id"])
+    video = live.wait_video(upload.json()["id"])
+    body = {"keyframes": LINE, "interpolation": "linear"}
+    api(live, "annotator", "POST", f"/api/videos/{video['id']}/tracks", json=body)
+
+    sign_in(page, live, "lead")
+    page.goto(f"{live.base_url}/#/projects/{project['id']}/dashboard")
+    page.get_by_test_id("stats-accepted").click()
+    stats = page.get_by_test_id("stats")
+    expect(stats).to_contain_text("accepted tracks: 0 videos, 0 points, 1 video left out")
+    expect(page.get_by_test_id("stats-plot")).to_have_count(0)
+    page.get_by_test_id("stats-all").click()
+    expect(stats).to_contain_text("all tracks: 1 video, 1 point")
+    table = page.get_by_test_id("stats-table")
+    expect(table.locator("tr", has_text="visible segments per track")).to_contain_text("1.00")
+    plot = page.get_by_test_id("stats-plot")
+    expect(plot).to_be_visible()
+    assert plot.evaluate("img => img.complete && img.naturalWidth") > 100
+    plot.scroll_into_view_if_needed()
+    screenshot(page, "dashboard-stats")
