@@ -113,13 +113,27 @@ export class Api {
   users() { return this.request('GET', '/users'); }
   createUser(body) { return this.request('POST', '/users', body); }
 
-  /** Upload a video file (or a zip of frames) into project `pid`; `onProgress(fraction)` as
-   * its bytes go out (XMLHttpRequest: fetch reports no upload progress). Resolves with the
-   * new video, rejects with ApiError (the server's detail: too large, not a video, ...). */
-  uploadVideo(pid, file, onProgress = () => {}) {
+  /** Upload a video file (or a zip of frames) into project `pid`. */
+  uploadVideo(pid, file, onProgress) {
+    return this.upload(`/projects/${pid}/videos`, file, {}, onProgress);
+  }
+
+  /** Import a TAP-Vid dataset file into project `pid` (a pickle, or a zip of shards). */
+  uploadImport(pid, file, { format, trackState }, onProgress) {
+    return this.upload(`/projects/${pid}/imports`, file,
+      { format, track_state: trackState }, onProgress);
+  }
+
+  importJob(iid) { return this.request('GET', `/imports/${iid}`); }
+
+  /** POST `file` (multipart field "file", with `fields`) to `path` under /api;
+   * `onProgress(fraction)` as its bytes go out (XMLHttpRequest: fetch reports no upload
+   * progress). Resolves with the JSON answer, rejects with ApiError (the server's detail:
+   * too large, not a video, ...). */
+  upload(path, file, fields = {}, onProgress = () => {}) {
     return new Promise((resolve, reject) => {
       const xhr = new XMLHttpRequest();
-      xhr.open('POST', `/api/projects/${pid}/videos`);
+      xhr.open('POST', `/api${path}`);
       if (this.token) xhr.setRequestHeader('Authorization', `Bearer ${this.token}`);
       xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); };
       xhr.onerror = () => reject(new ApiError(0, 'the server cannot be reached'));
@@ -133,6 +147,7 @@ export class Api {
         }
       };
       const form = new FormData();
+      for (const [name, value] of Object.entries(fields)) form.append(name, value);
       form.append('file', file, file.name);
       xhr.send(form);
     });

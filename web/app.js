@@ -12,6 +12,7 @@ import { DocListView } from './views/doc-list.js';
 import { ExportsView } from './views/exports.js';
 import { FrameView } from './views/frame-view.js';
 import { HelpView } from './views/help.js';
+import { ImportsView } from './views/imports.js';
 import { InfoView } from './views/info.js';
 import { LoginView } from './views/login.js';
 import { PlayerView } from './views/player.js';
@@ -34,6 +35,7 @@ const exportsView = new ExportsView($('#dashboard-exports'));
 const settingsView = new SettingsView($('#dashboard-settings'));
 const tasksView = new TasksView($('#dashboard-tasks'));
 const statsView = new StatsView($('#dashboard-stats'));
+const importsView = new ImportsView($('#dashboard-imports'));
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -157,6 +159,25 @@ dashboard.bind('unmark', async (video) => {
     await openDashboard(store.state.route.params.pid);
   } catch (err) {
     chrome.toast(err.detail ?? String(err));
+  }
+});
+importsView.bind('import', async ({ file, format, trackState }) => {
+  const { pid } = store.state.route.params;
+  const status = { name: file.name, phase: 'upload', fraction: 0, status: 'running' };
+  const show = (change) => importsView.renderStatus(Object.assign(status, change));
+  show({});
+  try {
+    let job = await api.uploadImport(pid, file, { format, trackState },
+      (fraction) => show({ fraction }));
+    while (job.status === 'queued' || job.status === 'running') {
+      show({ phase: 'import', fraction: job.progress });
+      await new Promise((resolve) => { setTimeout(resolve, 1000); });
+      job = await api.importJob(job.id);
+    }
+    show({ fraction: 1, status: job.status, error: job.error, summary: job.summary });
+    if (job.status === 'done') importsView.reset();
+  } catch (err) {
+    show({ status: 'failed', error: err.detail ?? String(err) });
   }
 });
 statsView.bind('show', async (tracks) => {

@@ -1,16 +1,18 @@
 """The lead's exports and dataset statistics on the dashboard, in Chromium: queue an export,
 watch it finish, download the file (a real TAP-Vid pickle) and delete it; the statistics of
-accepted and of all tracks, with their histograms."""
+accepted and of all tracks, with their histograms; a dataset imported from a file, and one
+of the wrong format refused."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 from playwright.sync_api import Page, expect
 
 from model.tapvid import read_dataset
-from tests.browser.conftest import screenshot
+from tests.browser.conftest import PageErrors, screenshot
 from tests.browser.helpers import sign_in
 from tests.browser.test_review import api
 from tests.browser.test_workflow_client import LINE
@@ -84,3 +86,42 @@ def test_lead_sees_the_dataset_statistics(page: Page, live: LiveServer, clip: Pa
     assert plot.evaluate("img => img.complete && img.naturalWidth") > 100
     plot.scroll_into_view_if_needed()
     screenshot(page, "dashboard-stats")
+
+
+def test_lead_imports_a_dataset_from_the_dashboard(
+    page: Page, live: LiveServer, clip: Path, tmp_path: Path, errors: PageErrors
+) -> None:
+    source = api(live, "lead", "POST", "/api/projects", json={"name": "Import source"})
+    upload = live.upload(clip, project_id=source["id"])
+    video = live.wait_video(upload.json()["id"])
+    body = {"keyframes": LINE, "interpolation": "linear"}
+    api(live, "annotator", "POST", f"/api/videos/{video['id']}/tracks", json=body)
+    with live.client("lead") as client:
+        body = {"format": "tapvid-davis", "tracks": "all"}
+        made = client.post(f"/api/projects/{source['id']}/exports", json=body).json()
+        while client.get(f"/api/exports/{made['id']}").json()["status"] != "done":
+            time.sleep(0.1)
+        pickle = tmp_path / "birds.pkl"
+        pickle.write_bytes(client.get(f"/api/exports/{made['id']}/download").content)
+    target = api(live, "lead", "POST", "/api/projects", json={"name": "Import target"})
+
+    sign_in(page, live, "lead")
+    page.goto(f"{live.base_url}/#/projects/{target['id']}/dashboard")
+    page.get_by_test_id("import-state").select_option("draft")
+    page.get_by_test_id("import-file").set_input_files(str(pickle))
+    page.get_by_test_id("import-start").click()
+    status = page.get_by_test_id("import")
+    expect(status).to_have_attribute("data-status", "done", timeout=30_000)
+    expect(status).to_contain_text("birds.pkl: 1 video, 1 track imported")
+    [imported] = api(live, "lead", "GET", f"/api/projects/{target['id']}/videos")
+    assert (imported["name"], imported["n_frames"]) == (video["name"], 60)
+    [track] = api(live, "lead", "GET", f"/api/videos/{imported['id']}/tracks")
+    assert (track["state"], track["interpolation"]) == ("draft", "imported")
+
+    errors.allow_http(422)
+    page.get_by_test_id("import-format").select_option("tapvid-kinetics")  # the wrong format
+    page.get_by_test_id("import-file").set_input_files(str(pickle))
+    page.get_by_test_id("import-start").click()
+    expect(status).to_have_attribute("data-status", "failed", timeout=30_000)
+    expect(status).to_contain_text("birds.pkl:")
+    assert len(api(live, "lead", "GET", f"/api/projects/{target['id']}/videos")) == 1

@@ -3,7 +3,7 @@
 // summary, a download button (event download, export) and a delete button (event remove,
 // export). Text goes in as text nodes only.
 
-import { clear, h, progressBar } from '../lib/dom.js';
+import { clear, h, plural, progressBar } from '../lib/dom.js';
 
 const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
 
@@ -21,7 +21,7 @@ const select = (name, values, label) => h('label', {}, `${label} `,
 function contents(e) {
   if (!e.summary) return e.error ?? '';
   const { videos, tracks, note } = e.summary;
-  return note ?? `${videos} video${videos === 1 ? '' : 's'}, ${tracks} track${tracks === 1 ? '' : 's'}`;
+  return note ?? `${plural(videos, 'video')}, ${plural(tracks, 'track')}`;
 }
 
 export class ExportsView {

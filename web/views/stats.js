@@ -2,7 +2,7 @@
 // on request (event show, 'accepted' | 'all'), a table of the distributions the paper
 // reports and the histograms as an image. Text goes in as text nodes only.
 
-import { clear, h } from '../lib/dom.js';
+import { clear, h, plural } from '../lib/dom.js';
 
 const ROWS = [
   ['points_per_video', 'points per video', (v) => v.toFixed(1)],
@@ -13,7 +13,6 @@ const ROWS = [
 ];
 
 const fmt = (f, v) => (v === null || v === undefined ? '–' : f(v));
-const count = (n, noun) => `${n} ${noun}${n === 1 ? '' : 's'}`;
 
 export class StatsView {
   constructor(root) {
@@ -41,9 +40,9 @@ export class StatsView {
         ...[d.mean, d.median, d.min, d.max].map((v) => h('td', {}, fmt(f, v))));
     });
     clear(this.body).append(
-      h('p', { class: 'muted' }, `${stats.tracks} tracks: ${count(stats.videos, 'video')}, `
-        + `${count(stats.points, 'point')}${stats.skipped.length
-          ? `, ${count(stats.skipped.length, 'video')} left out` : ''}`),
+      h('p', { class: 'muted' }, `${stats.tracks} tracks: ${plural(stats.videos, 'video')}, `
+        + `${plural(stats.points, 'point')}${stats.skipped.length
+          ? `, ${plural(stats.skipped.length, 'video')} left out` : ''}`),
       ...(stats.note ? [h('p', { class: 'muted' }, stats.note)] : []),
       h('table', { class: 'dash', dataset: { testid: 'stats-table' } }, h('thead', {},
         h('tr', {}, ...head)), h('tbody', {}, ...rows)),
