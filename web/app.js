@@ -1,25 +1,21 @@
 // Composition root: builds the store, the API client, the saver and the views, wires them,
-// and routes by the URL hash (#/login, #/projects[/ID], #/videos/ID[/review/TRACK]).
+// and routes by the URL hash (#/login, #/projects[/ID], #/projects/ID/dashboard (the lead's
+// page, dashboard-page.js), #/videos/ID[/review/TRACK]).
 
 import { Api } from './api.js';
+import { DashboardPage } from './dashboard-page.js';
 import { $ } from './lib/dom.js';
 import { actionFor } from './lib/shortcuts.js';
 import { Store } from './store.js';
 import { Sync } from './sync.js';
 import { ChromeView } from './views/chrome.js';
-import { DashboardView } from './views/dashboard.js';
 import { DocListView } from './views/doc-list.js';
-import { ExportsView } from './views/exports.js';
 import { FrameView } from './views/frame-view.js';
 import { HelpView } from './views/help.js';
-import { ImportsView } from './views/imports.js';
 import { InfoView } from './views/info.js';
 import { LoginView } from './views/login.js';
 import { PlayerView } from './views/player.js';
 import { ProjectsView } from './views/projects.js';
-import { SettingsView } from './views/settings.js';
-import { StatsView } from './views/stats.js';
-import { TasksView } from './views/tasks.js';
 import { TimelineView } from './views/timeline.js';
 import { Workspace } from './workspace.js';
 
@@ -30,12 +26,7 @@ const chrome = new ChromeView(document);
 const login = new LoginView($('#login-view'));
 const projects = new ProjectsView($('#projects-view'));
 const help = new HelpView($('#help-overlay'));
-const dashboard = new DashboardView($('#dashboard-view'));
-const exportsView = new ExportsView($('#dashboard-exports'));
-const settingsView = new SettingsView($('#dashboard-settings'));
-const tasksView = new TasksView($('#dashboard-tasks'));
-const statsView = new StatsView($('#dashboard-stats'));
-const importsView = new ImportsView($('#dashboard-imports'));
+const dashboard = new DashboardPage({ store, api, chrome, $ });
 const annotateRoot = $('#annotate-view');
 const workspace = new Workspace({
   store, api, sync,
@@ -143,105 +134,6 @@ $('#next-review').addEventListener('click', () => nextTask('review'));
 for (const b of document.querySelectorAll('#task-buttons button')) {
   b.addEventListener('click', () => nextTask(b.dataset.kind));
 }
-dashboard.bind('csv', (table) => {
-  const pid = store.state.route.params.pid;
-  download(() => api.dashboardCsv(pid, table), `project-${pid}-${table}.csv`);
-});
-dashboard.bind('unmark', async (video) => {
-  if (!window.confirm(`Unmark ${video.name} for double annotation?`)) return;
-  try {
-    await api.unmarkDouble(video.video_id).catch(async (err) => {
-      // 409: the second annotation holds work (or is complete); delete it only when asked.
-      if (err.status !== 409 || !window.confirm(`${err.detail}\n\nDelete it?`)) throw err;
-      await api.unmarkDouble(video.video_id, true);
-    });
-    store.notify(`${video.name} is no longer marked for double annotation`);
-    await openDashboard(store.state.route.params.pid);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-});
-importsView.bind('import', async ({ file, format, trackState }) => {
-  const { pid } = store.state.route.params;
-  const status = { name: file.name, phase: 'upload', fraction: 0, status: 'running' };
-  const show = (change) => importsView.renderStatus(Object.assign(status, change));
-  show({});
-  try {
-    let job = await api.uploadImport(pid, file, { format, trackState },
-      (fraction) => show({ fraction }));
-    while (job.status === 'queued' || job.status === 'running') {
-      show({ phase: 'import', fraction: job.progress });
-      await new Promise((resolve) => { setTimeout(resolve, 1000); });
-      job = await api.importJob(job.id);
-    }
-    show({ fraction: 1, status: job.status, error: job.error, summary: job.summary });
-    if (job.status === 'done') importsView.reset();
-  } catch (err) {
-    show({ status: 'failed', error: err.detail ?? String(err) });
-  }
-});
-statsView.bind('show', async (tracks) => {
-  const { pid } = store.state.route.params;
-  try {
-    const stats = await api.stats(pid, tracks);
-    statsView.render(stats, stats.points ? await api.statsPlot(pid, tracks) : null);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-});
-tasksView.bind('assign', async (task, userId) => {
-  const { pid } = store.state.route.params;
-  try {
-    const done = await api.assignTask(task.id, userId);
-    store.notify(userId === null ? `Task ${task.id} is back in the queue`
-      : `Task ${task.id} given to ${done.assignee}`);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-  await refreshTasks(pid).catch((err) => chrome.toast(err.detail ?? String(err)));
-});
-settingsView.bind('save', async (changes) => {
-  try {
-    const project = await api.updateProject(store.state.route.params.pid, changes);
-    settingsView.render(project);
-    store.notify(`Settings saved: ${Object.keys(changes).join(', ')}`);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-});
-settingsView.bind('addUser', async (body) => {
-  try {
-    const user = await api.createUser(body);
-    settingsView.clearUserForm();
-    const users = await api.users();
-    settingsView.renderUsers(users);
-    tasksView.render(tasksView.tasks, users, tasksView.videoNames);
-    store.notify(`User ${user.username} added as ${user.role}`);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-});
-exportsView.bind('create', async (body) => {
-  const { pid } = store.state.route.params;
-  try {
-    const made = await api.createExport(pid, body);
-    store.notify(`Export ${made.id} queued: ${made.format}, ${made.resolution}, ${made.tracks} `
-      + 'tracks');
-    await refreshExports(pid);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-});
-exportsView.bind('download', (e) => download(() => api.exportFile(e.id), e.filename));
-exportsView.bind('remove', async (e) => {
-  if (!window.confirm(`Delete export ${e.id} and its file from the server?`)) return;
-  try {
-    await api.deleteExport(e.id);
-    await refreshExports(store.state.route.params.pid);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-});
 projects.bind('createProject', async (name) => {
   try {
     const made = await api.createProject({ name });
@@ -314,23 +206,6 @@ async function releaseTask(task) {
   }
 }
 
-/** Fetch a file with the bearer token (`fetchBlob`) and hand it to the browser as `name`. */
-async function download(fetchBlob, name) {
-  try {
-    const blob = await fetchBlob();
-    const url = URL.createObjectURL(blob);
-    const link = document.createElement('a');
-    link.href = url;
-    link.download = name;
-    document.body.append(link);
-    link.click();
-    link.remove();
-    setTimeout(() => URL.revokeObjectURL(url), 10_000);
-  } catch (err) {
-    chrome.toast(err.detail ?? String(err));
-  }
-}
-
 document.addEventListener('keydown', (e) => {
   if (store.state.route.name !== 'video') return;
   const target = e.target;
@@ -396,34 +271,7 @@ async function openDashboard(pid) {
   workspace.close();
   show('dashboard');
   store.setRoute('dashboard', { pid });
-  const [project, data, agreement] = await Promise.all([api.project(pid), api.dashboard(pid),
-    api.agreement(pid).catch(() => null)]);
-  dashboard.render(project, data, agreement);
-  settingsView.render(project);
-  const users = await api.users();
-  settingsView.renderUsers(users);
-  tasksView.render(await api.tasks(pid), users,
-    new Map(data.videos.map((v) => [v.video_id, v.name])));
-  chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
-    ['Dashboard', null]]);
-  await refreshExports(pid);
-}
-
-async function refreshTasks(pid) {
-  tasksView.render(await api.tasks(pid), tasksView.users, tasksView.videoNames);
-}
-
-let exportPoll = null;
-/** Show the project's exports, and poll them while one is queued or running. */
-async function refreshExports(pid) {
-  clearTimeout(exportPoll);
-  if (store.state.route.name !== 'dashboard' || store.state.route.params.pid !== pid) return;
-  const list = await api.exports(pid);
-  exportsView.render(list);
-  if (list.some((e) => e.status === 'queued' || e.status === 'running')) {
-    exportPoll = setTimeout(() => refreshExports(pid).catch((err) => chrome.toast(
-      err.detail ?? String(err))), 1000);
-  }
+  await dashboard.open(pid);
 }
 
 /** Upload files one after the other into `project`, each with its progress bar; the list

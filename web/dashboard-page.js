@@ -1,0 +1,172 @@
+// The lead's dashboard page's controller: opens a project's dashboard, fills its sections
+// (figures and agreement, exports, imports, statistics, tasks, settings and team), turns
+// their events into API calls, and polls exports while one runs. Errors go to a toast.
+
+import { DashboardView } from './views/dashboard.js';
+import { ExportsView } from './views/exports.js';
+import { ImportsView } from './views/imports.js';
+import { SettingsView } from './views/settings.js';
+import { StatsView } from './views/stats.js';
+import { TasksView } from './views/tasks.js';
+
+const EXPORT_POLL_MS = 1000;
+const IMPORT_POLL_MS = 1000;
+
+/** Fetch a file with the bearer token (`fetchBlob`) and hand it to the browser as `name`. */
+async function download(fetchBlob, name) {
+  const blob = await fetchBlob();
+  const url = URL.createObjectURL(blob);
+  const link = document.createElement('a');
+  link.href = url;
+  link.download = name;
+  document.body.append(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+export class DashboardPage {
+  constructor({ store, api, chrome, $ }) {
+    Object.assign(this, { store, api, chrome });
+    this.pid = null;
+    this.exportPoll = null;
+    this.views = {
+      dashboard: new DashboardView($('#dashboard-view')),
+      exports: new ExportsView($('#dashboard-exports')),
+      imports: new ImportsView($('#dashboard-imports')),
+      stats: new StatsView($('#dashboard-stats')),
+      tasks: new TasksView($('#dashboard-tasks')),
+      settings: new SettingsView($('#dashboard-settings')),
+    };
+    this.bindViews();
+  }
+
+  show(visible) { this.views.dashboard.show(visible); }
+
+  /** Run `action`; a refusal or a network error becomes a toast. */
+  async attempt(action) {
+    try {
+      await action();
+    } catch (err) {
+      this.chrome.toast(err.detail ?? String(err));
+    }
+  }
+
+  async open(pid) {
+    this.pid = pid;
+    const { api, views } = this;
+    const [project, data, agreement, users, tasks] = await Promise.all([api.project(pid),
+      api.dashboard(pid), api.agreement(pid).catch(() => null), api.users(), api.tasks(pid)]);
+    views.dashboard.render(project, data, agreement);
+    views.settings.render(project);
+    views.settings.renderUsers(users);
+    views.tasks.render(tasks, users, new Map(data.videos.map((v) => [v.video_id, v.name])));
+    this.chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
+      ['Dashboard', null]]);
+    await this.refreshExports();
+  }
+
+  /** Still on this project's dashboard? (Polls and late answers stop when not.) */
+  current(pid) {
+    const { route } = this.store.state;
+    return route.name === 'dashboard' && route.params.pid === pid && this.pid === pid;
+  }
+
+  /** Show the project's exports, and poll them while one is queued or running. */
+  async refreshExports() {
+    const { pid } = this;
+    clearTimeout(this.exportPoll);
+    if (!this.current(pid)) return;
+    const list = await this.api.exports(pid);
+    this.views.exports.render(list);
+    if (list.some((e) => e.status === 'queued' || e.status === 'running')) {
+      this.exportPoll = setTimeout(() => this.attempt(() => this.refreshExports()),
+        EXPORT_POLL_MS);
+    }
+  }
+
+  async refreshTasks() {
+    const { tasks } = this.views;
+    tasks.render(await this.api.tasks(this.pid), tasks.users, tasks.videoNames);
+  }
+
+  bindViews() {
+    const { api, store, views } = this;
+    views.dashboard.bind('csv', (table) => this.attempt(() => download(
+      () => api.dashboardCsv(this.pid, table), `project-${this.pid}-${table}.csv`)));
+    views.dashboard.bind('unmark', (video) => this.attempt(async () => {
+      if (!window.confirm(`Unmark ${video.name} for double annotation?`)) return;
+      await api.unmarkDouble(video.video_id).catch(async (err) => {
+        // 409: the second annotation holds work (or is complete); delete it only when asked.
+        if (err.status !== 409 || !window.confirm(`${err.detail}\n\nDelete it?`)) throw err;
+        await api.unmarkDouble(video.video_id, true);
+      });
+      store.notify(`${video.name} is no longer marked for double annotation`);
+      await this.open(this.pid);
+    }));
+
+    views.exports.bind('create', (body) => this.attempt(async () => {
+      const made = await api.createExport(this.pid, body);
+      store.notify(`Export ${made.id} queued: ${made.format}, ${made.resolution}, `
+        + `${made.tracks} tracks`);
+      await this.refreshExports();
+    }));
+    views.exports.bind('download', (e) => this.attempt(() => download(
+      () => api.exportFile(e.id), e.filename)));
+    views.exports.bind('remove', (e) => this.attempt(async () => {
+      if (!window.confirm(`Delete export ${e.id} and its file from the server?`)) return;
+      await api.deleteExport(e.id);
+      await this.refreshExports();
+    }));
+
+    views.imports.bind('import', (request) => this.importDataset(request));
+
+    views.stats.bind('show', (tracks) => this.attempt(async () => {
+      const stats = await api.stats(this.pid, tracks);
+      views.stats.render(stats, stats.points ? await api.statsPlot(this.pid, tracks) : null);
+    }));
+
+    views.tasks.bind('assign', async (task, userId) => {
+      await this.attempt(async () => {
+        const given = await api.assignTask(task.id, userId);
+        store.notify(userId === null ? `Task ${task.id} is back in the queue`
+          : `Task ${task.id} given to ${given.assignee}`);
+      });
+      await this.attempt(() => this.refreshTasks()); // after a refusal too: undo the choice
+    });
+
+    views.settings.bind('save', (changes) => this.attempt(async () => {
+      views.settings.render(await api.updateProject(this.pid, changes));
+      store.notify(`Settings saved: ${Object.keys(changes).join(', ')}`);
+    }));
+    views.settings.bind('addUser', (body) => this.attempt(async () => {
+      const user = await api.createUser(body);
+      views.settings.clearUserForm();
+      const users = await api.users();
+      views.settings.renderUsers(users);
+      views.tasks.render(views.tasks.tasks, users, views.tasks.videoNames);
+      store.notify(`User ${user.username} added as ${user.role}`);
+    }));
+  }
+
+  /** Upload a dataset file, then follow its import job to the end. */
+  async importDataset({ file, format, trackState }) {
+    const { api, views } = this;
+    const status = { name: file.name, phase: 'upload', fraction: 0, status: 'running' };
+    const show = (change) => views.imports.renderStatus(Object.assign(status, change));
+    show({});
+    try {
+      let job = await api.uploadImport(this.pid, file, { format, trackState },
+        (fraction) => show({ fraction }));
+      while (job.status === 'queued' || job.status === 'running') {
+        show({ phase: 'import', fraction: job.progress });
+        await new Promise((resolve) => { setTimeout(resolve, IMPORT_POLL_MS); });
+        job = await api.importJob(job.id);
+      }
+      show({ fraction: 1, status: job.status, error: job.error, summary: job.summary });
+      if (job.status === 'done') views.imports.reset();
+    } catch (err) {
+      show({ status: 'failed', error: err.detail ?? String(err) });
+    }
+  }
+}
