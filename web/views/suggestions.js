@@ -19,6 +19,7 @@ export class SuggestionsPanel {
     this.status = '';
     this.timer = null;
     this.readOnly = false;
+    this.accepting = null; // the suggestion whose accept request is in flight
   }
 
   /** In a review (read-only, or correcting the one reviewed track) nothing here may be
@@ -94,13 +95,19 @@ export class SuggestionsPanel {
   }
 
   async accept(suggestion) {
+    // The server fits keyframes to the prediction along the flow: seconds, not instant.
+    this.accepting = suggestion.id;
+    this.status = `accepting suggestion ${suggestion.id}: fitting keyframes…`;
+    this.render();
     try {
       const track = await this.api.request('POST', `/suggestions/${suggestion.id}/accept`, {});
       this.store.addServerDoc('track', track);
       this.status = `suggestion ${suggestion.id} is now track ${track.id}`;
+      this.accepting = null;
       await this.refresh();
     } catch (err) {
       this.status = err.detail ?? String(err);
+      this.accepting = null;
       this.render();
     }
   }
@@ -121,7 +128,8 @@ export class SuggestionsPanel {
         h('span', {}, ` visible on ${seen} of ${s.occluded.length} frames`),
         h('span', { class: 'legend', title: s.checkpoint_sha256 ?? '' }, ` ${s.model}`),
         h('button', { type: 'button', dataset: { testid: 'accept-suggestion' },
-          disabled: this.readOnly, onclick: () => this.accept(s) }, 'Accept')));
+          disabled: this.readOnly || this.accepting !== null, onclick: () => this.accept(s) },
+        this.accepting === s.id ? 'Accepting…' : 'Accept')));
     }
     this.root.append(list);
   }
