@@ -14,7 +14,7 @@ from pathlib import Path
 
 from server.cli_datasets import add_commands as add_dataset_commands
 from server.config import Settings, describe_settings, settings_markdown
-from server.errors import AppError
+from server.errors import AppError, NotFound, Unprocessable
 
 
 def _settings(args: argparse.Namespace) -> Settings:
@@ -73,6 +73,38 @@ def cmd_user_add(args: argparse.Namespace) -> int:
             role=args.role,
         )
     print(f"user {user.username} ({user.role}) created with id {user.id}")
+    return 0
+
+
+def cmd_user_set(args: argparse.Namespace) -> int:
+    from sqlalchemy import select
+
+    from server.app import open_storage
+    from server.auth import Passwords
+    from server.db.models import User
+    from server.services.users import update_user
+
+    settings = _settings(args)
+    if args.role is None and args.active is None and not args.password:
+        raise Unprocessable("nothing to change: give --role, --active, --inactive or --password")
+    password = getpass.getpass(f"new password for {args.name}: ") if args.password else None
+    if password is not None and len(password) < 8:
+        raise Unprocessable("the password must have at least 8 characters")
+    db, _ = open_storage(settings)
+    with db.write() as session:
+        user_id = session.scalar(select(User.id).where(User.username == args.name))
+        if user_id is None:
+            raise NotFound(f"no user {args.name!r}")
+        user = update_user(
+            session,
+            passwords=Passwords(settings.argon2_time_cost, settings.argon2_memory_kib),
+            user_id=user_id,
+            role=args.role,
+            active=args.active,
+            password=password,
+        )
+        state = "active" if user.active else "inactive"
+    print(f"user {user.username}: {user.role}, {state}" + (", new password" if password else ""))
     return 0
 
 
@@ -169,6 +201,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("name")
     sub.add_argument("--role", required=True, choices=["annotator", "reviewer", "lead"])
     sub.add_argument("--password", help="prompted for when omitted")
+    sub = add(
+        "set",
+        cmd_user_set,
+        "change a user's role, deactivate or reactivate them, or "
+        "set a new password (deactivating or a new password ends their sessions)",
+        user,
+    )
+    sub.add_argument("name")
+    sub.add_argument("--role", choices=["annotator", "reviewer", "lead"])
+    state = sub.add_mutually_exclusive_group()
+    state.add_argument("--active", dest="active", action="store_const", const=True)
+    state.add_argument("--inactive", dest="active", action="store_const", const=False)
+    sub.add_argument("--password", action="store_true", help="prompt for a new password")
 
     project = commands.add_parser("project", help="manage projects").add_subparsers(
         dest="action", required=True

@@ -240,6 +240,28 @@ def release(session: Session, *, task_id: int, user: User) -> Task:
     return task
 
 
+def release_held(
+    session: Session, *, user: User, kinds: tuple[str, ...] | None = None
+) -> list[int]:
+    """Give every task ``user`` holds (of ``kinds``; None: all) back to the queue, as when a
+    lead deactivates them or takes away a role those tasks need (the caller commits)."""
+    query = select(Task).where(Task.assignee_id == user.id, Task.status == "claimed")
+    if kinds is not None:
+        query = query.where(Task.kind.in_(kinds))
+    held = list(session.scalars(query.with_for_update()))
+    for task in held:
+        workflow.record(
+            session,
+            user=user,
+            video=_video(session, task),
+            stage=task.kind,
+            action="release",
+            task=task,
+        )
+        _to_queue(task)
+    return [task.id for task in held]
+
+
 def _to_queue(task: Task) -> None:
     task.status, task.assignee_id, task.lease_expires_at, task.claimed_at = "open", None, None, None
 

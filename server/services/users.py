@@ -1,16 +1,17 @@
-"""Users, login tokens and login throttling."""
+"""Users (made, listed and changed by leads), login tokens and login throttling."""
 
 from __future__ import annotations
 
 import math
 from datetime import datetime, timedelta
 
-from sqlalchemy import select, update
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from server.auth import Passwords, lockout_remaining, new_token, token_hash
+from server.auth import Passwords, has_role, lockout_remaining, new_token, token_hash
 from server.db.models import ROLES, ApiToken, LoginFailure, User, utcnow
-from server.errors import Conflict, TooManyRequests, Unauthorized, Unprocessable
+from server.errors import Conflict, NotFound, TooManyRequests, Unauthorized, Unprocessable
+from server.services import tasks
 
 
 def create_user(
@@ -92,3 +93,44 @@ def revoke_token(session: Session, *, token: str) -> None:
 
 def list_users(session: Session) -> list[User]:
     return list(session.scalars(select(User).order_by(User.id)))
+
+
+def update_user(
+    session: Session,
+    *,
+    passwords: Passwords,
+    user_id: int,
+    role: str | None = None,
+    active: bool | None = None,
+    password: str | None = None,
+) -> User:
+    """A lead changes a user's role, deactivates or reactivates them, or sets a new password.
+
+    Deactivating, or a new password, revokes the user's tokens (every session of theirs ends);
+    deactivating, or a role that no longer allows reviews, gives the tasks they hold (the
+    reviews) back to the queue. 409 when no active lead would remain.
+    """
+    user = session.scalar(select(User).where(User.id == user_id).with_for_update())
+    if user is None:
+        raise NotFound(f"user {user_id} does not exist")
+    if role is not None and role not in ROLES:
+        raise Unprocessable(f"role must be one of {', '.join(ROLES)}, got {role!r}")
+    new_role = role if role is not None else user.role
+    new_active = active if active is not None else user.active
+    if user.role == "lead" and user.active and (new_role != "lead" or not new_active):
+        leads = session.scalar(
+            select(func.count()).select_from(User).where(User.role == "lead", User.active)
+        )
+        if leads <= 1:
+            raise Conflict(f"{user.username} is the only active lead; make another lead first")
+    if not new_active:
+        tasks.release_held(session, user=user)
+    elif not has_role(new_role, "reviewer"):
+        tasks.release_held(session, user=user, kinds=("review",))
+    if password is not None:
+        user.password_hash = passwords.hash(password)
+    if password is not None or not new_active:
+        session.execute(update(ApiToken).where(ApiToken.user_id == user.id).values(revoked=True))
+    user.role, user.active = new_role, new_active
+    session.commit()
+    return user

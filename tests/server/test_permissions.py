@@ -16,6 +16,7 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("GET", "/api/me"): ANY,
     ("POST", "/api/users"): LEAD,
     ("GET", "/api/users"): LEAD,
+    ("PATCH", "/api/users/{user_id}"): LEAD,
     ("POST", "/api/projects"): LEAD,
     ("GET", "/api/projects"): ANY,
     ("GET", "/api/projects/{project_id}"): ANY,
@@ -87,6 +88,7 @@ def test_every_endpoint_checks_authentication_and_role(service: LiveServer, vide
         "task_id": 0,  # none exists: 404 for those allowed
         "job_id": 0,
         "suggestion_id": 0,
+        "user_id": 0,  # none exists: 404 for a lead
     }
     operations = {(method.upper(), path) for path, item in spec["paths"].items() for method in item}
     assert operations == set(MATRIX), "update MATRIX for new or removed endpoints"

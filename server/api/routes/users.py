@@ -1,16 +1,17 @@
-"""User administration (leads)."""
+"""User administration (leads): add users, list them, change a role, deactivate or reactivate
+one, set a new password."""
 
 from fastapi import APIRouter
 
 from server.api.deps import Db, Lead, State
-from server.schemas import UserCreate, UserPublic
+from server.schemas import UserAccount, UserCreate, UserUpdate
 from server.services import users
 
 router = APIRouter(tags=["users"])
 
 
-@router.post("/users", response_model=UserPublic, status_code=201)
-def create_user(body: UserCreate, _: Lead, state: State) -> UserPublic:
+@router.post("/users", response_model=UserAccount, status_code=201)
+def create_user(body: UserCreate, _: Lead, state: State) -> UserAccount:
     """Add a user with a role."""
     with state.db.write() as session:
         user = users.create_user(
@@ -20,11 +21,28 @@ def create_user(body: UserCreate, _: Lead, state: State) -> UserPublic:
             password=body.password,
             role=body.role,
         )
-    return UserPublic.model_validate(user)
+    return UserAccount.model_validate(user)
 
 
-@router.get("/users", response_model=list[UserPublic])
-def list_users(_: Lead, db: Db) -> list[UserPublic]:
+@router.get("/users", response_model=list[UserAccount])
+def list_users(_: Lead, db: Db) -> list[UserAccount]:
     """Every user."""
     with db.read() as session:
-        return [UserPublic.model_validate(u) for u in users.list_users(session)]
+        return [UserAccount.model_validate(u) for u in users.list_users(session)]
+
+
+@router.patch("/users/{user_id}", response_model=UserAccount)
+def update_user(user_id: int, body: UserUpdate, _: Lead, state: State) -> UserAccount:
+    """Change a user's role, deactivate or reactivate them, or set a new password.
+    Deactivating or a new password ends their sessions; tasks they may no longer do go back
+    to the queue; 409 when no active lead would remain."""
+    with state.db.write() as session:
+        user = users.update_user(
+            session,
+            passwords=state.passwords,
+            user_id=user_id,
+            role=body.role,
+            active=body.active,
+            password=body.password,
+        )
+        return UserAccount.model_validate(user)
