@@ -112,6 +112,7 @@ export class Api {
   updateProject(pid, body) { return this.request('PATCH', `/projects/${pid}`, body); }
   users() { return this.request('GET', '/users'); }
   createUser(body) { return this.request('POST', '/users', body); }
+  updateUser(uid, body) { return this.request('PATCH', `/users/${uid}`, body); }
 
   /** Upload a video file (or a zip of frames) into project `pid`. */
   uploadVideo(pid, file, onProgress) {

@@ -85,6 +85,13 @@ export class DashboardPage {
     }
   }
 
+  async refreshUsers() {
+    const { settings, tasks } = this.views;
+    const users = await this.api.users();
+    settings.renderUsers(users);
+    tasks.render(tasks.tasks, users, tasks.videoNames);
+  }
+
   async refreshTasks() {
     const { tasks } = this.views;
     tasks.render(await this.api.tasks(this.pid), tasks.users, tasks.videoNames);
@@ -142,11 +149,20 @@ export class DashboardPage {
     views.settings.bind('addUser', (body) => this.attempt(async () => {
       const user = await api.createUser(body);
       views.settings.clearUserForm();
-      const users = await api.users();
-      views.settings.renderUsers(users);
-      views.tasks.render(views.tasks.tasks, users, views.tasks.videoNames);
+      await this.refreshUsers();
       store.notify(`User ${user.username} added as ${user.role}`);
     }));
+    views.settings.bind('updateUser', async (user, change) => {
+      await this.attempt(async () => {
+        const changed = await api.updateUser(user.id, change);
+        const what = change.password ? 'has a new password (signed out everywhere)'
+          : `is ${changed.role}, ${changed.active ? 'active' : 'inactive (signed out)'}`;
+        store.notify(`${changed.username} ${what}`);
+      });
+      // After a refusal too (the controls show the stored values again); a deactivation or
+      // a role change may have freed tasks.
+      await this.attempt(async () => { await this.refreshUsers(); await this.refreshTasks(); });
+    });
   }
 
   /** Upload a dataset file, then follow its import job to the end. */

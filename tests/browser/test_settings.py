@@ -1,5 +1,6 @@
 """The lead's project settings and team on the dashboard, in Chromium: change the workflow
-numbers and the review order, add a user who can then sign in, and a refused user name."""
+numbers and the review order, add a user who can then sign in, a refused user name, and
+deactivate, reactivate, change the role and the password of a user; the only lead stays."""
 
 from __future__ import annotations
 
@@ -43,7 +44,7 @@ def test_lead_changes_settings_and_adds_a_user(
     page.get_by_test_id("add-user-password").fill("carol-password")
     page.get_by_test_id("add-user-submit").click()
     expect(page.locator("#toast")).to_contain_text("User carol added as reviewer")
-    expect(page.get_by_test_id("user-row").filter(has_text="carol")).to_contain_text("reviewer")
+    expect(page.locator("[data-testid=user-row][data-user=carol] select")).to_have_value("reviewer")
     expect(page.get_by_test_id("add-user-name")).to_have_value("")
 
     errors.allow_http(409)
@@ -57,3 +58,23 @@ def test_lead_changes_settings_and_adds_a_user(
         u["role"] for u in api(live, "lead", "GET", "/api/users") if u["username"] == "carol"
     ] == ["reviewer"]
     assert live.login("carol", "carol-password").status_code == 200
+
+    carol = page.locator("[data-testid=user-row][data-user=carol]")
+    carol.get_by_test_id("user-active").uncheck()
+    expect(page.locator("#toast")).to_contain_text("carol is reviewer, inactive (signed out)")
+    expect(carol).to_have_attribute("data-active", "false")
+    assert live.login("carol", "carol-password").status_code == 401
+    carol.get_by_test_id("user-active").check()
+    expect(carol).to_have_attribute("data-active", "true")
+    carol.get_by_test_id("user-role").select_option("annotator")
+    expect(page.locator("#toast")).to_contain_text("carol is annotator, active")
+    page.once("dialog", lambda dialog: dialog.accept("carol-new-password"))
+    carol.get_by_test_id("user-password").click()
+    expect(page.locator("#toast")).to_contain_text("carol has a new password")
+    assert live.login("carol", "carol-password").status_code == 401
+    assert live.login("carol", "carol-new-password").json()["user"]["role"] == "annotator"
+
+    me = page.locator("[data-testid=user-row][data-user=lead]")
+    me.get_by_test_id("user-role").select_option("reviewer")  # the only lead: refused
+    expect(page.locator("#toast")).to_contain_text("only active lead")
+    expect(me.get_by_test_id("user-role")).to_have_value("lead")

@@ -1,7 +1,8 @@
 // The lead's project settings on the dashboard: the workflow numbers and the review order
 // (PATCH /api/projects/P), sent as one change of the fields that differ (event save,
-// changes); and the team: every user with their role, and a form that adds one (event
-// addUser, {username, role, password}). Text goes in as text nodes only.
+// changes); and the team: every user, whose role, active flag and password a lead changes
+// (event updateUser, user, change), and a form that adds one (event addUser, {username,
+// role, password}). Text goes in as text nodes only.
 
 import { clear, h } from '../lib/dom.js';
 
@@ -89,10 +90,27 @@ export class SettingsView {
   }
 
   renderUsers(users) {
+    const row = (u) => {
+      const role = h('select', { dataset: { testid: 'user-role' } },
+        ...ROLES.map((r) => h('option', { value: r }, r)));
+      role.value = u.role;
+      role.addEventListener('change', () => this.handlers.updateUser?.(u, { role: role.value }));
+      const active = h('input', { type: 'checkbox', checked: u.active,
+        dataset: { testid: 'user-active' }, title: 'unticked: this user cannot sign in' });
+      active.addEventListener('change', () => this.handlers.updateUser?.(u,
+        { active: active.checked }));
+      const password = h('button', { type: 'button', class: 'link',
+        dataset: { testid: 'user-password' }, onclick: () => {
+          const value = window.prompt(`New password for ${u.username} (8+ characters):`);
+          if (value) this.handlers.updateUser?.(u, { password: value });
+        } }, 'new password');
+      return h('tr', { dataset: { testid: 'user-row', user: u.username,
+        active: String(u.active) } },
+        h('td', {}, u.username), h('td', {}, role), h('td', {}, active), h('td', {}, password));
+    };
     clear(this.people).append(h('table', { class: 'dash' },
-      h('thead', {}, h('tr', {}, h('th', {}, 'user'), h('th', {}, 'role'))),
-      h('tbody', {}, ...users.map((u) => h('tr', { dataset: { testid: 'user-row' } },
-        h('td', {}, u.username), h('td', {}, u.role))))));
+      h('thead', {}, h('tr', {}, ...['user', 'role', 'active', ''].map((x) => h('th', {}, x)))),
+      h('tbody', {}, ...users.map(row))));
   }
 
   clearUserForm() { this.userForm.reset(); }

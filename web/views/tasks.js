@@ -52,7 +52,7 @@ export class TasksView {
         title: 'Give the task to a user (a fresh lease), or back to the queue' },
       h('option', { value: QUEUE }, '(queue)'),
       ...this.users.map((u) => h('option', { value: String(u.id),
-        disabled: t.excluded.includes(u.id) }, `${u.username} (${u.role})`)));
+        disabled: !u.active || t.excluded.includes(u.id) }, `${u.username} (${u.role})`)));
       choice.value = t.state === 'claimed' && t.assignee_id !== null ? String(t.assignee_id)
         : QUEUE;
       choice.addEventListener('change', () => this.handlers.assign?.(t,
