@@ -1,4 +1,5 @@
-"""Videos: registering an upload (checked, stored, ingest queued), reading state and frames."""
+"""Videos: registering an upload (checked, stored, ingest queued), reading state and frames,
+and deleting one (a lead's wrong upload; with its annotations only when asked)."""
 
 from __future__ import annotations
 
@@ -6,11 +7,11 @@ import os
 import shutil
 from pathlib import Path, PurePath
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server.config import Settings
-from server.db.models import Job, User, Video
+from server.db.models import Job, Track, User, Video, VideoObject
 from server.errors import Conflict, NotFound, error_with_status
 from server.ingest import IngestError, probe
 from server.jobs.queue import enqueue
@@ -98,3 +99,35 @@ def frame_file(session: Session, *, media: MediaStore, video_id: int, t: int) ->
     if not 0 <= t < video.n_frames:
         raise NotFound(f"frame {t} is outside video {video_id} (0..{video.n_frames - 1})")
     return media.frame_path(video_id, t, video.frame_ext), FRAME_MEDIA_TYPES[video.frame_ext]
+
+
+def delete_video(
+    session: Session, *, media: MediaStore, video_id: int, discard: bool = False
+) -> None:
+    """Delete a video with its frames, flow, tasks and everything made on it.
+
+    409 while it is being ingested or its flow computed (a job is writing its files), and,
+    unless ``discard``, when people have annotated it (objects or tracks): then its tracks
+    with every revision, its objects and the active time recorded on it go too.
+    """
+    video = session.scalar(select(Video).where(Video.id == video_id).with_for_update())
+    if video is None:
+        raise NotFound(f"video {video_id} does not exist")
+    flow_busy = video.status == "ready" and video.flow_status in ("pending", "running")
+    if video.status in ("queued", "processing") or flow_busy:
+        raise Conflict(
+            f"video {video_id} is being processed (frames {video.status}, flow "
+            f"{video.flow_status}); delete it once that has finished or failed"
+        )
+    if not discard:
+        tracks = session.scalar(select(func.count()).where(Track.video_id == video_id))
+        objects = session.scalar(select(func.count()).where(VideoObject.video_id == video_id))
+        if tracks or objects:
+            raise Conflict(
+                f"video {video_id} has {tracks} tracks and {objects} objects; deleting it "
+                "deletes them, every revision and the active time recorded on it: pass "
+                "discard=true to do so"
+            )
+    session.delete(video)
+    session.commit()
+    media.remove_video(video_id)

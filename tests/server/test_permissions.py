@@ -23,6 +23,7 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("POST", "/api/projects/{project_id}/videos"): LEAD,
     ("GET", "/api/projects/{project_id}/videos"): ANY,
     ("GET", "/api/videos/{video_id}"): ANY,
+    ("DELETE", "/api/videos/{video_id}"): LEAD,
     ("GET", "/api/videos/{video_id}/frames/{t}"): ANY,
     ("POST", "/api/videos/{video_id}/objects"): ANY,
     ("GET", "/api/videos/{video_id}/objects"): ANY,

@@ -1,4 +1,5 @@
-"""Uploading videos over HTTP, ingest to ``ready``, frames, and every kind of bad upload."""
+"""Uploading videos over HTTP, ingest to ``ready``, frames, every kind of bad upload, and
+deleting a video."""
 
 from __future__ import annotations
 
@@ -6,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sqlalchemy import update
 
 from server.config import Settings
+from server.db.models import Video
 from tests.live import LiveServer
 from tests.media_samples import decode_jpeg, make_frames, png, write_png_zip, write_video, zip_bytes
 
@@ -136,4 +139,56 @@ def test_oversized_upload(database_url: str, tmp_path: Path) -> None:
 def test_upload_to_missing_project(service: LiveServer, tmp_path: Path) -> None:
     response = service.upload(write_png_zip(FRAMES[:2], tmp_path / "f.zip"), project_id=999)
     assert response.status_code == 404 and "project 999" in response.json()["detail"]
+    _stored_nothing(service)
+
+
+def test_a_lead_deletes_a_video_and_annotated_ones_only_when_asked(
+    service: LiveServer, video: dict
+) -> None:
+    folder = service.settings.media_root / "videos" / str(video["id"])
+    assert folder.exists()
+    keyframes = [{"t": 0, "x": 5, "y": 5, "kind": "ENTER"}]
+    with service.client("annotator") as client:
+        track = client.post(f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes})
+        assert track.status_code == 201
+    with service.db.write() as session:  # as if its flow were being computed
+        session.execute(update(Video).where(Video.id == video["id"]).values(flow_status="running"))
+        session.commit()
+    with service.client("lead") as client:
+        busy = client.delete(f"/api/videos/{video['id']}")
+        assert busy.status_code == 409 and "being processed" in busy.json()["detail"]
+        with service.db.write() as session:
+            session.execute(
+                update(Video).where(Video.id == video["id"]).values(flow_status="failed")
+            )
+            session.commit()
+        kept = client.delete(f"/api/videos/{video['id']}")
+        assert kept.status_code == 409 and "1 tracks and 0 objects" in kept.json()["detail"]
+        assert client.get(f"/api/tracks/{track.json()['id']}").status_code == 200
+        assert folder.exists()
+
+        assert client.delete(f"/api/videos/{video['id']}?discard=true").status_code == 204
+        assert client.get(f"/api/videos/{video['id']}").status_code == 404
+        assert client.get(f"/api/tracks/{track.json()['id']}").status_code == 404
+        assert client.get(f"/api/projects/{service.project_id}/videos").json() == []
+        tasks = client.get(f"/api/projects/{service.project_id}/tasks").json()
+        assert [t for t in tasks if t["video_id"] == video["id"]] == []
+        assert not folder.exists()
+        again = client.delete(f"/api/videos/{video['id']}")
+        assert again.status_code == 404 and "does not exist" in again.json()["detail"]
+
+
+def test_a_video_nobody_annotated_is_deleted_at_once(service: LiveServer, video: dict) -> None:
+    with service.client("lead") as client:
+        assert client.delete(f"/api/videos/{video['id']}").status_code == 204
+    _stored_nothing(service)
+
+
+def test_a_failed_video_is_deleted(service: LiveServer, video: dict) -> None:
+    with service.db.write() as session:  # its ingest failed: its flow never left "pending"
+        values = {"status": "failed", "flow_status": "pending", "error": "corrupt"}
+        session.execute(update(Video).where(Video.id == video["id"]).values(**values))
+        session.commit()
+    with service.client("lead") as client:
+        assert client.delete(f"/api/videos/{video['id']}").status_code == 204
     _stored_nothing(service)

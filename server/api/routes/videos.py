@@ -1,4 +1,5 @@
-"""Videos: upload (multipart field ``file``), state with ingest/flow progress, and frames."""
+"""Videos: upload (multipart field ``file``), state with ingest/flow progress, frames, and
+deletion (lead)."""
 
 from typing import Annotated
 
@@ -50,6 +51,15 @@ def list_videos(project_id: int, _: CurrentUser, db: Db) -> list[VideoPublic]:
             VideoPublic.model_validate(v)
             for v in videos.list_videos(session, project_id=project_id)
         ]
+
+
+@router.delete("/videos/{video_id}", status_code=204)
+def delete_video(video_id: int, _: Lead, state: State, discard: bool = False) -> Response:
+    """Delete a video, its frames and flow; 409 while it is processed, or while people's
+    annotations are on it unless ``discard=true`` (they go with it)."""
+    with state.db.write() as session:
+        videos.delete_video(session, media=state.media, video_id=video_id, discard=discard)
+    return Response(status_code=204)
 
 
 @router.get("/videos/{video_id}", response_model=VideoPublic)
