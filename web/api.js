@@ -48,6 +48,9 @@ export class Api {
   project(pid) { return this.request('GET', `/projects/${pid}`); }
   videos(pid) { return this.request('GET', `/projects/${pid}/videos`); }
   video(vid) { return this.request('GET', `/videos/${vid}`); }
+  deleteVideo(vid, discard = false) {
+    return this.request('DELETE', `/videos/${vid}${discard ? '?discard=true' : ''}`);
+  }
   tracks(vid) { return this.request('GET', `/videos/${vid}/tracks`); }
   track(tid) { return this.request('GET', `/tracks/${tid}`); }
   revisions(tid) { return this.request('GET', `/tracks/${tid}/revisions`); }

@@ -144,6 +144,22 @@ projects.bind('createProject', async (name) => {
   }
 });
 projects.bind('upload', (files) => uploadVideos(store.state.project, files));
+projects.bind('deleteVideo', async (video) => {
+  if (!window.confirm(`Delete ${video.name} and its frames?`)) return;
+  try {
+    await api.deleteVideo(video.id).catch(async (err) => {
+      // 409 with annotations on it: they go too only when the lead says so again.
+      const annotated = err.status === 409 && err.detail.includes('discard=true');
+      if (!annotated || !window.confirm(`${err.detail}\n\nDelete it anyway?`)) throw err;
+      await api.deleteVideo(video.id, true);
+    });
+    store.notify(`${video.name} is deleted`);
+  } catch (err) {
+    chrome.toast(err.detail ?? String(err));
+  }
+  const { project } = store.state;
+  if (project) store.setVideos(await api.videos(project.id).catch(() => store.state.videos));
+});
 projects.bind('double', async (video) => {
   try {
     const marked = await api.markDouble(video.id);

@@ -46,3 +46,39 @@ def test_lead_creates_a_project_and_uploads_videos(
         sign_in(page, live, role)
         expect(page.get_by_test_id("new-project")).to_be_hidden()
         expect(page.get_by_test_id("add-videos")).to_be_hidden()
+
+
+def test_lead_deletes_videos_and_is_asked_again_for_an_annotated_one(
+    page: Page, live: LiveServer, clip: Path, errors: PageErrors
+) -> None:
+    project = api(live, "lead", "POST", "/api/projects", json={"name": "Deleting"})
+    ids = []
+    for _ in range(2):
+        upload = live.upload(clip, project_id=project["id"])
+        ids.append(live.wait_video(upload.json()["id"])["id"])
+    keyframes = [{"t": 0, "x": 5, "y": 5, "kind": "ENTER"}]
+    api(live, "annotator", "POST", f"/api/videos/{ids[1]}/tracks", json={"keyframes": keyframes})
+
+    sign_in(page, live, "lead")
+    page.goto(f"{live.base_url}/#/projects/{project['id']}")
+    rows = page.locator("#video-list li", has=page.get_by_test_id("delete-video"))
+    expect(rows).to_have_count(2)
+    page.once("dialog", lambda dialog: dialog.accept())
+    rows.first.get_by_test_id("delete-video").click()  # nobody annotated it: one question
+    expect(page.locator("#toast")).to_contain_text("scene.mp4 is deleted")
+    expect(rows).to_have_count(1)
+
+    errors.allow_http(409)
+    questions: list[str] = []
+
+    def answer(dialog) -> None:  # noqa: ANN001
+        questions.append(dialog.message)
+        dialog.accept() if len(questions) == 1 else dialog.dismiss()
+
+    page.on("dialog", answer)
+    rows.first.get_by_test_id("delete-video").click()  # annotated: asked again, and declined
+    expect(page.locator("#toast")).to_contain_text("1 tracks and 0 objects")
+    assert len(questions) == 2 and "Delete it anyway?" in questions[1]
+    expect(rows).to_have_count(1)
+    videos = api(live, "lead", "GET", f"/api/projects/{project['id']}/videos")
+    assert [v["id"] for v in videos] == [ids[1]]

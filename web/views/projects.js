@@ -1,7 +1,8 @@
 // Projects and the selected project's videos, with ingest and flow progress bars. For leads:
 // a form to create a project (event createProject, name), a file picker that adds videos
-// (event upload, File[]) with a progress bar per upload (renderUploads), and a button per
-// ready video to mark it for double annotation (event double, video).
+// (event upload, File[]) with a progress bar per upload (renderUploads), a button per
+// ready video to mark it for double annotation (event double, video), and one per video that
+// deletes it (event deleteVideo, video).
 
 import { clear, h, progressBar } from '../lib/dom.js';
 
@@ -58,11 +59,18 @@ export class ProjectsView {
     if (!videos.length) this.videoList.append(h('li', { class: 'muted' }, 'No videos yet.'));
     for (const v of videos) {
       const row = videoRow(v);
+      const actions = h('span', { class: 'actions' });
+      row.append(actions);
       if (lead && v.status === 'ready') {
-        row.append(h('button', { type: 'button', class: 'link', dataset: { testid: 'mark-double' },
+        actions.append(h('button', { type: 'button', class: 'link', dataset: { testid: 'mark-double' },
           title: 'A second annotator tracks the first round\'s query points independently, '
             + 'for the agreement report', onclick: () => this.handlers.double?.(v) },
         'double-annotate'));
+      }
+      if (lead) {
+        actions.append(h('button', { type: 'button', class: 'link', dataset: { testid: 'delete-video' },
+          title: 'Delete the video and its frames (you are asked again before annotations go)',
+          onclick: () => this.handlers.deleteVideo?.(v) }, 'delete'));
       }
       this.videoList.append(row);
     }
