@@ -76,6 +76,7 @@ class ProjectUpdate(BaseModel):
     """Workflow settings a lead may change; fields left out stay as they are."""
 
     model_config = ConfigDict(extra="forbid")
+    name: str | None = Field(default=None, min_length=1, max_length=200)
     description: str | None = Field(default=None, max_length=10000)
     max_objects: int | None = Field(default=None, ge=1, le=100)
     points_per_object: int | None = Field(default=None, ge=1, le=100)

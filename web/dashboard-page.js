@@ -145,6 +145,7 @@ export class DashboardPage {
     views.settings.bind('save', (changes) => this.attempt(async () => {
       views.settings.render(await api.updateProject(this.pid, changes));
       store.notify(`Settings saved: ${Object.keys(changes).join(', ')}`);
+      if (changes.name) await this.open(this.pid); // the heading and the crumbs name it
     }));
     views.settings.bind('addUser', (body) => this.attempt(async () => {
       const user = await api.createUser(body);

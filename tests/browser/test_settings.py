@@ -24,13 +24,16 @@ def test_lead_changes_settings_and_adds_a_user(
     rounds.fill("2")
     page.get_by_test_id("setting-review_order").select_option("model_score")
     page.get_by_test_id("setting-description").fill("Birds <i>in flight</i>")
+    page.get_by_test_id("setting-name").fill("Settings (renamed)")
     page.get_by_test_id("settings-save").click()
     expect(page.locator("#toast")).to_contain_text(
-        "Settings saved: min_review_rounds, review_order, description"
+        "Settings saved: min_review_rounds, review_order, description, name"
     )
+    expect(page.locator("#dashboard-heading")).to_have_text("Dashboard of Settings (renamed)")
     stored = api(live, "lead", "GET", f"/api/projects/{project['id']}")
     assert (stored["min_review_rounds"], stored["review_order"]) == (2, "model_score")
     assert stored["description"] == "Birds <i>in flight</i>" and stored["box_interval"] == 30
+    assert stored["name"] == "Settings (renamed)"
 
     page.get_by_test_id("setting-lease_minutes").fill("0")  # below the minimum: not sent
     page.get_by_test_id("settings-save").click()

@@ -556,5 +556,9 @@ def test_comments_are_pinned_to_frames_and_bad_requests_change_nothing(
         service, "lead", "PATCH", f"/api/projects/{service.project_id}", json={"lease_minutes": 0}
     )
     assert bad.status_code == 422
+    url = f"/api/projects/{service.project_id}"
+    assert call(service, "lead", "PATCH", url, json={"name": ""}).status_code == 422
     project = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}"))
     assert (project["lease_minutes"], project["min_review_rounds"]) == (30, 1)
+    assert project["name"] == "Test project"
+    assert ok(call(service, "lead", "PATCH", url, json={"name": "Renamed"}))["name"] == "Renamed"

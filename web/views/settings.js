@@ -1,4 +1,4 @@
-// The lead's project settings on the dashboard: the workflow numbers and the review order
+// The lead's project settings on the dashboard: its name, the workflow numbers, the review order
 // (PATCH /api/projects/P), sent as one change of the fields that differ (event save,
 // changes); and the team: every user, whose role, active flag and password a lead changes
 // (event updateUser, user, change), and a form that adds one (event addUser, {username,
@@ -30,6 +30,8 @@ export class SettingsView {
       `${label} `, h('input', { type: 'number', name, min: String(min), max: String(max),
         step: '1', required: true, dataset: { testid: `setting-${name}` } })));
     this.form = h('form', { class: 'settings-form', dataset: { testid: 'project-settings' } },
+      h('label', { class: 'wide' }, 'name ', h('input', { name: 'name', required: true,
+        maxlength: '200', dataset: { testid: 'setting-name' } })),
       ...numbers,
       h('label', {}, 'review order ', h('select', { name: 'review_order',
         dataset: { testid: 'setting-review_order' } },
@@ -78,6 +80,7 @@ export class SettingsView {
       out.review_order = f.review_order.value;
     }
     if (f.description.value !== this.project.description) out.description = f.description.value;
+    if (f.name.value.trim() !== this.project.name) out.name = f.name.value.trim();
     return out;
   }
 
@@ -87,6 +90,7 @@ export class SettingsView {
     for (const [name] of NUMBERS) f[name].value = String(project[name]);
     f.review_order.value = project.review_order;
     f.description.value = project.description;
+    f.name.value = project.name;
   }
 
   renderUsers(users) {
