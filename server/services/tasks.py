@@ -224,18 +224,8 @@ def release(session: Session, *, task_id: int, user: User) -> Task:
         workflow.check_holder(task, user)
     elif task.status == "done":
         raise Conflict(f"task {task.id} is done already")
-    if task.assignee_id is not None:
-        holder = session.get(User, task.assignee_id)
-        if holder is not None:
-            workflow.record(
-                session,
-                user=holder,
-                video=_video(session, task),
-                stage=task.kind,
-                action="release",
-                task=task,
-            )
-    _to_queue(task)
+    holder = session.get(User, task.assignee_id) if task.assignee_id is not None else None
+    _release(session, task, holder)
     session.commit()
     return task
 
@@ -250,16 +240,22 @@ def release_held(
         query = query.where(Task.kind.in_(kinds))
     held = list(session.scalars(query.with_for_update()))
     for task in held:
+        _release(session, task, user)
+    return [task.id for task in held]
+
+
+def _release(session: Session, task: Task, holder: User | None) -> None:
+    """Back to the queue; the release is a moment of the holder's work (accounting)."""
+    if holder is not None:
         workflow.record(
             session,
-            user=user,
+            user=holder,
             video=_video(session, task),
             stage=task.kind,
             action="release",
             task=task,
         )
-        _to_queue(task)
-    return [task.id for task in held]
+    _to_queue(task)
 
 
 def _to_queue(task: Task) -> None:
