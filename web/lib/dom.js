@@ -27,6 +27,12 @@ export function clear(el) {
   return el;
 }
 
+/** A labelled <select name=name> of `options` ([value, text] pairs) with a test id. */
+export function labelledSelect(label, name, options, testid) {
+  return h('label', {}, `${label} `, h('select', { name, dataset: { testid } },
+    ...options.map(([value, text]) => h('option', { value }, text))));
+}
+
 /** "1 video", "2 videos". */
 export const plural = (n, noun) => `${n} ${noun}${n === 1 ? '' : 's'}`;
 

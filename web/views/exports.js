@@ -3,9 +3,10 @@
 // summary, a download button (event download, export) and a delete button (event remove,
 // export). Text goes in as text nodes only.
 
-import { clear, h, plural, progressBar } from '../lib/dom.js';
+import { clear, h, labelledSelect, plural, progressBar } from '../lib/dom.js';
 
-const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
+/** The TAP-Vid dataset formats the server writes and reads. */
+export const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
 
 function size(bytes) {
   if (bytes === undefined || bytes === null) return '–';
@@ -13,9 +14,7 @@ function size(bytes) {
   return mib >= 1024 ? `${(mib / 1024).toFixed(2)} GiB` : `${mib.toFixed(1)} MiB`;
 }
 
-const select = (name, values, label) => h('label', {}, `${label} `,
-  h('select', { name, dataset: { testid: `export-${name}` } },
-    ...values.map(([value, text]) => h('option', { value }, text))));
+const select = (name, options, label) => labelledSelect(label, name, options, `export-${name}`);
 
 /** What an export holds, for a person: "3 videos, 12 tracks" or the note of an empty one. */
 function contents(e) {

@@ -3,20 +3,17 @@
 // format, trackState}); then the upload's and the import job's progress (renderStatus).
 // Pickles run code when read: the server takes them from leads only. Text nodes only.
 
-import { clear, h, plural, progressBar } from '../lib/dom.js';
-
-const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
+import { clear, h, labelledSelect, plural, progressBar } from '../lib/dom.js';
+import { FORMATS } from './exports.js';
 
 export class ImportsView {
   constructor(root) {
     this.root = root;
     this.handlers = {};
     this.form = h('form', { class: 'inline-form', dataset: { testid: 'import-form' } },
-      h('label', {}, 'format ', h('select', { name: 'format', dataset: { testid: 'import-format' } },
-        ...FORMATS.map((f) => h('option', { value: f }, f)))),
-      h('label', {}, 'tracks become ', h('select', { name: 'trackState',
-        dataset: { testid: 'import-state' } }, h('option', { value: 'accepted' }, 'accepted'),
-      h('option', { value: 'draft' }, 'drafts (to review)'))),
+      labelledSelect('format', 'format', FORMATS.map((f) => [f, f]), 'import-format'),
+      labelledSelect('tracks become', 'trackState',
+        [['accepted', 'accepted'], ['draft', 'drafts (to review)']], 'import-state'),
       h('input', { type: 'file', name: 'file', accept: '.pkl,.pickle,.zip', required: true,
         dataset: { testid: 'import-file' } }),
       h('button', { type: 'submit', dataset: { testid: 'import-start' } }, 'Import'));
