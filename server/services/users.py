@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from datetime import datetime, timedelta
 
-from sqlalchemy import func, select, update
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from server.auth import Passwords, has_role, lockout_remaining, new_token, token_hash
@@ -110,18 +110,27 @@ def update_user(
     deactivating, or a role that no longer allows reviews, gives the tasks they hold (the
     reviews) back to the queue. 409 when no active lead would remain.
     """
+    if role is not None and role not in ROLES:
+        raise Unprocessable(f"role must be one of {', '.join(ROLES)}, got {role!r}")
+    leads: list[int] = []
+    if role not in (None, "lead") or active is False:
+        # Could leave fewer leads: lock every active lead first, in id order, so two leads
+        # demoting each other at once are serialised (and never deadlock).
+        leads = list(
+            session.scalars(
+                select(User.id)
+                .where(User.role == "lead", User.active)
+                .order_by(User.id)
+                .with_for_update()
+            )
+        )
     user = session.scalar(select(User).where(User.id == user_id).with_for_update())
     if user is None:
         raise NotFound(f"user {user_id} does not exist")
-    if role is not None and role not in ROLES:
-        raise Unprocessable(f"role must be one of {', '.join(ROLES)}, got {role!r}")
     new_role = role if role is not None else user.role
     new_active = active if active is not None else user.active
     if user.role == "lead" and user.active and (new_role != "lead" or not new_active):
-        leads = session.scalar(
-            select(func.count()).select_from(User).where(User.role == "lead", User.active)
-        )
-        if leads <= 1:
+        if len(leads) <= 1:
             raise Conflict(f"{user.username} is the only active lead; make another lead first")
     if not new_active:
         tasks.release_held(session, user=user)

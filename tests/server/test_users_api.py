@@ -4,10 +4,15 @@ and the same from the command line (``tapvid-annotator user set``)."""
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
+
+from sqlalchemy import select, update
 
 from server.cli import main
 from server.config import Settings
+from server.db.models import User
 from tests.live import LiveServer
 
 
@@ -124,3 +129,31 @@ def test_user_set_on_the_command_line(
     ):
         assert main(["user", "set", *argv, *data]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_two_leads_demoting_each_other_at_once_leave_one_lead(service: LiveServer) -> None:
+    with service.client("lead") as client:
+        body = {"username": "lead2", "password": "lead2-password", "role": "lead"}
+        assert client.post("/api/users", json=body).status_code == 201
+    ids = {"lead": user_id(service, "lead"), "lead2": user_id(service, "lead2")}
+    for _ in range(5):
+        for name in ids:  # fresh sessions: a demoted lead's token keeps working
+            service.tokens[name] = service.login(name, f"{name}-password").json()["token"]
+        barrier = threading.Barrier(2)
+
+        def demote(actor: str, target: str, barrier: threading.Barrier = barrier) -> int:
+            with service.client(actor) as client:
+                barrier.wait()
+                url = f"/api/users/{ids[target]}"
+                return client.patch(url, json={"role": "reviewer"}).status_code
+
+        with ThreadPoolExecutor(2) as pool:
+            statuses = sorted(pool.map(demote, ["lead", "lead2"], ["lead2", "lead"]))
+        with service.db.read() as session:
+            leads = session.scalars(select(User.id).where(User.role == "lead", User.active)).all()
+        # Either both passed the role check and the second met the lock (409), or one ran
+        # first and the other was no lead any more (403).
+        assert statuses in ([200, 409], [200, 403]) and len(leads) == 1, (statuses, leads)
+        with service.db.write() as session:  # both leads again for the next round
+            session.execute(update(User).where(User.id.in_(ids.values())).values(role="lead"))
+            session.commit()
