@@ -25,7 +25,7 @@ from server.db.models import Track, TrackRevision, User, Video, VideoObject, utc
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.media import MediaStore
 from server.schemas import TrackCreate, TrackUpdate
-from server.services.videos import ready_video
+from server.services.videos import get_video, ready_video
 
 
 def _checked(video: Video, raw: list[dict[str, Any]]) -> list[Keyframe]:
@@ -123,6 +123,7 @@ def create_track(
 ) -> Track:
     """Store a new draft track at revision 1 (``provenance``: where it came from, for
     example the suggestion it was accepted from)."""
+    get_video(session, video_id=prepared.video_id, lock=True)  # deleted meanwhile: 404
     if data.object_id is not None:
         obj = session.get(VideoObject, data.object_id)
         if obj is None or obj.video_id != prepared.video_id:

@@ -77,16 +77,18 @@ def list_videos(session: Session, *, project_id: int) -> list[Video]:
     )
 
 
-def get_video(session: Session, *, video_id: int) -> Video:
-    video = session.get(Video, video_id)
+def get_video(session: Session, *, video_id: int, lock: bool = False) -> Video:
+    """The video (404 when there is none); ``lock``: row-locked until the transaction ends,
+    so what a write adds to it cannot race its deletion (``delete_video`` locks it too)."""
+    video = session.get(Video, video_id, with_for_update=lock)
     if video is None:
         raise NotFound(f"video {video_id} does not exist")
     return video
 
 
-def ready_video(session: Session, *, video_id: int) -> Video:
-    """The video, or 409 while it is not ingested yet."""
-    video = get_video(session, video_id=video_id)
+def ready_video(session: Session, *, video_id: int, lock: bool = False) -> Video:
+    """The video, or 409 while it is not ingested yet (``lock``: as in ``get_video``)."""
+    video = get_video(session, video_id=video_id, lock=lock)
     if video.status != "ready" or video.n_frames is None:
         raise Conflict(f"video {video_id} is not ready yet (status {video.status})")
     return video
@@ -110,9 +112,7 @@ def delete_video(
     unless ``discard``, when people have annotated it (objects or tracks): then its tracks
     with every revision, its objects and the active time recorded on it go too.
     """
-    video = session.scalar(select(Video).where(Video.id == video_id).with_for_update())
-    if video is None:
-        raise NotFound(f"video {video_id} does not exist")
+    video = get_video(session, video_id=video_id, lock=True)
     flow_busy = video.status == "ready" and video.flow_status in ("pending", "running")
     if video.status in ("queued", "processing") or flow_busy:
         raise Conflict(

@@ -3,6 +3,8 @@ deleting a video."""
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -192,3 +194,32 @@ def test_a_failed_video_is_deleted(service: LiveServer, video: dict) -> None:
     with service.client("lead") as client:
         assert client.delete(f"/api/videos/{video['id']}").status_code == 204
     _stored_nothing(service)
+
+
+def test_a_save_racing_the_deletion_of_its_video_is_a_404_not_a_500(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    source = write_png_zip(make_frames(20, 48, 64), tmp_path / "clip.zip")
+    keyframes = [{"t": 0, "x": 5, "y": 5, "kind": "ENTER"}]
+    for _ in range(4):
+        video = service.wait_video(service.upload(source).json()["id"])
+        barrier = threading.Barrier(3)
+
+        def save(video_id: int = video["id"], barrier: threading.Barrier = barrier) -> int:
+            with service.client("annotator") as client:
+                barrier.wait()
+                url = f"/api/videos/{video_id}/tracks"
+                return client.post(url, json={"keyframes": keyframes}).status_code
+
+        def delete(video_id: int = video["id"], barrier: threading.Barrier = barrier) -> int:
+            with service.client("lead") as client:
+                barrier.wait()
+                return client.delete(f"/api/videos/{video_id}?discard=true").status_code
+
+        with ThreadPoolExecutor(3) as pool:
+            saves = [pool.submit(save), pool.submit(save)]
+            deleted = pool.submit(delete).result()
+            statuses = sorted(f.result() for f in saves)
+        assert deleted == 204 and set(statuses) <= {201, 404}, (deleted, statuses)
+        with service.client("lead") as client:
+            assert client.get(f"/api/videos/{video['id']}/tracks").status_code == 404
