@@ -29,7 +29,7 @@ from server.media import MediaStore
 from server.model_schemas import AcceptIn, PrelabelIn, QueryPoint
 from server.schemas import TrackCreate
 from server.services import tracks as track_service
-from server.services.videos import ready_video
+from server.services.videos import get_video, ready_video
 
 ACCEPT_TOLERANCE_PX = 1.0
 EDGE = 1e-3  # keyframes stay this far inside the image's right and bottom edges
@@ -251,6 +251,9 @@ def record_accepted(
 ) -> Any:
     """Store the track prepared by :func:`accept` and mark the suggestion (one transaction;
     409 when someone accepted it meanwhile)."""
+    # The video first, then the suggestion: the order delete_video takes them in (it locks
+    # the video, then its cascade the suggestions), so the two never deadlock.
+    get_video(session, video_id=prepared.video_id, lock=True)
     suggestion = session.scalars(
         select(Suggestion).where(Suggestion.id == suggestion_id).with_for_update()
     ).one_or_none()
