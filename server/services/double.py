@@ -108,10 +108,11 @@ def unmark(session: Session, *, video_id: int, discard: bool = False) -> None:
     *Work done* is a second track (of whoever holds or held the task) with a saved revision
     above 1 (``start`` writes revision 1, the bare query point) or with a comment. With work
     done, or once the task is done (the video would leave the agreement report), this is a
-    409 that says how many tracks and whose, unless ``discard``. The mark, the task and the
-    second tracks are locked in that order, so a save, a claim or a completion running at
-    the same time either lands first (and is counted here) or finds them gone (404)."""
-    get_video(session, video_id=video_id)
+    409 that says how many tracks and whose, unless ``discard``. The video (as
+    ``videos.delete_video`` locks it first), the mark, the task and the second tracks are
+    locked in that order, so a save, a claim or a completion running at the same time either
+    lands first (and is counted here) or finds them gone (404)."""
+    get_video(session, video_id=video_id, lock="keep")
     double = session.scalars(
         select(DoubleAnnotation)
         .where(DoubleAnnotation.video_id == video_id)

@@ -30,7 +30,7 @@ def _checked_boxes(
 def create_object(
     session: Session, *, video_id: int, data: ObjectCreate, user: User
 ) -> VideoObject:
-    video = ready_video(session, video_id=video_id, lock=True)  # the count, and deletion
+    video = ready_video(session, video_id=video_id, lock="change")  # an exact count
     project = session.get(Project, video.project_id)
     assert project is not None and video.n_frames and video.width and video.height
     count = session.scalar(select(func.count()).where(VideoObject.video_id == video_id)) or 0

@@ -253,7 +253,7 @@ def record_accepted(
     409 when someone accepted it meanwhile)."""
     # The video first, then the suggestion: the order delete_video takes them in (it locks
     # the video, then its cascade the suggestions), so the two never deadlock.
-    get_video(session, video_id=prepared.video_id, lock=True)
+    get_video(session, video_id=prepared.video_id, lock="keep")
     suggestion = session.scalars(
         select(Suggestion).where(Suggestion.id == suggestion_id).with_for_update()
     ).one_or_none()

@@ -123,7 +123,7 @@ def create_track(
 ) -> Track:
     """Store a new draft track at revision 1 (``provenance``: where it came from, for
     example the suggestion it was accepted from)."""
-    get_video(session, video_id=prepared.video_id, lock=True)  # deleted meanwhile: 404
+    get_video(session, video_id=prepared.video_id, lock="keep")  # deleted meanwhile: 404
     if data.object_id is not None:
         obj = session.get(VideoObject, data.object_id)
         if obj is None or obj.video_id != prepared.video_id:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import shutil
 from pathlib import Path, PurePath
+from typing import Any, Literal
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
@@ -77,17 +78,24 @@ def list_videos(session: Session, *, project_id: int) -> list[Video]:
     )
 
 
-def get_video(session: Session, *, video_id: int, lock: bool = False) -> Video:
-    """The video (404 when there is none); ``lock``: row-locked until the transaction ends,
-    so what a write adds to it cannot race its deletion (``delete_video`` locks it too)."""
-    video = session.get(Video, video_id, with_for_update=lock)
+VideoLock = Literal["keep", "change"]
+# The video row's lock until the transaction ends (PostgreSQL; SQLite has one writer):
+# "keep" (FOR KEY SHARE): it cannot be deleted meanwhile, though others may add to it too,
+# for a write that adds rows to the video; "change" (FOR UPDATE): nobody else keeps or
+# changes it meanwhile, to delete it or to count what it has before adding more.
+_LOCKS: dict[str | None, Any] = {None: None, "keep": {"key_share": True}, "change": True}
+
+
+def get_video(session: Session, *, video_id: int, lock: VideoLock | None = None) -> Video:
+    """The video, or 404 when there is none (``lock``: see ``VideoLock``)."""
+    video = session.get(Video, video_id, with_for_update=_LOCKS[lock])
     if video is None:
         raise NotFound(f"video {video_id} does not exist")
     return video
 
 
-def ready_video(session: Session, *, video_id: int, lock: bool = False) -> Video:
-    """The video, or 409 while it is not ingested yet (``lock``: as in ``get_video``)."""
+def ready_video(session: Session, *, video_id: int, lock: VideoLock | None = None) -> Video:
+    """The video, or 409 while it is not ingested yet (``lock``: see ``VideoLock``)."""
     video = get_video(session, video_id=video_id, lock=lock)
     if video.status != "ready" or video.n_frames is None:
         raise Conflict(f"video {video_id} is not ready yet (status {video.status})")
@@ -112,7 +120,7 @@ def delete_video(
     unless ``discard``, when people have annotated it (objects or tracks): then its tracks
     with every revision, its objects and the active time recorded on it go too.
     """
-    video = get_video(session, video_id=video_id, lock=True)
+    video = get_video(session, video_id=video_id, lock="change")
     flow_busy = video.status == "ready" and video.flow_status in ("pending", "running")
     if video.status in ("queued", "processing") or flow_busy:
         raise Conflict(
