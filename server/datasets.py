@@ -110,9 +110,12 @@ def select_videos(
     videos = session.scalars(
         select(Video).where(Video.project_id == project_id).order_by(Video.id)
     ).all()
+    gone: list[dict[str, Any]] = []
     if video_ids is not None:
         wanted = set(video_ids)
         videos = [v for v in videos if v.id in wanted]
+        found = {v.id for v in videos}  # an export's videos may be deleted before it runs
+        gone = [{"video_id": i, "name": None, "reason": "deleted"} for i in sorted(wanted - found)]
     counts = dict(
         session.execute(
             select(Track.video_id, func.count())
@@ -121,7 +124,7 @@ def select_videos(
             .group_by(Track.video_id)
         ).all()
     )
-    chosen, skipped = [], []
+    chosen, skipped = [], gone
     for video in videos:
         if video.status != "ready":
             skipped.append(_skip(video, f"not ready ({video.status})"))

@@ -17,6 +17,7 @@ from sqlalchemy import update
 
 from model.tapvid import fill_occluded, read_dataset
 from server.config import Settings
+from server.datasets import write_export
 from server.db.models import Export, Job
 from tests.live import LiveServer
 from tests.media_samples import decode_jpeg, make_frames, write_png_zip
@@ -299,3 +300,22 @@ def test_a_lead_deletes_an_export_once_its_job_is_over(
         again = client.delete(f"/api/exports/{done['id']}")
         assert again.status_code == 404 and "does not exist" in again.json()["detail"]
         assert client.get("/api/projects/999/exports").status_code == 404
+
+
+def test_a_video_deleted_before_its_export_runs_is_listed_as_skipped(
+    service: LiveServer, video: dict, tmp_path: Path
+) -> None:
+    add_tracks(service, video["id"])
+    summary = write_export(
+        service.db,
+        service.app.state.tapvid.media,
+        project_id=service.project_id,
+        fmt="tapvid-davis",
+        resolution=256,
+        tracks="all",
+        video_ids=[video["id"], 999],  # 999: deleted after the export was queued
+        shards=1,
+        output=tmp_path / "out.pkl",
+    )
+    assert (summary["videos"], summary["tracks"]) == (1, 3)
+    assert summary["skipped"] == [{"video_id": 999, "name": None, "reason": "deleted"}]
