@@ -255,6 +255,11 @@ class ExportPublic(BaseModel):
     )
 
 
+class DownloadLink(BaseModel):
+    url: str = Field(description="GET it without an Authorization header, until expires_at")
+    expires_at: datetime
+
+
 class ImportPublic(BaseModel):
     id: int
     project_id: int

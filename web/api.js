@@ -108,8 +108,8 @@ export class Api {
   stats(pid, tracks) { return this.request('GET', `/projects/${pid}/stats?tracks=${tracks}`); }
   statsPlot(pid, tracks) { return this.file(`/projects/${pid}/stats/plot?tracks=${tracks}`); }
 
-  /** A finished export's file as a Blob. */
-  exportFile(eid) { return this.file(`/exports/${eid}/download`); }
+  /** A link to a finished export's file that needs no header for a minute: {url, expires_at}. */
+  exportLink(eid) { return this.request('POST', `/exports/${eid}/link`); }
 
   createProject(body) { return this.request('POST', '/projects', body); }
   updateProject(pid, body) { return this.request('PATCH', `/projects/${pid}`, body); }

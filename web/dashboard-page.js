@@ -12,16 +12,20 @@ import { TasksView } from './views/tasks.js';
 const EXPORT_POLL_MS = 1000;
 const IMPORT_POLL_MS = 1000;
 
-/** Fetch a file with the bearer token (`fetchBlob`) and hand it to the browser as `name`. */
-async function download(fetchBlob, name) {
-  const blob = await fetchBlob();
-  const url = URL.createObjectURL(blob);
+/** Let the browser save `url` as `name` (straight to disk: no copy in the page's memory). */
+function save(url, name) {
   const link = document.createElement('a');
   link.href = url;
   link.download = name;
   document.body.append(link);
   link.click();
   link.remove();
+}
+
+/** Fetch a small file with the bearer token (`fetchBlob`) and save it as `name`. */
+async function download(fetchBlob, name) {
+  const url = URL.createObjectURL(await fetchBlob());
+  save(url, name);
   setTimeout(() => URL.revokeObjectURL(url), 10_000);
 }
 
@@ -118,8 +122,10 @@ export class DashboardPage {
         + `${made.tracks} tracks`);
       await this.refreshExports();
     }));
-    views.exports.bind('download', (e) => this.attempt(() => download(
-      () => api.exportFile(e.id), e.filename)));
+    // An export may be gigabytes: a short-lived link the browser follows, not a Blob.
+    views.exports.bind('download', (e) => this.attempt(async () => {
+      save((await api.exportLink(e.id)).url, e.filename);
+    }));
     views.exports.bind('remove', (e) => this.attempt(async () => {
       if (!window.confirm(`Delete export ${e.id} and its file from the server?`)) return;
       await api.deleteExport(e.id);

@@ -70,10 +70,14 @@ def current_user(token: Token, state: State) -> User:
 CurrentUser = Annotated[User, Depends(current_user)]
 
 
+def check_role(user: User, role: str) -> None:
+    if not has_role(user.role, role):
+        raise Forbidden(f"this needs the {role} role; you are {user.role}")
+
+
 def require(role: str):  # noqa: ANN201 - a dependency factory
     def check(user: CurrentUser) -> User:
-        if not has_role(user.role, role):
-            raise Forbidden(f"this needs the {role} role; you are {user.role}")
+        check_role(user, role)
         return user
 
     return Annotated[User, Depends(check)]

@@ -68,7 +68,8 @@ class User(Base):
 
 
 class ApiToken(Base):
-    """A login token; only its SHA-256 is stored."""
+    """A login token, or a short-lived key for one thing (``scope``, e.g. ``export:12``: a
+    download link); only its SHA-256 is stored. A scoped key is never a bearer token."""
 
     __tablename__ = "api_tokens"
 
@@ -78,6 +79,7 @@ class ApiToken(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     expires_at: Mapped[datetime] = mapped_column()
     revoked: Mapped[bool] = mapped_column(Boolean, default=False)
+    scope: Mapped[str | None] = mapped_column(String(64), default=None)
 
 
 class LoginFailure(Base):

@@ -68,11 +68,27 @@ def issue_token(session: Session, *, user: User, ttl_hours: float) -> tuple[str,
     return token, expires
 
 
-def user_for_token(session: Session, *, token: str) -> User:
+def issue_key(
+    session: Session, *, user: User, scope: str, ttl_seconds: float
+) -> tuple[str, datetime]:
+    """A key for ``scope`` only (e.g. ``export:12``), valid ``ttl_seconds``, and its expiry."""
+    key, digest = new_token()
+    expires = utcnow() + timedelta(seconds=ttl_seconds)
+    session.add(ApiToken(token_hash=digest, user_id=user.id, expires_at=expires, scope=scope))
+    session.commit()
+    return key, expires
+
+
+def user_for_token(session: Session, *, token: str, scope: str | None = None) -> User:
+    """The user of a bearer token (``scope`` None), or of a key for ``scope``; 401 for an
+    unknown, expired or revoked one, or one of another scope."""
     row = session.execute(
         select(User, ApiToken)
         .join(ApiToken, ApiToken.user_id == User.id)
-        .where(ApiToken.token_hash == token_hash(token))
+        .where(
+            ApiToken.token_hash == token_hash(token),
+            ApiToken.scope.is_(None) if scope is None else ApiToken.scope == scope,
+        )
     ).first()
     if row is None:
         raise Unauthorized("invalid token; log in again", headers={"WWW-Authenticate": "Bearer"})

@@ -1,6 +1,6 @@
 """TAP-Vid exports over HTTP: the three formats at native and 256x256, exported, imported
-again and exported again, the job's status and download, the list, deletion and retention
-of export files, and the errors of bad requests."""
+again and exported again, the job's status and download (with the token, or by a link),
+the list, deletion and retention of export files, and the errors of bad requests."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import dataclasses
 import io
 import time
 import zipfile
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from sqlalchemy import update
 from model.tapvid import fill_occluded, read_dataset
 from server.config import Settings
 from server.datasets import write_export
-from server.db.models import Export, Job
+from server.db.models import ApiToken, Export, Job
 from tests.live import LiveServer
 from tests.media_samples import decode_jpeg, make_frames, write_png_zip
 
@@ -319,3 +320,37 @@ def test_a_video_deleted_before_its_export_runs_is_listed_as_skipped(
     )
     assert (summary["videos"], summary["tracks"]) == (1, 3)
     assert summary["skipped"] == [{"video_id": 999, "name": None, "reason": "deleted"}]
+
+
+def test_a_download_link_works_without_the_header_for_that_export_only(
+    service: LiveServer, video: dict, tmp_path: Path
+) -> None:
+    add_tracks(service, video["id"])
+    first, path = export(service, tmp_path, format="tapvid-davis", tracks="all")
+    second, _ = export(service, tmp_path, format="tapvid-rgb-stacking", tracks="all")
+    with service.client("lead") as client:
+        link = client.post(f"/api/exports/{first['id']}/link")
+        assert link.status_code == 200, link.text
+        url = link.json()["url"]
+        key = url.split("key=")[1]
+        assert client.post("/api/exports/999/link").status_code == 404
+    with service.client() as anonymous:
+        download = anonymous.get(url)
+        assert download.status_code == 200 and download.content == path.read_bytes()
+        assert "attachment" in download.headers["content-disposition"]
+        other = anonymous.get(f"/api/exports/{second['id']}/download?key={key}")
+        assert other.status_code == 401
+        assert f"not one for export {second['id']}" in other.json()["detail"]
+        as_bearer = anonymous.get("/api/me", headers={"Authorization": f"Bearer {key}"})
+        assert as_bearer.status_code == 401  # a key is never a login token
+        assert anonymous.get(f"/api/exports/{first['id']}/download").status_code == 401
+    with service.db.write() as session:  # a minute later
+        session.execute(
+            update(ApiToken)
+            .where(ApiToken.scope.is_not(None))
+            .values(expires_at=datetime.now(UTC) - timedelta(seconds=1))
+        )
+        session.commit()
+    with service.client() as anonymous:
+        expired = anonymous.get(url)
+        assert expired.status_code == 401 and "expired" in expired.json()["detail"]

@@ -39,6 +39,7 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("GET", "/api/exports/{export_id}"): LEAD,
     ("DELETE", "/api/exports/{export_id}"): LEAD,
     ("GET", "/api/exports/{export_id}/download"): LEAD,
+    ("POST", "/api/exports/{export_id}/link"): LEAD,
     ("POST", "/api/projects/{project_id}/imports"): LEAD,
     ("GET", "/api/imports/{import_id}"): LEAD,
     ("GET", "/api/projects/{project_id}/stats"): LEAD,

@@ -41,8 +41,7 @@ export class ExportsView {
     this.list = h('div', { dataset: { testid: 'export-list' } });
     root.append(h('h3', {}, 'Exports'), this.form, this.list,
       h('p', { class: 'muted' }, 'Only the newest exports keep their files on the server '
-        + '(TAPVID_EXPORTS_KEEP). The browser holds a download in memory until it is saved; '
-        + 'for a very large project, run tapvid-annotator export on the server instead.'));
+        + '(TAPVID_EXPORTS_KEEP); export again for an older one.'));
   }
 
   bind(event, handler) { this.handlers[event] = handler; }

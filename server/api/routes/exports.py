@@ -1,13 +1,16 @@
 """TAP-Vid exports of a project (lead only): queue one, list and poll them, download the
-file, delete one."""
+file (with the bearer token, or by a short-lived link a browser can follow), delete one."""
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
 from fastapi.responses import FileResponse
 
-from server.api.deps import Db, Lead, State
-from server.db.models import Export
-from server.schemas import ExportCreate, ExportPublic
-from server.services import datasets, double
+from server.api.deps import Db, Lead, State, bearer_token, check_role, current_user
+from server.db.models import Export, User
+from server.errors import Unauthorized
+from server.schemas import DownloadLink, ExportCreate, ExportPublic
+from server.services import datasets, double, users
+
+LINK_SECONDS = 60  # a download link works this long (the download itself may take longer)
 
 router = APIRouter(tags=["exports"])
 
@@ -70,8 +73,12 @@ def get_export(export_id: int, _: Lead, db: Db) -> ExportPublic:
     response_class=FileResponse,
     responses={200: {"content": {"application/octet-stream": {}, "application/zip": {}}}},
 )
-def download_export(export_id: int, user: Lead, state: State, db: Db) -> FileResponse:
-    """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards."""
+def download_export(
+    export_id: int, request: Request, state: State, db: Db, key: str | None = None
+) -> FileResponse:
+    """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards. Send
+    the bearer token, or ``key`` from ``POST /api/exports/{id}/link``."""
+    user = _downloader(request, state, export_id, key)
     with db.read() as session:
         project_id = datasets.get_export(session, export_id=export_id).project_id
         double.check_sees_project(session, user=user, project_id=project_id)
@@ -86,3 +93,34 @@ def delete_export(export_id: int, _: Lead, state: State, db: Db) -> Response:
     with db.write() as session:
         datasets.delete_export(session, media=state.media, export_id=export_id)
     return Response(status_code=204)
+
+
+@router.post("/exports/{export_id}/link", response_model=DownloadLink)
+def download_link(export_id: int, user: Lead, state: State, db: Db) -> DownloadLink:
+    """A link to the finished export's file that works without the Authorization header for
+    a minute, so a browser can save a large file straight to disk."""
+    with db.write() as session:
+        project_id = datasets.get_export(session, export_id=export_id).project_id
+        double.check_sees_project(session, user=user, project_id=project_id)
+        datasets.export_file(session, media=state.media, export_id=export_id)  # 409/410 now
+        key, expires = users.issue_key(
+            session, user=user, scope=f"export:{export_id}", ttl_seconds=LINK_SECONDS
+        )
+    return DownloadLink(url=f"/api/exports/{export_id}/download?key={key}", expires_at=expires)
+
+
+def _downloader(request: Request, state: State, export_id: int, key: str | None) -> User:
+    """The lead behind a download: by the bearer token, or by a link's key."""
+    if key is None:
+        user = current_user(bearer_token(request), state)
+    else:
+        with state.db.read() as session:
+            try:
+                user = users.user_for_token(session, token=key, scope=f"export:{export_id}")
+            except Unauthorized as exc:
+                raise Unauthorized(
+                    f"this download link has expired or is not one for export {export_id}; "
+                    "ask for a new one (POST /api/exports/{id}/link)"
+                ) from exc
+    check_role(user, "lead")
+    return user
