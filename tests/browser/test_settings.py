@@ -35,8 +35,14 @@ def test_lead_changes_settings_and_adds_a_user(
     assert stored["description"] == "Birds <i>in flight</i>" and stored["box_interval"] == 30
     assert stored["name"] == "Settings (renamed)"
 
-    page.get_by_test_id("setting-lease_minutes").fill("0")  # below the minimum: not sent
+    # Below the minimum: the form refuses it, so nothing is sent (the server would refuse it
+    # too, so the stored value alone could not tell).
+    patches: list[str] = []
+    page.on("request", lambda r: patches.append(r.url) if r.method == "PATCH" else None)
+    page.get_by_test_id("setting-lease_minutes").fill("0")
     page.get_by_test_id("settings-save").click()
+    assert page.get_by_test_id("setting-lease_minutes").evaluate("e => e.validity.valid") is False
+    assert patches == []
     assert api(live, "lead", "GET", f"/api/projects/{project['id']}")["lease_minutes"] == 30
     page.reload()
     expect(page.get_by_test_id("setting-min_review_rounds")).to_have_value("2")
