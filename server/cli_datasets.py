@@ -2,8 +2,8 @@
 
 They work on the local data directory with the same code as the API (``server.datasets``;
 imports go through the same service and job), with a progress bar. ``server.cli`` adds them
-to its parser through ``add_commands``. Pickles are trusted input: import only files you
-trust (unpickling runs code).
+to its parser through ``add_commands``. Pickles are loaded by the restricted unpickler
+(``model.tapvid.safe_pickle``), which runs no code from the file.
 """
 
 from __future__ import annotations
@@ -216,7 +216,7 @@ def add_commands(add: AddCommand) -> None:
         "--output", type=Path, required=True, help="a file; for tapvid-kinetics a folder"
     )
 
-    sub = add("import", cmd_import, "import a TAP-Vid dataset (trusted pickles only)")
+    sub = add("import", cmd_import, "import a TAP-Vid dataset")
     sub.add_argument("--project", type=int, required=True, help="project id")
     sub.add_argument("--format", required=True, choices=FORMATS)
     sub.add_argument(

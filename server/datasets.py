@@ -29,8 +29,8 @@ exactly the dataset's points and the assist never re-interpolates it. Visible po
 the format's tolerance outside the image are moved onto its border. Videos and tracks carry
 ``provenance`` (import id, format, source file, the name and track index in the source).
 An import is all or nothing: frames are staged in the import's folder and every row is
-written in one transaction at the end. Pickles are trusted input (unpickling runs code): the
-API accepts them from project leads only.
+written in one transaction at the end. Pickles are loaded by the restricted unpickler of
+``model.tapvid.safe_pickle``, which runs no code from the file.
 """
 
 from __future__ import annotations

@@ -23,9 +23,10 @@ Validation rules, shared by the reader and the writers (``model.tapvid.writers``
   axes; points on occluded frames are meaningless and may be any finite value (our
   writers fill them in range, see ``writers.fill_occluded``).
 
-Pickles are trusted input: unpickling runs whatever code the file names, so only let
-trusted people (in the server: project leads) supply them. Unpickling errors (a truncated
-file, not a pickle at all, an unknown class) become ``TapVidFormatError``.
+Pickles are loaded by ``model.tapvid.safe_pickle``, which builds only what the formats hold
+(dicts, lists, str, bytes, numbers, numpy arrays) and refuses any other class or function a
+file names, so loading a stranger's file runs no code from it. Unpickling errors (a
+truncated file, not a pickle at all, a refused class) become ``TapVidFormatError``.
 
 Memory: a DAVIS or RGB-Stacking pickle is one object and is loaded whole; kinetics is
 loaded one shard at a time.
@@ -33,7 +34,6 @@ loaded one shard at a time.
 
 from __future__ import annotations
 
-import pickle
 import re
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -42,6 +42,7 @@ from typing import Any, Literal
 import cv2
 import numpy as np
 
+from model.tapvid import safe_pickle
 from model.tapvid.errors import TapVidFormatError
 
 Format = Literal["tapvid-davis", "tapvid-kinetics", "tapvid-rgb-stacking"]
@@ -171,10 +172,13 @@ def validate_video(
 
 
 def load_pickle(path: Path) -> Any:
-    """Unpickle ``path`` (trusted input!), turning every failure into ``TapVidFormatError``."""
+    """Unpickle ``path`` with the restricted unpickler (``safe_pickle``), turning every
+    failure into ``TapVidFormatError``."""
     with open(path, "rb") as f:
         try:
-            data = pickle.load(f)
+            data = safe_pickle.load(f)
+        except TapVidFormatError as error:
+            raise TapVidFormatError(f"{path}: cannot unpickle: {error}") from error
         except Exception as error:  # unpickling fails in arbitrary ways; all mean "bad file"
             raise TapVidFormatError(
                 f"{path}: cannot unpickle ({type(error).__name__}: {error}); "
@@ -218,7 +222,7 @@ def read_dataset(path: str | Path, fmt: Format) -> Iterator[Video]:
     ``(name, frames uint8 [T, H, W, 3], points float32 [N, T, 2] normalised (x, y),
     occluded bool [N, T])``. Raises ``TapVidFormatError`` naming the file, the video and
     the problem when the data breaks the format (rules: module docstring) — lazily, when
-    the bad video (or file) is reached. Pickles are trusted input: loading runs code.
+    the bad video (or file) is reached. Loading runs no code from the file (``safe_pickle``).
     """
     fmt = check_format(fmt)
     path = Path(path)

@@ -16,6 +16,8 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from model.tapvid import DatasetStats
+from model.tapvid.errors import TapVidFormatError
+from model.tapvid.safe_pickle import ForbiddenGlobal, scan_globals
 from server.datasets import TrackSelection, project_stats
 from server.db.models import Export, Import, User, Video
 from server.errors import Conflict, Gone, NotFound, Unprocessable
@@ -140,11 +142,16 @@ def create_import(
     """Store ``upload`` (inside the media store: a pickle; for kinetics a zip of shards, or
     from the CLI a folder of them) and queue its import. The upload is consumed.
 
-    Pickles are trusted input: only call this for project leads (or the local CLI).
+    A single pickle is scanned first (``safe_pickle.scan_globals``): one that names anything
+    but numpy's array builders is refused with a 422 and never stored (other faults, such as
+    a truncated file, are the job's to report with the rest of the validation). The scan runs before
+    the session's first statement, so no write transaction waits on it.
     """
     try:
-        get_project(session, project_id=project_id)
         name = _source_name(fmt, upload)
+        if name == "source.pkl":
+            _scan_pickle(upload)
+        get_project(session, project_id=project_id)
         row = Import(
             project_id=project_id,
             format=fmt,
@@ -185,6 +192,16 @@ def _source_name(fmt: str, upload: Path) -> str:
             "tapvid-kinetics is a set of shard files (0000_of_0010.pkl ...): upload a zip of them"
         )
     return "source.zip"
+
+
+def _scan_pickle(upload: Path) -> None:
+    try:
+        with upload.open("rb") as f:
+            scan_globals(f)
+    except ForbiddenGlobal as exc:
+        raise Unprocessable(f"the file is not a TAP-Vid pickle: {exc}") from exc
+    except TapVidFormatError:
+        pass  # not a whole pickle: the import job says so, as for every other fault
 
 
 def get_import(session: Session, *, import_id: int) -> Import:

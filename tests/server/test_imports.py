@@ -4,6 +4,7 @@ naming the problem and stores nothing; uploads from non-leads are never unpickle
 from __future__ import annotations
 
 import io
+import os
 import pickle
 import zipfile
 from pathlib import Path
@@ -161,3 +162,33 @@ def test_uploads_of_non_leads_are_never_unpickled(service: LiveServer, tmp_path:
         assert client.get("/api/imports/1").status_code == 401
     assert not marker.exists()
     _stored_nothing(service)
+
+
+def test_a_pickle_that_would_run_code_runs_nothing_and_stores_nothing(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    marker = tmp_path / "ran"
+
+    class Evil:
+        def __reduce__(self) -> tuple[Any, ...]:
+            return (os.system, (f"touch {marker}",))
+
+    for fmt, dataset in [
+        ("tapvid-davis", {"v": _record(video=Evil())}),
+        ("tapvid-rgb-stacking", [_record(), Evil()]),
+    ]:
+        for protocol in (2, 4, 5):
+            response = _post(service, fmt, "evil.pkl", pickle.dumps(dataset, protocol=protocol))
+            assert response.status_code == 422, response.text
+            assert "posix.system" in response.json()["detail"], response.text
+            _stored_nothing(service)
+
+    # Kinetics shards arrive zipped: the job refuses the shard as it reads it.
+    evil_zip = _kinetics_zip([[_jpeg_record("a")], [Evil()]])
+    response = _post(service, "tapvid-kinetics", "evil.zip", evil_zip)
+    assert response.status_code == 202, response.text
+    result = wait_job(service, f"/api/imports/{response.json()['id']}")
+    assert result["status"] == "failed" and "posix.system" in result["error"], result
+    assert str(service.settings.media_root) not in result["error"]
+    _stored_nothing(service)
+    assert not marker.exists()

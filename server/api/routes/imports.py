@@ -1,5 +1,5 @@
-"""TAP-Vid dataset imports into a project (lead only: pickles are trusted input, since
-unpickling runs code; an upload from anyone else is refused before it is stored or unpickled)."""
+"""TAP-Vid dataset imports into a project (lead only). Pickles are loaded by a restricted
+unpickler that runs no code from the file; a single pickle naming anything else is a 422."""
 
 from typing import Annotated, Literal
 
