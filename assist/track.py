@@ -18,22 +18,29 @@ assist engine can grow here without its callers changing. Rules (DESIGN.md, "Tra
   ``DenseTrack.note`` names the gap, so that no gap keeps a save waiting long;
 - after the last keyframe of a segment without ``EXIT``: with flow, the point follows the
   forward flow to the end of the video (:func:`propagate`), occluded on frames where it lies
-  outside the image; without flow it is held where it was clicked.
+  outside the image; without flow it is held where it was clicked;
+- :class:`Limits` bound the work of one call whatever the keyframes: a flow gap longer than
+  ``max_gap`` frames is a straight line, the propagation stops after ``max_propagate``
+  frames (the point then stays where it got to), and gaps still unsolved after ``seconds``
+  are straight lines until a later call; ``note`` says where each happened.
 
 Without flow every mode falls back to linear and ``DenseTrack.note`` says so. A
-:class:`GapCache` keeps solved gaps, so a save re-solves only the gaps whose keyframes changed.
+:class:`GapCache` keeps solved gaps and propagations, so a save re-solves only the gaps whose
+keyframes changed.
 """
 
 from __future__ import annotations
 
 import math
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 import numpy as np
+from scipy.linalg import solveh_banded
 
 from assist.keyframes import Keyframe, segments
 from assist.shortest_path import SearchTooLarge, solve
@@ -49,6 +56,21 @@ REFINE_DAMPING = 1e-3  # Levenberg-Marquardt term on the normal equations
 MAX_SOLVE_SECONDS = 0.5
 """How long one gap's exact search may run before the gap takes the best path near the flow
 (a search step already under way finishes first; see ``benchmarks/assist_speed.py``)."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds on the work of one :func:`dense_track` call, so that no keyframe list can
+    make a save take unbounded time (memory grows linearly with the frames solved).
+
+    ``max_gap``: a flow gap longer than this many frames is a straight line. ``max_propagate``:
+    after an open segment's last keyframe the point follows the flow for at most this many
+    frames, then stays where it got to. ``seconds``: once a call has run this long, its
+    remaining gaps that are not cached are straight lines (solved on a later call)."""
+
+    max_gap: int = 600
+    max_propagate: int = 600
+    seconds: float = 5.0
 
 
 class VideoFlow(Protocol):
@@ -126,28 +148,33 @@ def dense_track(
     *,
     cache: GapCache | None = None,
     flow_key: Hashable = None,
+    limits: Limits = Limits(),
 ) -> DenseTrack:
     """Dense points for ``keyframes`` (already checked by ``parse_keyframes``) over ``n_frames``.
 
     ``flow`` is the video's flow (``n_frames - 1`` pairs), or ``None`` when it is not ready:
     then every mode interpolates linearly and a non-linear request says so in ``note``.
     With a ``cache`` and a ``flow_key`` that names this flow, solved gaps are reused (only
-    exact ones: a gap cut off at :data:`MAX_SOLVE_SECONDS` is solved again next time).
+    exact ones: a gap cut off at :data:`MAX_SOLVE_SECONDS` is solved again next time), and
+    so are propagations. ``limits`` bound the work (:class:`Limits`); ``note`` says where
+    they changed the track.
     """
     points = np.full((n_frames, 2), np.nan)
     occluded = np.ones(n_frames, dtype=bool)
     use_flow = flow is not None and interpolation in ("assist", "paper")
     method: Interpolation = interpolation if use_flow else "linear"
+    store = cache if flow_key is not None else None  # results are kept only for named flow
+    deadline = time.perf_counter() + limits.seconds
     notes = []
     for segment in segments(keyframes):
         kfs = segment.keyframes
         for a, b in zip(kfs[:-1], kfs[1:], strict=True):
             key = (flow_key, method, a.t, a.x, a.y, b.t, b.x, b.y)
-            gap = cache.get(key) if cache is not None and flow_key is not None else None
+            gap = store.get(key) if store is not None else None
             if gap is None:
-                gap = interpolate_gap(a, b, method, flow, MAX_SOLVE_SECONDS)
-                if cache is not None and flow_key is not None and gap[1] is None:
-                    cache.put(key, gap)  # a cut-off gap is solved again next time
+                gap = _bounded_gap(a, b, method, flow, limits, deadline)
+                if store is not None and gap[1] is None:  # a cut gap is solved again next time
+                    store.put(key, gap)
             points[a.t : b.t + 1] = gap[0]
             if gap[1] is not None:
                 notes.append(gap[1])
@@ -156,21 +183,60 @@ def dense_track(
         occluded[segment.start : last.t + 1] = False
         if segment.closed or last.t == n_frames - 1:
             continue
-        if use_flow:
-            assert flow is not None
-            ahead = propagate(flow.forward, (last.x, last.y), last.t, n_frames - 1)
-            inside = _inside(ahead, flow.forward.shape[2], flow.forward.shape[1])
-            points[last.t + 1 :] = np.where(inside[1:, None], ahead[1:], np.nan)
-            occluded[last.t + 1 :] = ~inside[1:]
-        else:
+        if not use_flow:
             points[last.t + 1 :] = (last.x, last.y)
             occluded[last.t + 1 :] = False
+            continue
+        assert flow is not None
+        end = min(n_frames - 1, last.t + limits.max_propagate)
+        key = (flow_key, "propagate", last.t, last.x, last.y, end)
+        ahead = store.get(key) if store is not None else None
+        if ahead is None:
+            ahead = (propagate(flow.forward, (last.x, last.y), last.t, end), None)
+            if store is not None:
+                store.put(key, ahead)
+        path = np.concatenate([ahead[0], np.repeat(ahead[0][-1:], n_frames - 1 - end, axis=0)])
+        inside = _inside(path, flow.forward.shape[2], flow.forward.shape[1])
+        points[last.t + 1 :] = np.where(inside[1:, None], path[1:], np.nan)
+        occluded[last.t + 1 :] = ~inside[1:]
+        if end < n_frames - 1:
+            notes.append(
+                f"after frame {end} the point stays where it was at frame {end}: the track "
+                f"follows the motion for {limits.max_propagate} frames after its last "
+                "keyframe; add a keyframe (or an EXIT) further on"
+            )
     if interpolation not in ("linear", "imported") and not use_flow:
         notes.append(
             f"{interpolation} needs optical flow, which is not available: interpolated linearly"
         )
     note = "; ".join(notes) if notes else None
     return DenseTrack(points=points, occluded=occluded, method=method, note=note)
+
+
+def _bounded_gap(
+    a: Keyframe,
+    b: Keyframe,
+    method: Interpolation,
+    flow: VideoFlow | None,
+    limits: Limits,
+    deadline: float,
+) -> tuple[np.ndarray, str | None]:
+    """:func:`interpolate_gap` within ``limits``: a straight line, with a note saying why,
+    for a flow gap longer than ``limits.max_gap`` or once ``deadline`` has passed."""
+    flow_gap = method in ("assist", "paper") and b.t - a.t >= MIN_FLOW_GAP
+    if flow_gap and b.t - a.t > limits.max_gap:
+        return _linear(a, b), (
+            f"frames {a.t}-{b.t}: the keyframes are more than {limits.max_gap} frames apart, "
+            "so the track between them is a straight line; add a keyframe in between to "
+            "follow the motion"
+        )
+    left = deadline - time.perf_counter()
+    if flow_gap and left <= 0:
+        return _linear(a, b), (
+            f"frames {a.t}-{b.t}: a straight line for now, since this save had already "
+            f"taken {limits.seconds:g} s; save again to follow the motion here"
+        )
+    return interpolate_gap(a, b, method, flow, min(MAX_SOLVE_SECONDS, max(left, 0.0)))
 
 
 def interpolate_gap(
@@ -227,9 +293,10 @@ def _inside(xy: np.ndarray, width: int, height: int) -> np.ndarray:
 
 
 def _bilinear(
-    fields: np.ndarray, xy: np.ndarray, r0: int = 0, c0: int = 0
+    fields: np.ndarray, xy: np.ndarray, r0: Any = 0, c0: Any = 0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Flow of ``fields[k]`` (``[K, h, w, 2]``: rows ``r0..``, columns ``c0..`` of K frames)
+    """Flow of ``fields[k]`` (``[K, h, w, 2]``: rows ``r0..``, columns ``c0..`` of K frames,
+    the offsets one for all or ``[K]``)
     at image point ``xy[k]`` (``[K, 2]``), bilinear between pixel centres and nearest-pixel
     beyond the field's edge; returns values ``[K, 2]`` and their derivatives
     ``d flow / d (x, y)`` ``[K, 2, 2]`` (zero across a clamped edge)."""
@@ -276,39 +343,65 @@ def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:
     Minimises, over continuous positions ``x``, the paper's objective in both directions,
     ``sum_i ||x_{i+1} - x_i - F_i(x_i)||^2 + ||x_i - x_{i+1} - B_i(x_{i+1})||^2`` with ``F``
     and ``B`` the forward and backward flow sampled bilinearly, by damped Gauss-Newton
-    started from ``guide`` (the integer optimum, which has already chosen the basin).
+    started from ``guide`` (the integer optimum, which has already chosen the basin). Each
+    ``x_i`` stays within :data:`REFINE_MARGIN` pixels of ``guide[i]``, the window of flow read
+    for it, so memory and time grow linearly with the gap: each residual joins two
+    neighbouring frames, so the normal equations are block tridiagonal and solved banded.
     """
     n = len(guide)
     if n < 3:
         return guide.copy()
     height, width = flow.forward.shape[1], flow.forward.shape[2]
-    lo = np.floor(guide.min(axis=0) - 0.5).astype(int) - REFINE_MARGIN
-    hi = np.ceil(guide.max(axis=0) - 0.5).astype(int) + REFINE_MARGIN + 1
-    c0, r0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
-    c1, r1 = min(int(hi[0]), width), min(int(hi[1]), height)
-    frames = range(t0, t0 + n - 1)
-    fwd = np.stack([np.asarray(flow.forward[t, r0:r1, c0:c1], np.float64) for t in frames])
-    bwd = np.stack([np.asarray(flow.backward[t, r0:r1, c0:c1], np.float64) for t in frames])
+    size_c, size_r = min(2 * REFINE_MARGIN + 2, width), min(2 * REFINE_MARGIN + 2, height)
+    c0 = np.clip(np.floor(guide[:, 0] - 0.5).astype(int) - REFINE_MARGIN, 0, width - size_c)
+    r0 = np.clip(np.floor(guide[:, 1] - 0.5).astype(int) - REFINE_MARGIN, 0, height - size_r)
+    lo = np.column_stack([c0, r0]).astype(np.float64)
+    hi = lo + [size_c, size_r]
+
+    def windows(direction: Any, at: slice) -> np.ndarray:
+        """Pair ``i``'s flow around ``guide[i]`` (forward) or ``guide[i + 1]`` (backward)."""
+        return np.stack(
+            [
+                np.asarray(direction[t0 + i, r : r + size_r, c : c + size_c], np.float64)
+                for i, (c, r) in enumerate(zip(c0[at], r0[at], strict=True))
+            ]
+        )
+
+    fwd, bwd = windows(flow.forward, slice(0, n - 1)), windows(flow.backward, slice(1, n))
     x = guide.astype(np.float64).copy()
-    box_lo, box_hi = np.array([c0, r0], np.float64), np.array([c1, r1], np.float64)
-    steps = np.arange(n - 1)
     eye = np.eye(2)
     for _ in range(REFINE_ITERATIONS):
-        f, df = _bilinear(fwd, x[:-1], r0, c0)
-        g, dg = _bilinear(bwd, x[1:], r0, c0)
-        # residuals: forward r_i = x_{i+1} - x_i - F_i(x_i), backward q_i = x_i - x_{i+1} -
-        # B_i(x_{i+1}); jac[residual i, its 2 components, frame k, x or y]
-        res = np.concatenate([x[1:] - x[:-1] - f, x[:-1] - x[1:] - g])
-        jac = np.zeros((2 * (n - 1), 2, n, 2))
-        jac[steps, :, steps + 1] = eye
-        jac[steps, :, steps] = -(eye + df)
-        jac[n - 1 + steps, :, steps] = eye
-        jac[n - 1 + steps, :, steps + 1] = -(eye + dg)
-        j = jac[:, :, 1 : n - 1, :].reshape(4 * (n - 1), 2 * (n - 2))
-        normal = j.T @ j
-        normal[np.diag_indices_from(normal)] += REFINE_DAMPING
-        delta = np.linalg.solve(normal, -(j.T @ res.reshape(-1))).reshape(n - 2, 2)
-        x[1 : n - 1] = np.clip(x[1 : n - 1] + delta, box_lo, box_hi)
+        f, df = _bilinear(fwd, x[:-1], r0[:-1], c0[:-1])
+        g, dg = _bilinear(bwd, x[1:], r0[1:], c0[1:])
+        # Residual pair i: forward r_i = x_{i+1} - x_i - F_i(x_i) (d/dx_i = -(I + dF_i),
+        # d/dx_{i+1} = I) and backward q_i = x_i - x_{i+1} - B_i(x_{i+1}) (d/dx_i = I,
+        # d/dx_{i+1} = -(I + dB_i)). Blocks of the normal matrix and the gradient by frame:
+        r, q = x[1:] - x[:-1] - f, x[:-1] - x[1:] - g
+        a, b = -(eye + df), -(eye + dg)
+        diag = np.zeros((n, 2, 2))
+        diag[:-1] += np.einsum("kci,kcj->kij", a, a) + eye
+        diag[1:] += eye + np.einsum("kci,kcj->kij", b, b)
+        off = np.swapaxes(a, 1, 2) + b  # block (i, i + 1): a_i^T I + I^T b_i
+        grad = np.zeros((n, 2))
+        grad[:-1] += np.einsum("kci,kc->ki", a, r) + q
+        grad[1:] += r + np.einsum("kci,kc->ki", b, q)
+        delta = _solve_block_tridiagonal(diag[1:-1], off[1:-1], -grad[1:-1])
+        x[1 : n - 1] = np.clip(x[1 : n - 1] + delta, lo[1:-1], hi[1:-1])
         if np.abs(delta).max() < 1e-3:
             break
     return x
+
+
+def _solve_block_tridiagonal(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve the symmetric system with 2x2 blocks ``diag`` ``[m, 2, 2]`` on the diagonal and
+    ``off`` ``[m - 1, 2, 2]`` above it (block ``(k, k + 1)``), damped by ``REFINE_DAMPING``,
+    for ``rhs`` ``[m, 2]``; as a band of 3 diagonals above the main one."""
+    m = len(diag)
+    band = np.zeros((4, 2 * m))  # band[3 + i - j, j] = A[i, j]
+    band[3, 0::2], band[3, 1::2] = diag[:, 0, 0], diag[:, 1, 1]
+    band[3] += REFINE_DAMPING
+    band[2, 1::2] = diag[:, 0, 1]
+    band[2, 2::2] = off[:, 1, 0]
+    band[1, 2::2], band[1, 3::2] = off[:, 0, 0], off[:, 1, 1]
+    band[0, 3::2] = off[:, 0, 1]
+    return solveh_banded(band, rhs.reshape(-1)).reshape(m, 2)

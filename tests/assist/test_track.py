@@ -9,7 +9,14 @@ from assist.flow import compute_video_flow, get_engine
 from assist.keyframes import Keyframe, parse_keyframes
 from assist.shortest_path import solve
 from assist.synthetic import make_translation_video
-from assist.track import ArrayFlow, GapCache, dense_track, interpolate_gap, propagate
+from assist.track import (
+    ArrayFlow,
+    GapCache,
+    Limits,
+    dense_track,
+    interpolate_gap,
+    propagate,
+)
 
 W, H, T = 40, 30, 30
 
@@ -239,3 +246,86 @@ def test_a_gap_cut_off_is_not_cached_and_methods_are_kept_apart(
     assert exact.note is None  # solved again, not taken from the cache
     refined = dense_track(raw, T, "assist", flow, cache=cache, flow_key="v")
     assert refined.method == "assist" and not np.array_equal(refined.points, exact.points)
+
+
+def test_limits_bound_long_gaps_propagation_and_time() -> None:
+    flow = uniform_flow(0.5, 0.25)
+    gap = keys(kf(0, 5, 5, "ENTER"), kf(20, 15, 10, "MOVE"))
+    capped = dense_track(gap, T, "assist", flow, limits=Limits(max_gap=19, max_propagate=4))
+    np.testing.assert_allclose(capped.points[10], [10, 7.5])  # a straight line
+    assert "more than 19 frames apart" in (capped.note or "")
+    # The propagation after frame 20 follows the flow for 4 frames, then holds.
+    np.testing.assert_allclose(capped.points[21:25], [[15 + 0.5 * k, 10 + 0.25 * k] for k in
+                                                      range(1, 5)])  # fmt: skip
+    np.testing.assert_allclose(capped.points[25:], [[17, 11]] * (T - 25))
+    assert not capped.occluded[20:].any() and "after frame 24 the point stays" in capped.note
+    uncapped = dense_track(gap, T, "assist", flow)
+    assert uncapped.note is None
+    np.testing.assert_allclose(uncapped.points[-1], [15 + 0.5 * 9, 10 + 0.25 * 9])
+    # With no time left, every flow gap that is not cached is a straight line, and says so.
+    cache = GapCache()
+    hurried = dense_track(gap, T, "paper", flow, cache=cache, flow_key="v",
+                          limits=Limits(seconds=0.0))  # fmt: skip
+    assert "save again" in (hurried.note or "")
+    np.testing.assert_allclose(hurried.points[10], [10, 7.5])
+    again = dense_track(gap, T, "paper", flow, cache=cache, flow_key="v")
+    assert again.note is None and not np.allclose(again.points[10], [10, 7.5])
+
+
+def _dense_refine(flow: ArrayFlow, guide: np.ndarray, t0: int) -> np.ndarray:
+    """The refinement written out with a dense Jacobian and normal matrix, for images no
+    larger than one refinement window (where both read the same flow)."""
+    from assist.track import REFINE_DAMPING, REFINE_ITERATIONS, _bilinear
+
+    n = len(guide)
+    fwd = np.asarray(flow.forward[t0 : t0 + n - 1], np.float64)
+    bwd = np.asarray(flow.backward[t0 : t0 + n - 1], np.float64)
+    x, steps, eye = guide.astype(np.float64).copy(), np.arange(n - 1), np.eye(2)
+    height, width = fwd.shape[1:3]
+    for _ in range(REFINE_ITERATIONS):
+        f, df = _bilinear(fwd, x[:-1])
+        g, dg = _bilinear(bwd, x[1:])
+        res = np.concatenate([x[1:] - x[:-1] - f, x[:-1] - x[1:] - g])
+        jac = np.zeros((2 * (n - 1), 2, n, 2))
+        jac[steps, :, steps + 1] = eye
+        jac[steps, :, steps] = -(eye + df)
+        jac[n - 1 + steps, :, steps] = eye
+        jac[n - 1 + steps, :, steps + 1] = -(eye + dg)
+        j = jac[:, :, 1 : n - 1, :].reshape(4 * (n - 1), 2 * (n - 2))
+        normal = j.T @ j + REFINE_DAMPING * np.eye(2 * (n - 2))
+        delta = np.linalg.solve(normal, -(j.T @ res.reshape(-1))).reshape(n - 2, 2)
+        x[1 : n - 1] = np.clip(x[1 : n - 1] + delta, 0, [width, height])
+        if np.abs(delta).max() < 1e-3:
+            break
+    return x
+
+
+def test_refine_solves_the_normal_equations_exactly_in_linear_memory() -> None:
+    import tracemalloc
+
+    from assist.track import REFINE_MARGIN, refine
+
+    rng = np.random.default_rng(7)
+    side = 2 * REFINE_MARGIN + 2
+    for _ in range(40):
+        n = int(rng.integers(3, 30))
+        drift = rng.normal(size=2) * 0.3
+        smooth = rng.normal(size=(n, 4, 4, 2)) * 0.4
+        forward = np.stack([np.kron(f, np.ones((side // 4 + 1,) * 2 + (1,)))[:side, :side]
+                            for f in smooth]).astype(np.float32) + drift  # fmt: skip
+        flow = ArrayFlow(forward, (-forward + rng.normal(size=forward.shape) * 0.05).astype(
+            np.float32))  # fmt: skip
+        guide = np.clip(side / 2 + np.cumsum(rng.normal(size=(n, 2)), axis=0), 0.5, side - 0.5)
+        np.testing.assert_allclose(refine(flow, guide, 0), _dense_refine(flow, guide, 0),
+                                   atol=1e-8)  # fmt: skip
+    # A 5,000-frame gap: the dense normal matrix alone would be 800 MB.
+    n = 5000
+    long_flow = ArrayFlow(
+        np.full((n, 64, 64, 2), 0.01, np.float32), np.full((n, 64, 64, 2), -0.01, np.float32)
+    )
+    guide = np.column_stack([np.linspace(10, 50, n), np.full(n, 30.5)])
+    tracemalloc.start()
+    refined = refine(long_flow, guide, 0)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert refined.shape == (n, 2) and peak < 100 * 2**20, peak
