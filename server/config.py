@@ -29,6 +29,16 @@ class Settings:
     media_dir: Path | None = _setting(None, "Storage root for frames and flow (DATA_DIR/media).")
     max_upload_mb: int = _setting(2048, "Largest accepted upload, in MiB (413 above it).")
     max_frame_height: int = _setting(1080, "Frames taller than this are scaled down on ingest.")
+    max_frame_megapixels: float = _setting(
+        40.0,
+        "Largest frame accepted, in megapixels (width x height, before scaling down); checked "
+        "from the file's headers before decoding (413 above it).",
+    )
+    max_decoded_gib: float = _setting(
+        128.0,
+        "Most RGB data one video may decode to, in GiB (frames x width x height x 3): about "
+        "20000 frames of 1080p. Checked from the headers where they say, else while decoding.",
+    )
     max_frames: int = _setting(20000, "Longest accepted video, in frames.")
     image_fps: float = _setting(25.0, "Frame rate recorded for zips and folders of images.")
     jpeg_quality: int = _setting(92, "JPEG quality of stored frames (1-100).")

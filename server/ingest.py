@@ -4,6 +4,11 @@ Sources are video files PyAV can decode (mp4/H.264, webm/VP9, mov, mkv, avi, ani
 ...) and zips of numbered images. ``probe`` runs while the upload request is open so that
 obviously bad files get a 4xx and are never stored; ``decode_to_frames`` runs in the ingest
 job. Frames are indexed by decode order, never by timestamp.
+
+Both work within :class:`Limits`, checked from headers before anything is decoded where
+the file says (a zip entry's declared size, an image's or a stream's dimensions, a frame
+count) and counted while decoding where it does not: a 2 MB zip that unpacks to gigabytes
+or a PNG of 20000x20000 pixels is refused without being unpacked.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import re
 import shutil
 import stat
 import time
+import warnings
 import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -21,11 +27,52 @@ from pathlib import Path, PurePosixPath
 import av
 import cv2
 import numpy as np
+from PIL import Image
+
+from server.config import Settings
 
 VIDEO_SUFFIXES = {".mp4", ".m4v", ".webm", ".mov", ".mkv", ".avi", ".gif", ".mpg", ".mpeg", ".ts"}
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
 CONTAINERS = {"mov", "mp4", "matroska", "webm", "avi", "gif", "mpeg", "mpegts", "ogg", "flv", "asf"}
 ZIP_EXPANSION_LIMIT = 8  # a zip may unpack to at most this many times the upload limit
+IMAGE_BYTES_PER_PIXEL = 8  # an image file may be at most this large per pixel (16-bit RGBA)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What one source may cost: ``max_bytes`` the upload limit (a zip unpacks to at most
+    ``ZIP_EXPANSION_LIMIT`` times that), ``max_pixels`` width x height of a frame,
+    ``max_decoded`` bytes of RGB decoded in all (frames x width x height x 3)."""
+
+    max_bytes: int
+    max_pixels: int
+    max_decoded: int
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> Limits:
+        return cls(
+            max_bytes=settings.max_upload_mb * 2**20,
+            max_pixels=int(settings.max_frame_megapixels * 1e6),
+            max_decoded=int(settings.max_decoded_gib * 2**30),
+        )
+
+    def check_frame(self, width: int, height: int, what: str) -> None:
+        """413 when a ``width x height`` frame is over ``max_pixels``."""
+        if width * height > self.max_pixels:
+            raise IngestError(
+                413,
+                f"{what} is {width}x{height} pixels, over the limit of "
+                f"{self.max_pixels / 1e6:g} megapixels per frame",
+            )
+
+    def check_decoded(self, n_frames: int, width: int, height: int) -> None:
+        """413 when ``n_frames`` frames of ``width x height`` decode to over ``max_decoded``."""
+        if n_frames * width * height * 3 > self.max_decoded:
+            raise IngestError(
+                413,
+                f"{n_frames} frames of {width}x{height} decode to more than the limit of "
+                f"{self.max_decoded / 2**30:g} GiB",
+            )
 
 
 class IngestError(Exception):
@@ -55,10 +102,11 @@ class IngestResult:
     source_height: int
 
 
-def probe(path: Path, *, max_bytes: int) -> SourceInfo:
-    """Check that ``path`` is a decodable video or a safe zip of images; raise IngestError."""
+def probe(path: Path, *, limits: Limits) -> SourceInfo:
+    """Check that ``path`` is a decodable video or a safe zip of images within ``limits``;
+    raise IngestError. Decodes at most one frame, after checking its size from headers."""
     if zipfile.is_zipfile(path):
-        return _probe_zip(path, max_bytes=max_bytes)
+        return _probe_zip(path, limits=limits)
     unsupported = IngestError(
         415,
         "unsupported file: expected a video (mp4, webm, mov, mkv, avi, gif, ...) "
@@ -71,7 +119,11 @@ def probe(path: Path, *, max_bytes: int) -> SourceInfo:
             if not container.streams.video:
                 raise IngestError(422, "the file has no video stream")
             stream = container.streams.video[0]
+            width, height = stream.codec_context.width, stream.codec_context.height
+            limits.check_frame(width, height, "the video")  # 0x0 when the stream does not say
             for frame in container.decode(stream):
+                limits.check_frame(frame.width, frame.height, "the video")
+                limits.check_decoded(int(stream.frames or 0), frame.width, frame.height)
                 return SourceInfo("video", frame.width, frame.height, int(stream.frames or 0))
     except IngestError:
         raise
@@ -82,8 +134,9 @@ def probe(path: Path, *, max_bytes: int) -> SourceInfo:
     raise IngestError(422, "the video contains no frames")
 
 
-def _image_members(archive: zipfile.ZipFile, *, max_bytes: int) -> list[zipfile.ZipInfo]:
-    """The zip's image entries in frame order, after checking every name is safe."""
+def _image_members(archive: zipfile.ZipFile, *, limits: Limits) -> list[zipfile.ZipInfo]:
+    """The zip's image entries in frame order, after checking every name is safe and every
+    declared size is within ``limits`` (``zipfile`` never unpacks more than that)."""
     members: list[tuple[int, str, zipfile.ZipInfo]] = []
     total = 0
     for info in archive.infolist():
@@ -100,11 +153,17 @@ def _image_members(archive: zipfile.ZipFile, *, max_bytes: int) -> list[zipfile.
         numbers = re.findall(r"\d+", PurePosixPath(name).stem)
         if not numbers:
             raise IngestError(422, f"image {name!r} has no frame number in its name")
+        if info.file_size > IMAGE_BYTES_PER_PIXEL * limits.max_pixels:
+            raise IngestError(
+                413,
+                f"image {name!r} unpacks to {info.file_size} bytes, more than an image of "
+                f"{limits.max_pixels / 1e6:g} megapixels needs",
+            )
         total += info.file_size
         members.append((int(numbers[-1]), name, info))
     if not members:
         raise IngestError(422, "the zip holds no images (png, jpg, bmp, tif, webp)")
-    if total > ZIP_EXPANSION_LIMIT * max_bytes:
+    if total > ZIP_EXPANSION_LIMIT * limits.max_bytes:
         raise IngestError(413, "the zip unpacks to more than the upload limit allows")
     members.sort(key=lambda m: (m[0], m[1]))
     for (a, name_a, _), (b, name_b, _) in zip(members, members[1:], strict=False):
@@ -113,14 +172,36 @@ def _image_members(archive: zipfile.ZipFile, *, max_bytes: int) -> list[zipfile.
     return [info for _, _, info in members]
 
 
-def _probe_zip(path: Path, *, max_bytes: int) -> SourceInfo:
+def _probe_zip(path: Path, *, limits: Limits) -> SourceInfo:
     try:
         with zipfile.ZipFile(path) as archive:
-            members = _image_members(archive, max_bytes=max_bytes)
+            members = _image_members(archive, limits=limits)
+            width, height = _image_size(archive, members[0], limits)
+            limits.check_decoded(len(members), width, height)
             first = _decode_image(archive.read(members[0]), members[0].filename)
     except zipfile.BadZipFile as exc:
         raise IngestError(422, f"the zip is damaged: {exc}") from exc
     return SourceInfo("images", first.shape[1], first.shape[0], len(members))
+
+
+def _image_size(archive: zipfile.ZipFile, info: zipfile.ZipInfo, limits: Limits) -> tuple[int, int]:
+    """An image entry's ``(width, height)`` from its header (nothing decoded), within
+    ``limits``; 422 when it is not an image Pillow recognises."""
+    try:
+        with archive.open(info) as data, warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(data) as image:
+                width, height = image.size
+    except Image.DecompressionBombError:  # over twice Pillow's own limit: far over ours
+        raise IngestError(
+            413,
+            f"image {info.filename!r} is over the limit of "
+            f"{limits.max_pixels / 1e6:g} megapixels per frame",
+        ) from None
+    except (OSError, SyntaxError, ValueError) as exc:
+        raise IngestError(422, f"image {info.filename!r} could not be decoded") from exc
+    limits.check_frame(width, height, f"image {info.filename!r}")
+    return width, height
 
 
 def _decode_image(data: bytes, name: str) -> np.ndarray:
@@ -130,7 +211,7 @@ def _decode_image(data: bytes, name: str) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
-def _video_frames(path: Path) -> tuple[Iterator[np.ndarray], int, float | None]:
+def _video_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int, float | None]:
     container = av.open(str(path))
     stream = container.streams.video[0]
     stream.thread_type = "AUTO"
@@ -144,7 +225,9 @@ def _video_frames(path: Path) -> tuple[Iterator[np.ndarray], int, float | None]:
         index = 0
         try:
             for frame in container.decode(stream):
-                size = size or (frame.width, frame.height)
+                if size is None:
+                    limits.check_frame(frame.width, frame.height, "the video")
+                    size = (frame.width, frame.height)
                 yield frame.to_ndarray(width=size[0], height=size[1], format="rgb24")
                 index += 1
         except av.FFmpegError as exc:
@@ -155,23 +238,23 @@ def _video_frames(path: Path) -> tuple[Iterator[np.ndarray], int, float | None]:
     return frames(), total, float(rate) if rate else None
 
 
-def _zip_frames(path: Path, max_bytes: int) -> tuple[Iterator[np.ndarray], int]:
+def _zip_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int]:
     archive = zipfile.ZipFile(path)
-    members = _image_members(archive, max_bytes=max_bytes)
+    members = _image_members(archive, limits=limits)
 
     def frames() -> Iterator[np.ndarray]:
-        shape = None
+        first = None
         try:
             for info in members:
-                image = _decode_image(archive.read(info), info.filename)
-                shape = shape or image.shape
-                if image.shape != shape:
+                size = _image_size(archive, info, limits)  # before decoding it
+                first = first or size
+                if size != first:
                     raise IngestError(
                         422,
-                        f"image {info.filename!r} is {image.shape[1]}x{image.shape[0]}, "
-                        f"the first image is {shape[1]}x{shape[0]}",
+                        f"image {info.filename!r} is {size[0]}x{size[1]}, "
+                        f"the first image is {first[0]}x{first[1]}",
                     )
-                yield image
+                yield _decode_image(archive.read(info), info.filename)
         finally:
             archive.close()
 
@@ -186,13 +269,14 @@ def decode_to_frames(
     max_frames: int,
     jpeg_quality: int,
     image_fps: float,
-    max_bytes: int,
+    limits: Limits,
     on_progress: Callable[[float], None] = lambda _: None,
 ) -> IngestResult:
     """Decode ``source`` into ``out_dir/000000.jpg ...``; written to ``out_dir.partial`` first.
 
-    On any error nothing is left at ``out_dir`` nor its partial folder, and IngestError says
-    what went wrong.
+    On any error (an exception from ``on_progress`` included, which is how a job stops a
+    cancelled ingest) nothing is left at ``out_dir`` nor its partial folder, and
+    IngestError says what went wrong.
     """
     partial = out_dir.with_name(out_dir.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
@@ -200,12 +284,12 @@ def decode_to_frames(
     partial.mkdir(parents=True)
     try:
         if zipfile.is_zipfile(source):
-            frames, total = _zip_frames(source, max_bytes)
+            frames, total = _zip_frames(source, limits)
             fps: float | None = image_fps
         else:
-            frames, total, fps = _video_frames(source)
+            frames, total, fps = _video_frames(source, limits)
         result = _write_frames(
-            frames, partial, total, max_height, max_frames, jpeg_quality, on_progress
+            frames, partial, total, max_height, max_frames, jpeg_quality, limits, on_progress
         )
         os.replace(partial, out_dir)
     except BaseException:
@@ -221,6 +305,7 @@ def _write_frames(
     max_height: int,
     max_frames: int,
     jpeg_quality: int,
+    limits: Limits,
     on_progress: Callable[[float], None],
 ) -> dict[str, int]:
     count = 0
@@ -233,6 +318,7 @@ def _write_frames(
             width, height = max(1, round(src_w * scale)), max(1, round(src_h * scale))
         if count >= max_frames:
             raise IngestError(422, f"the video is longer than {max_frames} frames")
+        limits.check_decoded(count + 1, src_w, src_h)
         if (width, height) != (src_w, src_h):
             rgb = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
         ok, data = cv2.imencode(

@@ -112,6 +112,10 @@ class Project(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
+CANCELLED = "cancelled: a lead deleted the video while its frames were being decoded"
+"""``Video.error`` of a video whose ingest a lead cancelled; its job deletes it on stopping."""
+
+
 class Video(Base):
     __tablename__ = "videos"
 

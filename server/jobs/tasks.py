@@ -15,30 +15,57 @@ from sqlalchemy import update
 from assist.flow import compute_video_flow, get_engine
 from assist.flow_store import FlowStore
 from server.datasets import fail_export, fail_import, run_export, run_import
-from server.db.models import Video
-from server.ingest import decode_to_frames
+from server.db.models import CANCELLED, Video
+from server.ingest import Limits, decode_to_frames
 from server.jobs.model_jobs import fail_prelabel, fail_score, run_prelabel, run_score
 from server.jobs.queue import JobContext, JobKind, enqueue, register
 
 FLOW_PROGRESS_INTERVAL = 0.25  # s between stored flow_progress updates
 
 
-def _set_video(context: JobContext, video_id: int, **values: Any) -> None:
+def _set_video(context: JobContext, video_id: int, *, only: Any = None, **values: Any) -> bool:
+    """Update the video's row (where ``only`` holds too); False when no row was changed."""
+    condition = Video.id == video_id if only is None else (Video.id == video_id) & only
     with context.db.write() as session:
-        session.execute(update(Video).where(Video.id == video_id).values(**values))
+        found = session.execute(update(Video).where(condition).values(**values))
         session.commit()
+    return found.rowcount == 1
+
+
+class IngestCancelled(Exception):
+    """A lead deleted the video while its frames were being decoded."""
+
+    def __init__(self, video_id: int) -> None:
+        super().__init__(f"video {video_id}: {CANCELLED}")
+        self.message = CANCELLED
 
 
 def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
-    """Decode the stored source of a video into frames; the video ends ``ready``."""
+    """Decode the stored source of a video into frames; the video ends ``ready``.
+
+    A lead may delete the video meanwhile (``services.videos.delete_video`` marks it
+    cancelled): every update here holds only while it is ``processing``, so the job stops
+    at its next progress report (a quarter of a second of decoding) and ``fail_ingest``
+    removes the video, which keeps its id until then (no other video can take it)."""
     video_id = int(payload["video_id"])
+    decoding = Video.status == "processing"
+    started = _set_video(
+        context,
+        video_id,
+        only=Video.status.in_(("queued", "processing")),
+        status="processing",
+        progress=0.0,
+        error=None,
+    )
+    if not started:
+        raise IngestCancelled(video_id)
     source = context.media.source_path(video_id)
     if source is None:
         raise FileNotFoundError("the uploaded file is missing from the media store")
-    _set_video(context, video_id, status="processing", progress=0.0, error=None)
 
     def progress(fraction: float) -> None:
-        _set_video(context, video_id, progress=fraction)
+        if not _set_video(context, video_id, only=decoding, progress=fraction):
+            raise IngestCancelled(video_id)
         context.progress(fraction, force=True)
 
     settings = context.settings
@@ -49,13 +76,13 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
         max_frames=settings.max_frames,
         jpeg_quality=settings.jpeg_quality,
         image_fps=settings.image_fps,
-        max_bytes=settings.max_upload_mb * 2**20,
+        limits=Limits.from_settings(settings),
         on_progress=progress,
     )
     with context.db.write() as session:  # ready and its flow queued: one transaction
-        session.execute(
+        found = session.execute(
             update(Video)
-            .where(Video.id == video_id)
+            .where((Video.id == video_id) & decoding)
             .values(
                 status="ready",
                 progress=1.0,
@@ -70,14 +97,25 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
                 flow_error=None,
             )
         )
+        if found.rowcount != 1:  # cancelled while its last frames were written
+            session.rollback()
+            raise IngestCancelled(video_id)
         enqueue(session, "flow", {"video_id": video_id})
         session.commit()
 
 
 def fail_ingest(context: JobContext, payload: dict[str, Any], error: str) -> None:
+    """Nothing half-stored: frames and source go; the video ends ``failed``, or, when a lead
+    cancelled it, is deleted."""
     video_id = int(payload["video_id"])
-    context.media.remove_video(video_id)  # nothing half-stored: frames and source go
-    _set_video(context, video_id, status="failed", error=error)
+    context.media.remove_video(video_id)
+    with context.db.write() as session:
+        video = session.get(Video, video_id)
+        if video is not None and video.error == CANCELLED:
+            session.delete(video)
+        elif video is not None:
+            video.status, video.error = "failed", error
+        session.commit()
 
 
 def _frames(context: JobContext, video_id: int, n_frames: int, ext: str) -> Iterator[np.ndarray]:

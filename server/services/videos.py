@@ -8,13 +8,13 @@ import shutil
 from pathlib import Path, PurePath
 from typing import Any, Literal
 
-from sqlalchemy import func, select
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from server.config import Settings
-from server.db.models import Job, Track, User, Video, VideoObject
+from server.db.models import CANCELLED, Job, Track, User, Video, VideoObject
 from server.errors import Conflict, NotFound, error_with_status
-from server.ingest import IngestError, probe
+from server.ingest import IngestError, Limits, probe
 from server.jobs.queue import enqueue
 from server.media import FRAME_MEDIA_TYPES, MediaStore
 from server.services.projects import get_project
@@ -33,13 +33,15 @@ def add_video(
     """Check ``upload`` (a file inside the store's uploads), store it and queue its ingest.
 
     The upload is consumed: moved into the video's folder, or deleted when it is rejected.
+    It is checked before the session's first statement, so no write transaction waits on
+    the decoding of its first frame.
     """
     try:
-        get_project(session, project_id=project_id)
         try:
-            info = probe(upload, max_bytes=settings.max_upload_mb * 2**20)
+            info = probe(upload, limits=Limits.from_settings(settings))
         except IngestError as exc:
             raise error_with_status(exc.status, f"{filename}: {exc.message}") from exc
+        get_project(session, project_id=project_id)
         name = PurePath(filename.replace("\\", "/")).name[:255] or "video"
         video = Video(
             project_id=project_id,
@@ -113,20 +115,29 @@ def frame_file(session: Session, *, media: MediaStore, video_id: int, t: int) ->
 
 def delete_video(
     session: Session, *, media: MediaStore, video_id: int, discard: bool = False
-) -> None:
-    """Delete a video with its frames, flow, tasks and everything made on it.
+) -> bool:
+    """Delete a video with its frames, flow, tasks and everything made on it; True when it
+    is gone, False when its ingest was under way and is being cancelled.
 
-    409 while it is being ingested or its flow computed (a job is writing its files), and,
-    unless ``discard``, when people have annotated it (objects or tracks): then its tracks
-    with every revision, its objects and the active time recorded on it go too.
+    A video whose frames are queued is deleted with its ingest job. One whose frames are
+    being decoded is marked cancelled (``CANCELLED``): its job stops at its next progress
+    report and deletes it (until then the row keeps its id, so no new video reuses the
+    folder the job writes in). 409 while its flow is computed, and, unless ``discard``, when
+    people have annotated it (objects or tracks): then its tracks with every revision, its
+    objects and the active time recorded on it go too.
     """
     video = get_video(session, video_id=video_id, lock="change")
-    flow_busy = video.status == "ready" and video.flow_status in ("pending", "running")
-    if video.status in ("queued", "processing") or flow_busy:
+    if video.status == "ready" and video.flow_status in ("pending", "running"):
         raise Conflict(
             f"video {video_id} is being processed (frames {video.status}, flow "
             f"{video.flow_status}); delete it once that has finished or failed"
         )
+    if video.status == "queued" and not _drop_queued_ingest(session, video_id):
+        video.status = "processing"  # a worker took the job meanwhile: cancel it running
+    if video.status == "processing":
+        video.status, video.error = "failed", CANCELLED
+        session.commit()
+        return False
     if not discard:
         tracks = session.scalar(select(func.count()).where(Track.video_id == video_id))
         objects = session.scalar(select(func.count()).where(VideoObject.video_id == video_id))
@@ -139,3 +150,20 @@ def delete_video(
     session.delete(video)
     session.commit()
     media.remove_video(video_id)
+    return True
+
+
+def _drop_queued_ingest(session: Session, video_id: int) -> bool:
+    """Fail the video's queued ingest job so that no worker takes it; False when a worker
+    has already taken it (claiming is a compare-and-set on the job's status)."""
+    active = Job.status.in_(("queued", "running"))
+    jobs = session.scalars(select(Job).where(Job.kind == "ingest", active))
+    for job in jobs:
+        if int(job.payload.get("video_id", -1)) == video_id:
+            failed = session.execute(
+                update(Job)
+                .where(Job.id == job.id, Job.status == "queued")
+                .values(status="failed", error=CANCELLED)
+            )
+            return failed.rowcount == 1
+    return True

@@ -7,17 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.ingest import IngestError, decode_to_frames, probe
+from server.ingest import IngestError, Limits, decode_to_frames, probe
 from tests.media_samples import decode_jpeg, make_frames, png, write_png_zip, write_video, zip_bytes
 
 FRAMES = make_frames(10, 48, 64)
 LIMIT = 50 * 2**20
+LIMITS = Limits(max_bytes=LIMIT, max_pixels=40_000_000, max_decoded=2**30)
 
 
 def _decode(source: Path, out: Path, **kwargs: object):  # noqa: ANN202
-    options = dict(
-        max_height=1080, max_frames=1000, jpeg_quality=95, image_fps=25.0, max_bytes=LIMIT
-    )
+    options = dict(max_height=1080, max_frames=1000, jpeg_quality=95, image_fps=25.0, limits=LIMITS)
     options.update(kwargs)
     return decode_to_frames(source, out, **options)  # type: ignore[arg-type]
 
@@ -48,7 +47,7 @@ def test_containers_decode_frame_exact(
     tmp_path: Path, suffix: str, codec: str, pix_fmt: str, tolerance: float
 ) -> None:
     source = write_video(FRAMES, tmp_path / f"clip{suffix}", codec=codec, pix_fmt=pix_fmt)
-    info = probe(source, max_bytes=LIMIT)
+    info = probe(source, limits=LIMITS)
     assert (info.kind, info.width, info.height) == ("video", 64, 48)
     result = _decode(source, tmp_path / "frames")
     assert (result.n_frames, result.width, result.height) == (10, 64, 48)
@@ -95,7 +94,7 @@ def test_bad_zips_are_refused(
     path = tmp_path / "bad.zip"
     path.write_bytes(zip_bytes(entries))
     with pytest.raises(IngestError) as info:
-        probe(path, max_bytes=LIMIT)
+        probe(path, limits=LIMITS)
     assert info.value.status == status and message in info.value.message
 
 
@@ -111,14 +110,14 @@ def test_unsupported_corrupt_and_truncated_files(tmp_path: Path) -> None:
     text = tmp_path / "notes.txt"
     text.write_text("just some text, not a video\n" * 10)
     with pytest.raises(IngestError) as info:
-        probe(text, max_bytes=LIMIT)
+        probe(text, limits=LIMITS)
     assert info.value.status == 415
 
     good = write_video(FRAMES, tmp_path / "clip.mp4").read_bytes()
     corrupt = tmp_path / "corrupt.mp4"
     corrupt.write_bytes(good[: len(good) // 3])
     with pytest.raises(IngestError) as info:
-        probe(corrupt, max_bytes=LIMIT)
+        probe(corrupt, limits=LIMITS)
     assert info.value.status == 422 and "could not be decoded" in info.value.message
 
 

@@ -1,6 +1,7 @@
-"""Hostile requests against the real server process: the assist's work for one request is
-bounded in memory (the server's RSS is sampled while it answers) and in time (every request
-answers within the client's timeout), however long the video and the gaps.
+"""Hostile requests against the real server process, each bounded in memory (the server's
+RSS is sampled while it answers: under 500 MB of growth) and in time (every request answers
+within the client's timeout): the assist on a 10,000-frame video with gaps of any length, a
+zip bomb, and a zip of a 20000x20000 image.
 
 The 10,000-frame 320x240 video is made as its jobs would leave it: a ready row and a
 complete flow store, in which every frame pair holds the same smooth field (pair 0 is
@@ -12,7 +13,10 @@ from __future__ import annotations
 import os
 import threading
 import time
+import zipfile
+import zlib
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -99,31 +103,101 @@ def _measured(pid: int, request: Any) -> tuple[httpx.Response, int]:
     return response, max(peak[0] - baseline, 0)
 
 
+@dataclass
+class Server:
+    url: str
+    headers: dict[str, str]
+    pid: int
+    database_url: str
+    data_dir: Path
+
+    def client(self) -> httpx.Client:
+        return httpx.Client(base_url=self.url, headers=self.headers, timeout=120)
+
+
 @pytest.fixture
-def long_server(tmp_path: Path) -> Iterator[tuple[str, dict[str, str], int, int]]:
-    """The real server on SQLite with the long video: ``(url, headers, video id, pid)``."""
+def server(tmp_path: Path) -> Iterator[Server]:
+    """The real server (``serve``, a subprocess) on SQLite, with a lead and project 1."""
     data_dir = tmp_path / "data"
-    database_url = f"sqlite:///{tmp_path / 'data' / 'tapvid.sqlite3'}"
+    database_url = f"sqlite:///{data_dir / 'tapvid.sqlite3'}"
     env = cli_env(database_url)
     add_lead_and_project(env, data_dir)
-    video_id = _long_video(database_url, data_dir)
     port = free_port()
     command = [*CLI, "serve", "--port", str(port), "--data-dir", str(data_dir)]
     process = start_server(command, env, port)
     url = f"http://127.0.0.1:{port}"
     try:
-        yield url, lead_headers(url), video_id, process.pid
+        yield Server(url, lead_headers(url), process.pid, database_url, data_dir)
     finally:
         process.terminate()
         process.wait(30)
+
+
+def _stored_nothing(server: Server) -> None:
+    media = Settings.from_env(env={}, data_dir=server.data_dir).media_root
+    assert list((media / "uploads").iterdir()) == []
+    assert not (media / "videos").exists() or list((media / "videos").iterdir()) == []
+    with server.client() as client:
+        assert client.get("/api/projects/1/videos").json() == []
+
+
+def _zip_bomb(path: Path) -> Path:
+    """A 9 MB zip whose one image entry unpacks to 2 GiB of zeros."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+        with archive.open("frames/0001.png", "w", force_zip64=True) as entry:
+            for _ in range(2048):
+                entry.write(bytes(2**20))
+    return path
+
+
+def _huge_png(width: int = 20000, height: int = 20000) -> bytes:
+    """A valid 1-bit PNG of ``width x height`` black pixels in some 50 KB (1.2 GB as RGB)."""
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(tag + data).to_bytes(4, "big")
+        return len(data).to_bytes(4, "big") + tag + data + crc
+
+    rows = (b"\x00" + bytes((width + 7) // 8)) * 1000
+    packer = zlib.compressobj(9)
+    data = b"".join(packer.compress(rows) for _ in range(height // 1000)) + packer.flush()
+    header = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([1, 0, 0, 0, 0])
+    return (
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data) + chunk(b"IEND", b"")
+    )
+
+
+def _upload(client: httpx.Client, path: Path) -> httpx.Response:
+    with path.open("rb") as handle:
+        return client.post(
+            "/api/projects/1/videos", files={"file": (path.name, handle, "application/zip")}
+        )
+
+
+def test_zip_bombs_are_refused_from_their_headers(server: Server, tmp_path: Path) -> None:
+    bomb = _zip_bomb(tmp_path / "bomb.zip")
+    huge = tmp_path / "huge.zip"
+    with zipfile.ZipFile(huge, "w") as archive:
+        archive.writestr("frames/0001.png", _huge_png())
+        archive.writestr("frames/0002.png", _huge_png())
+    with server.client() as client:
+        for path, message in [
+            (bomb, "unpacks to 2147483648 bytes"),
+            (huge, "over the limit of 40 megapixels"),
+        ]:
+            response, growth = _measured(server.pid, lambda p=path: _upload(client, p))
+            assert response.status_code == 413, response.text
+            assert message in response.json()["detail"], response.text
+            assert str(server.data_dir) not in response.json()["detail"]
+            assert growth < RSS_GROWTH_LIMIT, (path.name, growth / 2**20)
+    _stored_nothing(server)
 
 
 def kf(t: int, x: float, y: float, kind: str = "MOVE") -> dict[str, Any]:
     return {"t": t, "x": x, "y": y, "kind": kind}
 
 
-def test_long_gaps_and_long_videos_are_answered_within_bounds(long_server: Any) -> None:
-    url, headers, video_id, pid = long_server
+def test_long_gaps_and_long_videos_are_answered_within_bounds(server: Server) -> None:
+    video_id, pid = _long_video(server.database_url, server.data_dir), server.pid
     many = [kf(0, 10, 10, "ENTER")]
     many += [kf(t, 10 + (t % 40) * 7, 200 - (t % 60) * 3) for t in range(20, N_FRAMES, 20)]
     cases = {
@@ -135,7 +209,7 @@ def test_long_gaps_and_long_videos_are_answered_within_bounds(long_server: Any) 
         ),
         "500 gaps with clicks off the flow": (many, None),
     }
-    with httpx.Client(base_url=url, headers=headers, timeout=120) as client:
+    with server.client() as client:
         for name, (keyframes, note) in cases.items():
             response, growth = _measured(
                 pid,

@@ -4,15 +4,16 @@ deleting a video."""
 from __future__ import annotations
 
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
-from sqlalchemy import update
+from sqlalchemy import func, select, update
 
 from server.config import Settings
-from server.db.models import Video
+from server.db.models import Job, Video
 from tests.live import LiveServer
 from tests.media_samples import decode_jpeg, make_frames, png, write_png_zip, write_video, zip_bytes
 
@@ -223,3 +224,77 @@ def test_a_save_racing_the_deletion_of_its_video_is_a_404_not_a_500(
         assert deleted == 204 and set(statuses) <= {201, 404}, (deleted, statuses)
         with service.client("lead") as client:
             assert client.get(f"/api/videos/{video['id']}/tracks").status_code == 404
+
+
+def _limited(database_url: str, tmp_path: Path, **limits: float) -> LiveServer:
+    settings = Settings.from_env(
+        env={}, data_dir=tmp_path / "data", database_url=database_url, argon2_time_cost=1,
+        argon2_memory_kib=8192, **limits,
+    )  # fmt: skip
+    return LiveServer(settings)
+
+
+def test_frames_over_the_pixel_limit_are_refused_before_decoding(
+    database_url: str, tmp_path: Path
+) -> None:
+    mp4 = write_video(FRAMES, tmp_path / "clip.mp4")
+    zipped = write_png_zip(FRAMES, tmp_path / "frames.zip")
+    with _limited(database_url, tmp_path, max_frame_megapixels=0.003) as live:  # 64x48 = 3072
+        live.seed()
+        for path in (mp4, zipped):
+            response = live.upload(path)
+            assert response.status_code == 413, response.text
+            assert "64x48 pixels, over the limit of 0.003 megapixels" in response.json()["detail"]
+        _stored_nothing(live)
+
+
+def test_videos_that_decode_to_more_than_the_limit_are_refused(
+    database_url: str, tmp_path: Path
+) -> None:
+    mp4 = write_video(FRAMES, tmp_path / "clip.mp4")  # the container says 12 frames
+    webm = write_video(FRAMES, tmp_path / "clip.webm", codec="libvpx-vp9")  # it does not
+    zipped = write_png_zip(FRAMES, tmp_path / "frames.zip")
+    limit = 11 * 64 * 48 * 3 / 2**30  # 11 frames' worth
+    with _limited(database_url, tmp_path, max_decoded_gib=limit) as live:
+        live.seed()
+        for path in (mp4, zipped):
+            response = live.upload(path)
+            assert response.status_code == 413, response.text
+            assert "12 frames of 64x48 decode to more than" in response.json()["detail"]
+        _stored_nothing(live)
+        response = live.upload(webm)
+        assert response.status_code == 202, response.text
+        video = live.wait_video(response.json()["id"])
+        assert video["status"] == "failed" and "12 frames of 64x48" in video["error"], video
+        assert not (live.settings.media_root / "videos" / str(video["id"])).exists()
+
+
+def test_a_lead_cancels_an_ingest_by_deleting_the_video(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    long = write_video(make_frames(300, 240, 320), tmp_path / "long.mp4")
+    with service.client("lead") as client:
+        for when in ("at once", "while decoding"):
+            video = service.upload(long).json()
+            if when == "while decoding":
+                while client.get(f"/api/videos/{video['id']}").json()["status"] == "queued":
+                    time.sleep(0.01)
+            deleted = client.delete(f"/api/videos/{video['id']}").status_code
+            # queued: gone at once (204), unless a worker took it that instant; decoding: 202
+            assert deleted == 202 if when == "while decoding" else deleted in (202, 204)
+            deadline = time.monotonic() + 60
+            while _jobs_left(service) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert not _jobs_left(service), when
+            assert client.get(f"/api/videos/{video['id']}").status_code == 404
+            _stored_nothing(service)
+        # Nothing of the cancelled jobs touches the next upload (which may take their id).
+        again = service.wait_video(service.upload(long).json()["id"])
+        assert again["status"] == "ready" and again["n_frames"] == 300, again
+
+
+def _jobs_left(service: LiveServer) -> int:
+    with service.db.read() as session:
+        return session.scalar(
+            select(func.count()).select_from(Job).where(Job.status.in_(["queued", "running"]))
+        )

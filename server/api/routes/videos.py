@@ -53,13 +53,19 @@ def list_videos(project_id: int, _: CurrentUser, db: Db) -> list[VideoPublic]:
         ]
 
 
-@router.delete("/videos/{video_id}", status_code=204)
+@router.delete(
+    "/videos/{video_id}",
+    status_code=204,
+    responses={202: {"description": "Its ingest is being cancelled; the video goes with it"}},
+)
 def delete_video(video_id: int, _: Lead, state: State, discard: bool = False) -> Response:
-    """Delete a video, its frames and flow; 409 while it is processed, or while people's
-    annotations are on it unless ``discard=true`` (they go with it)."""
+    """Delete a video, its frames and flow: 204. While its frames are decoded, 202: the
+    ingest is cancelled and the video goes when it stops (within a second). 409 while its
+    flow is computed, or while people's annotations are on it unless ``discard=true``
+    (they go with it)."""
     with state.db.write() as session:
-        videos.delete_video(session, media=state.media, video_id=video_id, discard=discard)
-    return Response(status_code=204)
+        gone = videos.delete_video(session, media=state.media, video_id=video_id, discard=discard)
+    return Response(status_code=204 if gone else 202)
 
 
 @router.get("/videos/{video_id}", response_model=VideoPublic)
