@@ -156,6 +156,20 @@ def cmd_settings(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_backup(args: argparse.Namespace) -> int:
+    from server.backup import backup
+
+    backup(_settings(args), args.output, use_pg_dump=not args.no_pg_dump).show()
+    return 0
+
+
+def cmd_restore(args: argparse.Namespace) -> int:
+    from server.backup import restore
+
+    restore(_settings(args), args.backup).show()
+    return 0
+
+
 def cmd_train(argv: list[str]) -> int:
     """``tapvid-annotator train ARGS``: ``python -m model.train ARGS`` (the same arguments;
     torch is imported only for this command)."""
@@ -232,6 +246,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("paths", nargs="+")
 
     add_dataset_commands(add)  # export, import, stats
+    sub = add(
+        "backup",
+        cmd_backup,
+        "copy the database and media into a new folder, while the server runs (on "
+        "PostgreSQL the database with pg_dump when it is on PATH)",
+    )
+    sub.add_argument("--output", type=Path, required=True, help="a new or empty folder")
+    sub.add_argument(
+        "--no-pg-dump",
+        action="store_true",
+        help="PostgreSQL: copy the media only; dump the database yourself",
+    )
+    sub = add("restore", cmd_restore, "restore a backup into an empty data directory")
+    sub.add_argument("backup", type=Path, help="a folder made by backup")
     commands.add_parser(  # parsed by model.train: see main()
         "train",
         add_help=False,
