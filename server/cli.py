@@ -11,10 +11,14 @@ import getpass
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from server.cli_datasets import add_commands as add_dataset_commands
 from server.config import Settings, describe_settings, settings_markdown
 from server.errors import AppError, NotFound, Unprocessable
+
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
 
 
 def _settings(args: argparse.Namespace) -> Settings:
@@ -109,7 +113,10 @@ def cmd_user_set(args: argparse.Namespace) -> int:
 
 
 def cmd_project_create(args: argparse.Namespace) -> int:
+    from sqlalchemy import select
+
     from server.app import open_storage
+    from server.db.models import User
     from server.schemas import ProjectCreate
     from server.services.projects import create_project
 
@@ -121,8 +128,55 @@ def cmd_project_create(args: argparse.Namespace) -> int:
         points_per_object=args.points_per_object,
     )
     with db.write() as session:
-        project = create_project(session, data=data, user=None)
-    print(f"project {project.name!r} created with id {project.id}")
+        names = args.lead or list(
+            session.scalars(select(User.username).where(User.role == "lead", User.active))
+        )
+        leads = [_user_id(session, name) for name in names]
+        project = create_project(session, data=data, user=None, leads=tuple(leads))
+    print(f"project {project.name!r} created with id {project.id}; leads: {', '.join(names)}")
+    return 0
+
+
+def _user_id(session: Session, name: str) -> int:
+    from sqlalchemy import select
+
+    from server.db.models import User
+
+    user_id = session.scalar(select(User.id).where(User.username == name))
+    if user_id is None:
+        raise SystemExit(f"error: there is no user named {name!r}")
+    return user_id
+
+
+def cmd_member(args: argparse.Namespace) -> int:
+    """``member add|set|remove|list --project P [NAME --role R]``, as a project's lead would."""
+    from server.app import open_storage
+    from server.services import members
+
+    db, _ = open_storage(_settings(args))
+    with db.write() as session:
+        try:
+            if args.action == "list":
+                for m in members.list_members(session, project_id=args.project):
+                    print(f"{m.user.username}\t{m.role}")
+                return 0
+            user_id = _user_id(session, args.name)
+            if args.action == "add":
+                members.add_member(
+                    session, project_id=args.project, username=args.name, role=args.role,
+                    added_by=None,
+                )  # fmt: skip
+            elif args.action == "set":
+                members.change_role(
+                    session, project_id=args.project, user_id=user_id, role=args.role
+                )
+            else:
+                members.remove_member(session, project_id=args.project, user_id=user_id)
+            session.commit()
+        except AppError as exc:
+            raise SystemExit(f"error: {exc.detail}") from exc
+    done = "removed from" if args.action == "remove" else f"{args.role} in"
+    print(f"{args.name} is {done} project {args.project}")
     return 0
 
 
@@ -237,6 +291,28 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--description", default="")
     sub.add_argument("--max-objects", type=int, default=10, help="K objects per video")
     sub.add_argument("--points-per-object", type=int, default=3, help="M points per object")
+    sub.add_argument(
+        "--lead",
+        action="append",
+        metavar="NAME",
+        help="a user who leads the project (repeatable; default: every active lead account)",
+    )
+
+    member = commands.add_parser(
+        "member", help="manage who works in a project, and in which role"
+    ).add_subparsers(dest="action", required=True)
+    for action, text in (
+        ("add", "make a user a member of a project"),
+        ("set", "change a member's role in a project"),
+        ("remove", "take a user out of a project"),
+        ("list", "list a project's members"),
+    ):
+        sub = add(action, cmd_member, text, member)
+        sub.add_argument("--project", type=int, required=True, help="project id")
+        if action != "list":
+            sub.add_argument("name")
+        if action in ("add", "set"):
+            sub.add_argument("--role", choices=["annotator", "reviewer", "lead"], required=True)
 
     video = commands.add_parser("video", help="manage videos").add_subparsers(
         dest="action", required=True

@@ -18,6 +18,7 @@ from server.config import Settings
 from server.db.models import Project, User, Video
 from server.local import add_video_file
 from server.schemas import ProjectCreate
+from server.services.members import add_member, role_in
 from server.services.projects import create_project
 from server.services.users import create_user
 
@@ -46,6 +47,11 @@ def ensure_demo(settings: Settings) -> int:
                 description="A synthetic video with camera shake and moving objects.",
             )
             project_id = create_project(session, data=data, user=None).id
+        for name, role, _ in DEMO_USERS:  # the demo's users work in its project
+            user_id = session.scalar(select(User.id).where(User.username == name))
+            if role_in(session, user_id=user_id, project_id=project_id) is None:
+                add_member(session, project_id=project_id, username=name, role=role, added_by=None)
+        session.commit()
         has_video = session.scalar(
             select(Video.id).where(Video.project_id == project_id, Video.status == "ready")
         )

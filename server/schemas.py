@@ -100,6 +100,26 @@ class ProjectPublic(BaseModel):
     idle_seconds: int
     review_order: ReviewOrder
     created_at: datetime
+    role: Role | None = Field(default=None, description="your role in the project")
+
+
+class MemberCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    username: str = Field(min_length=1, max_length=64)
+    role: Role
+
+
+class MemberUpdate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    role: Role
+
+
+class MemberPublic(BaseModel):
+    user_id: int
+    username: str
+    role: Role
+    active: bool
+    added_at: datetime
 
 
 class VideoPublic(BaseModel):

@@ -50,7 +50,8 @@ class LiveServer:
         return self.app.state.tapvid.db
 
     def seed(self) -> None:
-        """Users ``lead``, ``reviewer`` and ``annotator`` with tokens, and one project."""
+        """Users ``lead``, ``reviewer`` and ``annotator`` with tokens, and one project of
+        which they are members with those roles."""
         passwords = Passwords(self.settings.argon2_time_cost, self.settings.argon2_memory_kib)
         with self.db.write() as session:
             for role in ROLES:
@@ -63,9 +64,23 @@ class LiveServer:
                 )
         for role in ROLES:
             self.tokens[role] = self.login(role, f"{role}-password").json()["token"]
-        response = self.client("lead").post("/api/projects", json={"name": "Test project"})
+        self.project_id = self.create_project("Test project")["id"]
+
+    def create_project(self, name: str) -> dict[str, Any]:
+        """A project made by ``lead``, with ``annotator`` and ``reviewer`` as its members in
+        those roles (the team every test plays)."""
+        response = self.client("lead").post("/api/projects", json={"name": name})
         assert response.status_code == 201, response.text
-        self.project_id = response.json()["id"]
+        for role in ("annotator", "reviewer"):
+            self.add_member(response.json()["id"], role, role)
+        return response.json()
+
+    def add_member(self, project_id: int, username: str, role: str) -> None:
+        """Make ``username`` a member of the project with ``role``, as its lead ``lead``."""
+        response = self.client("lead").post(
+            f"/api/projects/{project_id}/members", json={"username": username, "role": role}
+        )
+        assert response.status_code == 201, response.text
 
     def login(self, username: str, password: str) -> httpx.Response:
         with httpx.Client(base_url=self.base_url) as client:
@@ -85,9 +100,10 @@ class LiveServer:
             )
 
     def wait_video(self, video_id: int, timeout: float = 60) -> dict[str, Any]:
-        """Poll until the video is ``ready`` or ``failed``; return it."""
+        """Poll until the video is ``ready`` or ``failed``; return it (as ``lead``, who
+        leads every project the tests make)."""
         deadline = time.monotonic() + timeout
-        with self.client("annotator") as client:
+        with self.client("lead") as client:
             while True:
                 video = client.get(f"/api/videos/{video_id}").json()
                 if video["status"] in ("ready", "failed") or time.monotonic() > deadline:

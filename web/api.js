@@ -114,6 +114,10 @@ export class Api {
   createProject(body) { return this.request('POST', '/projects', body); }
   updateProject(pid, body) { return this.request('PATCH', `/projects/${pid}`, body); }
   users() { return this.request('GET', '/users'); }
+  members(pid) { return this.request('GET', `/projects/${pid}/members`); }
+  addMember(pid, body) { return this.request('POST', `/projects/${pid}/members`, body); }
+  updateMember(pid, uid, body) { return this.request('PATCH', `/projects/${pid}/members/${uid}`, body); }
+  removeMember(pid, uid) { return this.request('DELETE', `/projects/${pid}/members/${uid}`); }
   createUser(body) { return this.request('POST', '/users', body); }
   updateUser(uid, body) { return this.request('PATCH', `/users/${uid}`, body); }
 

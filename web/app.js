@@ -276,9 +276,10 @@ async function openProjects(pid) {
   const project = list.find((p) => p.id === id) ?? null;
   store.setProject(project, project ? await api.videos(project.id) : []);
   chrome.renderCrumbs(project ? [['Projects', '#/projects'], [project.name, null]] : []);
-  $('#next-review').hidden = !project || store.state.session.user.role === 'annotator';
+  // What a user may do in a project is their role there (project.role), not their account's.
+  $('#next-review').hidden = !project || project.role === 'annotator';
   $('#task-buttons').hidden = !project;
-  $('#dashboard-link').hidden = !project || store.state.session.user.role !== 'lead';
+  $('#dashboard-link').hidden = !project || project.role !== 'lead';
   if (project) $('#dashboard-link').href = `#/projects/${project.id}/dashboard`;
   pollVideos(project);
 }

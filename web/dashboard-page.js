@@ -59,12 +59,15 @@ export class DashboardPage {
   async open(pid) {
     this.pid = pid;
     const { api, views } = this;
-    const [project, data, agreement, users, tasks] = await Promise.all([api.project(pid),
-      api.dashboard(pid), api.agreement(pid).catch(() => null), api.users(), api.tasks(pid)]);
+    const [project, data, agreement, members, users, tasks] = await Promise.all([
+      api.project(pid), api.dashboard(pid), api.agreement(pid).catch(() => null),
+      api.members(pid), this.everyUser(), api.tasks(pid)]);
     views.dashboard.render(project, data, agreement);
     views.settings.render(project);
+    views.settings.renderMembers(members);
     views.settings.renderUsers(users);
-    views.tasks.render(tasks, users, new Map(data.videos.map((v) => [v.video_id, v.name])));
+    views.tasks.render(tasks, assignable(members),
+      new Map(data.videos.map((v) => [v.video_id, v.name])));
     this.chrome.renderCrumbs([['Projects', '#/projects'], [project.name, `#/projects/${pid}`],
       ['Dashboard', null]]);
     await this.refreshExports();
@@ -89,11 +92,17 @@ export class DashboardPage {
     }
   }
 
+  /** Every user, for an account with the lead role (the team table); else null. */
+  everyUser() {
+    return this.store.state.session.user.role === 'lead' ? this.api.users() : Promise.resolve(null);
+  }
+
   async refreshUsers() {
     const { settings, tasks } = this.views;
-    const users = await this.api.users();
+    const [members, users] = await Promise.all([this.api.members(this.pid), this.everyUser()]);
+    settings.renderMembers(members);
     settings.renderUsers(users);
-    tasks.render(tasks.tasks, users, tasks.videoNames);
+    tasks.render(tasks.tasks, assignable(members), tasks.videoNames);
   }
 
   async refreshTasks() {
@@ -159,6 +168,27 @@ export class DashboardPage {
       await this.refreshUsers();
       store.notify(`User ${user.username} added as ${user.role}`);
     }));
+    views.settings.bind('addMember', (body) => this.attempt(async () => {
+      const member = await api.addMember(this.pid, body);
+      views.settings.clearMemberForm();
+      await this.refreshUsers();
+      store.notify(`${member.username} is a member, as ${member.role}`);
+    }));
+    views.settings.bind('updateMember', async (member, role) => {
+      await this.attempt(async () => {
+        await api.updateMember(this.pid, member.user_id, { role });
+        store.notify(`${member.username} is ${role} in this project`);
+      });
+      await this.attempt(async () => { await this.refreshUsers(); await this.refreshTasks(); });
+    });
+    views.settings.bind('removeMember', async (member) => {
+      if (!window.confirm(`Take ${member.username} out of this project? Their work stays.`)) return;
+      await this.attempt(async () => {
+        await api.removeMember(this.pid, member.user_id);
+        store.notify(`${member.username} is no longer a member`);
+      });
+      await this.attempt(async () => { await this.refreshUsers(); await this.refreshTasks(); });
+    });
     views.settings.bind('updateUser', async (user, change) => {
       await this.attempt(async () => {
         const changed = await api.updateUser(user.id, change);
@@ -192,4 +222,10 @@ export class DashboardPage {
       show({ status: 'failed', error: err.detail ?? String(err) });
     }
   }
+}
+
+/** Members as the task board's people to give a task to (their role in this project). */
+function assignable(members) {
+  return members.map((m) => ({ id: m.user_id, username: m.username, role: m.role,
+    active: m.active }));
 }

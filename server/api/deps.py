@@ -1,15 +1,20 @@
 """Typed dependencies, so a handler's signature reads as its requirements.
 
-``CurrentUser`` authenticates the bearer token; ``require(role)`` adds the role check.
+``CurrentUser`` authenticates the bearer token; ``require(role)`` adds a check of the
+account's own role (for what belongs to no project: creating projects, managing users).
+``member(resource, role)`` is the check of every project-scoped route: the caller must be a
+member, with ``role``, of the project that owns the resource its path names (for example
+``member("video_id")`` on ``/videos/{video_id}/...``); the handler gets a ``Member``.
 ``Db`` is the database; handlers open short sessions on it (see the note at ``Db``).
 """
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Path, Request
 
 from server.auth import Passwords, has_role
 from server.config import Settings
@@ -18,6 +23,8 @@ from server.db.models import User
 from server.errors import Forbidden, Unauthorized
 from server.jobs.worker import InProcessWorkers
 from server.media import MediaStore
+from server.services import members
+from server.services.members import Member
 from server.services.users import user_for_token
 
 
@@ -83,5 +90,35 @@ def require(role: str):  # noqa: ANN201 - a dependency factory
     return Annotated[User, Depends(check)]
 
 
-Reviewer = require("reviewer")
 Lead = require("lead")
+
+
+def member(resource: str, role: str = "annotator"):  # noqa: ANN201 - a dependency factory
+    """``Annotated[Member, ...]``: the caller as a member of the project of the path's
+    ``resource`` parameter (one of ``members.RESOURCES``), with at least ``role`` there."""
+    if resource not in members.RESOURCES:
+        raise ValueError(f"no project lookup for path parameter {resource!r}")
+
+    def check(user: CurrentUser, state: State, **path: int) -> Member:
+        with state.db.read() as session:
+            project_id = members.project_of(session, resource=resource, value=path[resource])
+            return members.member(session, user=user, project_id=project_id, role=role)
+
+    parameters = [
+        inspect.Parameter(
+            resource, inspect.Parameter.KEYWORD_ONLY, annotation=Annotated[int, Path()]
+        ),
+        inspect.Parameter("user", inspect.Parameter.KEYWORD_ONLY, annotation=CurrentUser),
+        inspect.Parameter("state", inspect.Parameter.KEYWORD_ONLY, annotation=State),
+    ]
+    check.__signature__ = inspect.Signature(parameters)  # type: ignore[attr-defined]
+    return Annotated[Member, Depends(check)]
+
+
+# The member checks the routes use, by the resource in their path.
+InProject, LeadOfProject = member("project_id"), member("project_id", "lead")
+OnVideo, LeadOnVideo = member("video_id"), member("video_id", "lead")
+OnTrack, ReviewerOnTrack = member("track_id"), member("track_id", "reviewer")
+OnObject, OnSuggestion, OnJob = member("object_id"), member("suggestion_id"), member("job_id")
+OnTask, LeadOnTask = member("task_id"), member("task_id", "lead")
+LeadOnExport, LeadOnImport = member("export_id", "lead"), member("import_id", "lead")

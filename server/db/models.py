@@ -112,6 +112,25 @@ class Project(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
+class ProjectMember(Base):
+    """A user's role in one project. Every project-scoped operation needs one (the lead who
+    creates a project becomes its first); the account's own ``User.role`` is for the
+    operations of no project (creating projects, managing users)."""
+
+    __tablename__ = "project_members"
+
+    project_id: Mapped[int] = mapped_column(
+        ForeignKey("projects.id", ondelete="CASCADE"), primary_key=True
+    )
+    user_id: Mapped[int] = mapped_column(
+        ForeignKey("users.id", ondelete="CASCADE"), primary_key=True, index=True
+    )
+    role: Mapped[str] = mapped_column(String(16))
+    added_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    added_at: Mapped[datetime] = mapped_column(default=utcnow)
+    user: Mapped[User] = relationship(foreign_keys=[user_id], lazy="selectin")
+
+
 CANCELLED = "cancelled: a lead deleted the video while its frames were being decoded"
 """``Video.error`` of a video whose ingest a lead cancelled; its job deletes it on stopping."""
 

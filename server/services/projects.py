@@ -5,22 +5,40 @@ from __future__ import annotations
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from server.db.models import Project, User
+from server.db.models import Project, ProjectMember, User
 from server.errors import Conflict, NotFound
 from server.schemas import ProjectCreate, ProjectUpdate
 
 
-def create_project(session: Session, *, data: ProjectCreate, user: User | None) -> Project:
+def create_project(
+    session: Session, *, data: ProjectCreate, user: User | None, leads: tuple[int, ...] = ()
+) -> Project:
+    """A new project whose first leads (members with the lead role) are ``user`` and the
+    users ``leads``."""
     if session.scalar(select(Project.id).where(Project.name == data.name)) is not None:
         raise Conflict(f"a project named {data.name!r} already exists")
     project = Project(**data.model_dump(), created_by=user.id if user else None)
     session.add(project)
+    session.flush()
+    for user_id in dict.fromkeys(((user.id,) if user else ()) + leads):
+        session.add(
+            ProjectMember(
+                project_id=project.id, user_id=user_id, role="lead", added_by=project.created_by
+            )
+        )
     session.commit()
     return project
 
 
-def list_projects(session: Session) -> list[Project]:
-    return list(session.scalars(select(Project).order_by(Project.id)))
+def list_projects(session: Session, *, user_id: int) -> list[tuple[Project, str]]:
+    """The projects ``user_id`` is a member of, with their role in each."""
+    rows = session.execute(
+        select(Project, ProjectMember.role)
+        .join(ProjectMember, ProjectMember.project_id == Project.id)
+        .where(ProjectMember.user_id == user_id)
+        .order_by(Project.id)
+    )
+    return [(project, role) for project, role in rows]
 
 
 def get_project(session: Session, *, project_id: int) -> Project:

@@ -29,6 +29,7 @@ from sqlalchemy.sql.elements import ColumnElement
 from server.auth import has_role
 from server.db.models import (
     Project,
+    ProjectMember,
     ReviewRound,
     Task,
     Track,
@@ -113,13 +114,23 @@ def claim_next(
     else None."""
     if kind not in KINDS:
         raise Unprocessable(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
-    if kind == "review" and not has_role(user.role, "reviewer"):
-        raise Forbidden(f"review tasks need the reviewer role; you are {user.role}")
+    needed = "reviewer" if kind == "review" else "annotator"
+    memberships = select(ProjectMember.project_id, ProjectMember.role).where(
+        ProjectMember.user_id == user.id
+    )
+    roles: dict[int, str] = {pid: role for pid, role in session.execute(memberships)}
     if project_id is not None:
         get_project(session, project_id=project_id)
+        if project_id not in roles:
+            raise Forbidden(f"you are not a member of project {project_id}")
+        roles = {project_id: roles[project_id]}
+    allowed = [pid for pid, role in roles.items() if has_role(role, needed)]
+    if roles and not allowed:
+        held = ", ".join(sorted(set(roles.values())))
+        raise Forbidden(f"{kind} tasks need the {needed} role in a project; you are {held}")
     ensure_tasks(session, project_id=project_id)
     now = utcnow()
-    scope = [Task.kind == kind] + ([Task.project_id == project_id] if project_id else [])
+    scope = [Task.kind == kind, Task.project_id.in_(allowed)]
     held = session.scalars(
         select(Task)
         .where(
@@ -231,13 +242,20 @@ def release(session: Session, *, task_id: int, user: User) -> Task:
 
 
 def release_held(
-    session: Session, *, user: User, kinds: tuple[str, ...] | None = None
+    session: Session,
+    *,
+    user: User,
+    kinds: tuple[str, ...] | None = None,
+    project_id: int | None = None,
 ) -> list[int]:
-    """Give every task ``user`` holds (of ``kinds``; None: all) back to the queue, as when a
-    lead deactivates them or takes away a role those tasks need (the caller commits)."""
+    """Give every task ``user`` holds (of ``kinds``; None: all; in ``project_id``; None: any)
+    back to the queue, as when a lead deactivates them, takes away a role those tasks need
+    or takes them out of a project (the caller commits)."""
     query = select(Task).where(Task.assignee_id == user.id, Task.status == "claimed")
     if kinds is not None:
         query = query.where(Task.kind.in_(kinds))
+    if project_id is not None:
+        query = query.where(Task.project_id == project_id)
     held = list(session.scalars(query.with_for_update()))
     for task in held:
         _release(session, task, user)
@@ -274,9 +292,12 @@ def assign(session: Session, *, task_id: int, user_id: int | None) -> Task:
     target = session.get(User, user_id)
     if target is None or not target.active:
         raise Unprocessable(f"user {user_id} does not exist or is not active")
+    role = _roles(session, task.project_id).get(target.id)
+    if role is None:
+        raise Conflict(f"{target.username} is not a member of project {task.project_id}")
     if task.kind == "review":
-        if not has_role(target.role, "reviewer"):
-            raise Conflict(f"{target.username} is {target.role}; reviews need the reviewer role")
+        if not has_role(role, "reviewer"):
+            raise Conflict(f"{target.username} is {role}; reviews need the reviewer role")
         round_ = session.get(ReviewRound, task.round_id)
         if round_ is not None and target.id in round_.excluded:
             raise Conflict(
@@ -374,6 +395,7 @@ def list_tasks(session: Session, *, project_id: int) -> list[TaskView]:
     ensure_tasks(session, project_id=project_id)
     session.commit()
     users = {u.id: u for u in session.scalars(select(User))}
+    roles = _roles(session, project_id)
     rounds = {
         r.id: r
         for r in session.scalars(
@@ -384,18 +406,38 @@ def list_tasks(session: Session, *, project_id: int) -> list[TaskView]:
     }
     now = utcnow()
     tasks = session.scalars(select(Task).where(Task.project_id == project_id).order_by(Task.id))
-    return [describe(t, users=users, round_=rounds.get(t.round_id or 0), now=now) for t in tasks]
+    return [
+        describe(t, users=users, roles=roles, round_=rounds.get(t.round_id or 0), now=now)
+        for t in tasks
+    ]
 
 
 def view(session: Session, *, task: Task) -> TaskView:
     users = {u.id: u for u in session.scalars(select(User))}
     round_ = session.get(ReviewRound, task.round_id) if task.round_id else None
-    return describe(task, users=users, round_=round_, now=utcnow())
+    roles = _roles(session, task.project_id)
+    return describe(task, users=users, roles=roles, round_=round_, now=utcnow())
+
+
+def _roles(session: Session, project_id: int) -> dict[int, str]:
+    """Member id -> role in the project."""
+    rows = session.execute(
+        select(ProjectMember.user_id, ProjectMember.role).where(
+            ProjectMember.project_id == project_id
+        )
+    )
+    return {user_id: role for user_id, role in rows}
 
 
 def describe(
-    task: Task, *, users: dict[int, User], round_: ReviewRound | None, now: datetime
+    task: Task,
+    *,
+    users: dict[int, User],
+    roles: dict[int, str],
+    round_: ReviewRound | None,
+    now: datetime,
 ) -> TaskView:
+    """What the task board shows of a task (``roles``: its project's members and roles)."""
     excluded = list(round_.excluded) if round_ is not None else []
     holder = users.get(task.assignee_id) if task.assignee_id else None
     state, reason = task.status, None
@@ -406,14 +448,18 @@ def describe(
             f"{task.lease_expires_at:%Y-%m-%d %H:%M} UTC; back in the queue"
         )
     if state == "open" and task.kind == "review":
-        reviewers = [u for u in users.values() if u.active and has_role(u.role, "reviewer")]
+        reviewers = [
+            u
+            for u in users.values()
+            if u.active and u.id in roles and has_role(roles[u.id], "reviewer")
+        ]
         if not any(u.id not in excluded for u in reviewers):
             state = "waiting"
             names = [users[i].username for i in excluded if i in users]
             reason = (
                 f"needs a reviewer other than {_and(names)}"
                 if names
-                else "needs a user with the reviewer role"
+                else "needs a member with the reviewer role"
             )
     return TaskView(
         task=task,

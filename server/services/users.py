@@ -8,7 +8,7 @@ from datetime import datetime, timedelta
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from server.auth import Passwords, has_role, lockout_remaining, new_token, token_hash
+from server.auth import Passwords, lockout_remaining, new_token, token_hash
 from server.db.models import ROLES, ApiToken, LoginFailure, User, utcnow
 from server.errors import Conflict, NotFound, TooManyRequests, Unauthorized, Unprocessable
 from server.services import tasks
@@ -123,8 +123,9 @@ def update_user(
     """A lead changes a user's role, deactivates or reactivates them, or sets a new password.
 
     Deactivating, or a new password, revokes the user's tokens (every session of theirs ends);
-    deactivating, or a role that no longer allows reviews, gives the tasks they hold (the
-    reviews) back to the queue. 409 when no active lead would remain.
+    deactivating gives the tasks they hold back to the queue (what a user may do in a
+    project is their role there: ``services.members``). 409 when no active lead would
+    remain.
     """
     if role is not None and role not in ROLES:
         raise Unprocessable(f"role must be one of {', '.join(ROLES)}, got {role!r}")
@@ -150,8 +151,6 @@ def update_user(
             raise Conflict(f"{user.username} is the only active lead; make another lead first")
     if not new_active:
         tasks.release_held(session, user=user)
-    elif not has_role(new_role, "reviewer"):
-        tasks.release_held(session, user=user, kinds=("review",))
     if password is not None:
         user.password_hash = passwords.hash(password)
     if password is not None or not new_active:

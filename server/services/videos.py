@@ -53,7 +53,8 @@ def add_video(
         session.add(video)
         session.flush()
         folder = media.video_dir(video.id)
-        folder.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(folder, ignore_errors=True)  # left by a crash after deleting this id
+        folder.mkdir(parents=True)
         os.replace(upload, folder / f"source{_suffix(filename, info.kind)}")
         job = enqueue(session, "ingest", {"video_id": video.id})
         try:

@@ -22,7 +22,7 @@ from tests.live import LiveServer
 def test_lead_exports_downloads_and_deletes_from_the_dashboard(
     page: Page, live: LiveServer, clip: Path, tmp_path: Path
 ) -> None:
-    project = api(live, "lead", "POST", "/api/projects", json={"name": "Exports"})
+    project = live.create_project("Exports")
     upload = live.upload(clip, project_id=project["id"])
     assert upload.status_code in (201, 202), upload.text
     video = live.wait_video(upload.json()["id"])
@@ -65,7 +65,7 @@ def test_lead_exports_downloads_and_deletes_from_the_dashboard(
 
 
 def test_lead_sees_the_dataset_statistics(page: Page, live: LiveServer, clip: Path) -> None:
-    project = api(live, "lead", "POST", "/api/projects", json={"name": "Statistics"})
+    project = live.create_project("Statistics")
     upload = live.upload(clip, project_id=project["id"])
     video = live.wait_video(upload.json()["id"])
     body = {"keyframes": LINE, "interpolation": "linear"}
@@ -91,7 +91,7 @@ def test_lead_sees_the_dataset_statistics(page: Page, live: LiveServer, clip: Pa
 def test_lead_imports_a_dataset_from_the_dashboard(
     page: Page, live: LiveServer, clip: Path, tmp_path: Path, errors: PageErrors
 ) -> None:
-    source = api(live, "lead", "POST", "/api/projects", json={"name": "Import source"})
+    source = live.create_project("Import source")
     upload = live.upload(clip, project_id=source["id"])
     video = live.wait_video(upload.json()["id"])
     body = {"keyframes": LINE, "interpolation": "linear"}
@@ -103,7 +103,7 @@ def test_lead_imports_a_dataset_from_the_dashboard(
             time.sleep(0.1)
         pickle = tmp_path / "birds.pkl"
         pickle.write_bytes(client.get(f"/api/exports/{made['id']}/download").content)
-    target = api(live, "lead", "POST", "/api/projects", json={"name": "Import target"})
+    target = live.create_project("Import target")
 
     sign_in(page, live, "lead")
     page.goto(f"{live.base_url}/#/projects/{target['id']}/dashboard")

@@ -51,7 +51,7 @@ def test_lead_creates_a_project_and_uploads_videos(
 def test_lead_deletes_videos_and_is_asked_again_for_an_annotated_one(
     page: Page, live: LiveServer, clip: Path, errors: PageErrors
 ) -> None:
-    project = api(live, "lead", "POST", "/api/projects", json={"name": "Deleting"})
+    project = live.create_project("Deleting")
     ids = []
     for _ in range(2):
         upload = live.upload(clip, project_id=project["id"])

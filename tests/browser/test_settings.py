@@ -15,7 +15,7 @@ from tests.live import LiveServer
 def test_lead_changes_settings_and_adds_a_user(
     page: Page, live: LiveServer, errors: PageErrors
 ) -> None:
-    project = api(live, "lead", "POST", "/api/projects", json={"name": "Settings"})
+    project = live.create_project("Settings")
     sign_in(page, live, "lead")
     page.goto(f"{live.base_url}/#/projects/{project['id']}/dashboard")
     rounds = page.get_by_test_id("setting-min_review_rounds")
@@ -87,3 +87,39 @@ def test_lead_changes_settings_and_adds_a_user(
     me.get_by_test_id("user-role").select_option("reviewer")  # the only lead: refused
     expect(page.locator("#toast")).to_contain_text("only active lead")
     expect(me.get_by_test_id("user-role")).to_have_value("lead")
+
+
+def test_lead_of_a_project_manages_its_members(
+    page: Page, live: LiveServer, errors: PageErrors
+) -> None:
+    """A lead of this project only (an annotator account): members, not the whole team."""
+    project = live.create_project("Members")
+    api(live, "lead", "POST", "/api/users",
+        json={"username": "dora", "password": "dora-password", "role": "annotator"})  # fmt: skip
+    live.add_member(project["id"], "dora", "lead")
+    api(live, "lead", "POST", "/api/users",
+        json={"username": "erin", "password": "erin-password", "role": "annotator"})  # fmt: skip
+    live.tokens["dora"] = live.login("dora", "dora-password").json()["token"]
+    sign_in(page, live, "dora")
+    page.goto(f"{live.base_url}/#/projects/{project['id']}/dashboard")
+    expect(page.locator("[data-testid=member-row][data-user=dora] select")).to_have_value("lead")
+    expect(page.get_by_test_id("people")).to_be_hidden()  # the team is for lead accounts
+
+    page.get_by_test_id("add-member-name").fill("erin")
+    page.get_by_test_id("add-member-role").select_option("reviewer")
+    page.get_by_test_id("add-member-submit").click()
+    expect(page.locator("#toast")).to_contain_text("erin is a member, as reviewer")
+    erin = page.locator("[data-testid=member-row][data-user=erin]")
+    expect(erin.get_by_test_id("member-role")).to_have_value("reviewer")
+    erin.get_by_test_id("member-role").select_option("annotator")
+    expect(page.locator("#toast")).to_contain_text("erin is annotator in this project")
+    members = f"/api/projects/{project['id']}/members"
+    roles = {m["username"]: m["role"] for m in api(live, "dora", "GET", members)}
+    assert roles["erin"] == "annotator" and roles["dora"] == "lead"
+
+    page.once("dialog", lambda dialog: dialog.accept())
+    erin.get_by_test_id("member-remove").click()
+    expect(page.locator("#toast")).to_contain_text("erin is no longer a member")
+    expect(erin).to_have_count(0)
+    assert "erin" not in {m["username"] for m in api(live, "dora", "GET", members)}
+    screenshot(page, "dashboard-members")

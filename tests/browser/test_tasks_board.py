@@ -15,7 +15,7 @@ from tests.live import LiveServer
 def test_lead_gives_a_task_to_an_annotator_and_back_to_the_queue(
     page: Page, live: LiveServer, clip: Path
 ) -> None:
-    project = api(live, "lead", "POST", "/api/projects", json={"name": "Task board"})
+    project = live.create_project("Task board")
     upload = live.upload(clip, project_id=project["id"])
     assert live.wait_video(upload.json()["id"])["status"] == "ready"
     [task] = api(live, "lead", "GET", f"/api/projects/{project['id']}/tasks")

@@ -61,7 +61,7 @@ def test_review_marks_suspicious_frames_and_jumps_to_them(
 def test_task_buttons_claim_say_when_there_is_none_and_complete(
     page: Page, live: LiveServer, clip: Path
 ) -> None:
-    project = api(live, "lead", "POST", "/api/projects", json={"name": "Task buttons"})
+    project = live.create_project("Task buttons")
     upload = live.upload(clip, project_id=project["id"])
     assert upload.status_code in (201, 202), upload.text
     video = live.wait_video(upload.json()["id"])

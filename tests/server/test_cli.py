@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import cv2
+import pytest
 from sqlalchemy import select
 
 from server.cli import main
@@ -102,3 +103,29 @@ def test_demo_is_complete_and_idempotent(settings: Settings) -> None:
             ("ready", 120, 640, 360)
         ]
     db.dispose()
+
+
+def test_project_leads_and_members_from_the_command_line(
+    settings: Settings,
+    monkeypatch,
+    capsys,  # noqa: ANN001
+) -> None:
+    data = _env_settings(monkeypatch, settings)
+    for name, role in (("ada", "lead"), ("bob", "annotator"), ("cy", "lead")):
+        assert main(["user", "add", name, "--role", role, "--password", "long-enough", *data]) == 0
+    assert main(["project", "create", "All leads", *data]) == 0
+    assert "leads: ada, cy" in capsys.readouterr().out  # default: every active lead account
+    assert main(["project", "create", "Ada's", "--lead", "ada", *data]) == 0
+    with pytest.raises(SystemExit, match="no user named 'zed'"):
+        main(["project", "create", "Nobody's", "--lead", "zed", *data])
+    capsys.readouterr()
+    assert main(["member", "add", "--project", "2", "bob", "--role", "reviewer", *data]) == 0
+    assert main(["member", "set", "--project", "2", "bob", "--role", "annotator", *data]) == 0
+    assert main(["member", "list", "--project", "2", *data]) == 0
+    assert capsys.readouterr().out.splitlines()[-2:] == ["ada\tlead", "bob\tannotator"]
+    with pytest.raises(SystemExit, match="last lead of project 2"):
+        main(["member", "remove", "--project", "2", "ada", *data])
+    with pytest.raises(SystemExit, match="already a member"):
+        main(["member", "add", "--project", "2", "bob", "--role", "lead", *data])
+    assert main(["member", "remove", "--project", "2", "bob", *data]) == 0
+    assert "bob is removed from project 2" in capsys.readouterr().out

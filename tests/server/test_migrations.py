@@ -78,3 +78,25 @@ def test_downgrades_remove_second_tracks_and_keep_everything_else(
         videos = connection.exec_driver_sql("SELECT id FROM videos").scalars().all()
     assert (tracks, videos) == ([first["id"]], [video["id"]])
     _alembic(service.db, "upgrade", "head")
+
+
+def test_the_upgrade_to_members_keeps_everyone_s_access(settings: Settings) -> None:
+    with LiveServer(settings) as live:
+        live.seed()
+        with live.client("lead") as lead:
+            assert lead.post("/api/projects", json={"name": "Second"}).status_code == 201
+    db = Database(settings.sqlalchemy_url)
+    try:
+        _alembic(db, "downgrade", "0007")  # before membership: no members table
+        _alembic(db, "upgrade", "head")
+    finally:
+        db.dispose()
+    with LiveServer(settings) as live:
+        for role in ("annotator", "reviewer", "lead"):
+            live.tokens[role] = live.login(role, f"{role}-password").json()["token"]
+            with live.client(role) as client:
+                projects = client.get("/api/projects").json()
+                assert [(p["name"], p["role"]) for p in projects] == [
+                    ("Test project", role),
+                    ("Second", role),
+                ]

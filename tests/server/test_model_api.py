@@ -216,7 +216,7 @@ def test_bad_prelabel_requests_are_4xx_and_store_nothing(service: LiveServer, vi
     bad_accept = call(
         service, "annotator", "POST", "/api/suggestions/999/accept", json={"interpolation": "cubic"}
     )
-    assert bad_accept.status_code == 422
+    assert bad_accept.status_code == 404  # the suggestion's project is looked up first
     with service.db.read() as session:
         assert session.scalar(select(func.count()).select_from(Suggestion)) == 0
         assert session.scalar(select(func.count()).where(Job.kind == "prelabel")) == 0

@@ -60,9 +60,10 @@ def test_a_new_password_ends_the_old_sessions(service: LiveServer) -> None:
     assert service.login("reviewer", "a-new-long-password").status_code == 200
 
 
-def test_a_role_change_takes_back_the_reviews_it_no_longer_allows(
+def test_a_role_change_in_the_project_takes_back_the_reviews_it_no_longer_allows(
     service: LiveServer, video: dict
 ) -> None:
+    """Reviews are a project's: a new role in the project (not the account's) decides."""
     keyframes = [
         {"t": 0, "x": 5, "y": 5, "kind": "ENTER"},
         {"t": 9, "x": 9, "y": 9, "kind": "EXIT"},
@@ -74,9 +75,13 @@ def test_a_role_change_takes_back_the_reviews_it_no_longer_allows(
         review = client.get("/api/tasks/next?kind=review").json()
     assert review["kind"] == "review" and review["assignee"] == "reviewer"
 
-    assert patch(service, "reviewer", role="annotator").json()["role"] == "annotator"
+    with service.client("lead") as client:
+        users = {u["username"]: u["id"] for u in client.get("/api/users").json()}
+        member = f"/api/projects/{service.project_id}/members/{users['reviewer']}"
+        assert client.patch(member, json={"role": "annotator"}).json()["role"] == "annotator"
     with service.client("reviewer") as client:  # still signed in, with the new role
-        assert client.get("/api/me").json()["role"] == "annotator"
+        project = client.get(f"/api/projects/{service.project_id}").json()
+        assert project["role"] == "annotator"
         assert client.get("/api/tasks/next?kind=review").status_code == 403
     with service.client("lead") as client:
         assert client.get(f"/api/tasks/{review['id']}").json()["state"] == "open"

@@ -21,10 +21,12 @@ TRACK = [
 
 
 def add_user(service: LiveServer, name: str, role: str = "reviewer") -> int:
+    """A new user, member of the service's project with ``role``."""
     with service.client("lead") as lead:
         body = {"username": name, "password": f"{name}-password", "role": role}
         response = lead.post("/api/users", json=body)
         assert response.status_code == 201, response.text
+    service.add_member(service.project_id, name, role)
     service.tokens[name] = service.login(name, f"{name}-password").json()["token"]
     return response.json()["id"]
 

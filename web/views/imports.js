@@ -28,8 +28,8 @@ export class ImportsView {
     this.status = h('div', { dataset: { testid: 'import-status' } });
     root.append(h('h3', {}, 'Import a TAP-Vid dataset'), this.form, this.status,
       h('p', { class: 'muted' }, 'Each video of the dataset becomes a video of this project, '
-        + 'its tracks imported as given. Import only files you trust: reading a pickle runs '
-        + 'code.'));
+        + 'its tracks imported as given. The file is read without running anything in it: '
+        + 'a pickle that names anything but arrays, lists and numbers is refused.'));
   }
 
   bind(event, handler) { this.handlers[event] = handler; }

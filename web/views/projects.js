@@ -48,9 +48,10 @@ export class ProjectsView {
       h('a', { href: `#/projects/${p.id}`, class: p.id === project?.id ? 'current' : '' }, p.name))));
     if (!projects.length) this.projectList.append(h('li', { class: 'muted' }, 'No projects yet.'));
     this.heading.textContent = project ? `Videos of ${project.name}` : 'Videos';
-    const lead = session?.user.role === 'lead';
-    this.newProject.hidden = !lead;
-    this.addVideos.hidden = !lead || !project;
+    // Creating projects is for accounts with the lead role; the rest, for leads of the project.
+    this.newProject.hidden = session?.user.role !== 'lead';
+    const lead = project?.role === 'lead';
+    this.addVideos.hidden = !lead;
     clear(this.videoList);
     if (!project) {
       this.videoList.append(h('li', { class: 'muted' }, 'Choose a project.'));

@@ -1,8 +1,11 @@
 // The lead's project settings on the dashboard: its name, the workflow numbers, the review order
 // (PATCH /api/projects/P), sent as one change of the fields that differ (event save,
-// changes); and the team: every user, whose role, active flag and password a lead changes
-// (event updateUser, user, change), and a form that adds one (event addUser, {username,
-// role, password}). Text goes in as text nodes only.
+// changes); the project's members, whose role in the project a lead changes (event
+// updateMember, member, role) or who are taken out (event removeMember, member), and a form
+// that adds one (event addMember, {username, role}); and, for an account with the lead role,
+// the team: every user, whose role, active flag and password a lead changes (event
+// updateUser, user, change), and a form that adds one (event addUser, {username, role,
+// password}). Text goes in as text nodes only.
 
 import { clear, h } from '../lib/dom.js';
 
@@ -61,9 +64,21 @@ export class SettingsView {
       this.handlers.addUser?.({ username: f.username.value, role: f.role.value,
         password: f.password.value });
     });
-    root.append(h('h3', {}, 'Project settings'), this.form, h('h3', {}, 'Team (every user)'),
-      this.people,
-      this.userForm);
+    this.members = h('div', { dataset: { testid: 'members' } });
+    this.memberForm = h('form', { class: 'inline-form', dataset: { testid: 'add-member' } },
+      h('input', { name: 'username', placeholder: 'user name', required: true, maxlength: '64',
+        autocomplete: 'off', dataset: { testid: 'add-member-name' } }),
+      h('select', { name: 'role', dataset: { testid: 'add-member-role' } },
+        ...ROLES.map((r) => h('option', { value: r }, r))),
+      h('button', { type: 'submit', dataset: { testid: 'add-member-submit' } }, 'Add member'));
+    this.memberForm.addEventListener('submit', (e) => {
+      e.preventDefault();
+      const f = this.memberForm.elements;
+      this.handlers.addMember?.({ username: f.username.value.trim(), role: f.role.value });
+    });
+    this.team = h('div', {}, h('h3', {}, 'Team (every user)'), this.people, this.userForm);
+    root.append(h('h3', {}, 'Project settings'), this.form,
+      h('h3', {}, 'Members of this project'), this.members, this.memberForm, this.team);
   }
 
   bind(event, handler) { this.handlers[event] = handler; }
@@ -93,7 +108,7 @@ export class SettingsView {
     f.name.value = project.name;
   }
 
-  renderUsers(users) {
+  renderTeam(users) {
     const row = (u) => {
       const role = h('select', { dataset: { testid: 'user-role' } },
         ...ROLES.map((r) => h('option', { value: r }, r)));
@@ -118,4 +133,31 @@ export class SettingsView {
   }
 
   clearUserForm() { this.userForm.reset(); }
+
+  clearMemberForm() { this.memberForm.reset(); }
+
+  /** `members` of GET /api/projects/P/members. */
+  renderMembers(members) {
+    const row = (m) => {
+      const role = h('select', { dataset: { testid: 'member-role' } },
+        ...ROLES.map((r) => h('option', { value: r }, r)));
+      role.value = m.role;
+      role.addEventListener('change', () => this.handlers.updateMember?.(m, role.value));
+      const remove = h('button', { type: 'button', class: 'link',
+        dataset: { testid: 'member-remove' }, title: 'Take them out of this project (their work stays)',
+        onclick: () => this.handlers.removeMember?.(m) }, 'remove');
+      return h('tr', { dataset: { testid: 'member-row', user: m.username } },
+        h('td', {}, m.username + (m.active ? '' : ' (inactive)')), h('td', {}, role),
+        h('td', {}, remove));
+    };
+    clear(this.members).append(h('table', { class: 'dash' },
+      h('thead', {}, h('tr', {}, ...['member', 'role here', ''].map((x) => h('th', {}, x)))),
+      h('tbody', {}, ...members.map(row))));
+  }
+
+  /** Every user (GET /api/users), or null for an account without the lead role. */
+  renderUsers(users) {
+    this.team.hidden = users === null;
+    if (users !== null) this.renderTeam(users);
+  }
 }

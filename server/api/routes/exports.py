@@ -4,11 +4,18 @@ file (with the bearer token, or by a short-lived link a browser can follow), del
 from fastapi import APIRouter, Request, Response
 from fastapi.responses import FileResponse
 
-from server.api.deps import Db, Lead, State, bearer_token, check_role, current_user
+from server.api.deps import (
+    Db,
+    LeadOfProject,
+    LeadOnExport,
+    State,
+    bearer_token,
+    current_user,
+)
 from server.db.models import Export, User
 from server.errors import Unauthorized
 from server.schemas import DownloadLink, ExportCreate, ExportPublic
-from server.services import datasets, double, users
+from server.services import datasets, double, members, users
 
 LINK_SECONDS = 60  # a download link works this long (the download itself may take longer)
 
@@ -38,7 +45,7 @@ def export_public(export: Export) -> ExportPublic:
 
 @router.post("/projects/{project_id}/exports", response_model=ExportPublic, status_code=202)
 def create_export(
-    project_id: int, body: ExportCreate, user: Lead, state: State, db: Db
+    project_id: int, body: ExportCreate, user: LeadOfProject, state: State, db: Db
 ) -> ExportPublic:
     """Queue an export as a TAP-Vid dataset (``tapvid-davis``, ``tapvid-kinetics`` or
     ``tapvid-rgb-stacking``); poll ``GET /api/exports/{id}``, then download it."""
@@ -53,7 +60,7 @@ def create_export(
 
 
 @router.get("/projects/{project_id}/exports", response_model=list[ExportPublic])
-def list_exports(project_id: int, user: Lead, db: Db) -> list[ExportPublic]:
+def list_exports(project_id: int, user: LeadOfProject, db: Db) -> list[ExportPublic]:
     """The project's exports, newest first (only the newest ``TAPVID_EXPORTS_KEEP`` finished
     ones keep their files; the others show ``removed_at``)."""
     with db.read() as session:
@@ -62,7 +69,7 @@ def list_exports(project_id: int, user: Lead, db: Db) -> list[ExportPublic]:
 
 
 @router.get("/exports/{export_id}", response_model=ExportPublic)
-def get_export(export_id: int, _: Lead, db: Db) -> ExportPublic:
+def get_export(export_id: int, _: LeadOnExport, db: Db) -> ExportPublic:
     """An export's status, progress, error and, once written, its summary."""
     with db.read() as session:
         return export_public(datasets.get_export(session, export_id=export_id))
@@ -78,9 +85,10 @@ def download_export(
 ) -> FileResponse:
     """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards. Send
     the bearer token, or ``key`` from ``POST /api/exports/{id}/link``."""
-    user = _downloader(request, state, export_id, key)
     with db.read() as session:
         project_id = datasets.get_export(session, export_id=export_id).project_id
+        user = _downloader(request, state, export_id, key)
+        members.member(session, user=user, project_id=project_id, role="lead")
         double.check_sees_project(session, user=user, project_id=project_id)
         path = datasets.export_file(session, media=state.media, export_id=export_id)
     media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
@@ -88,7 +96,7 @@ def download_export(
 
 
 @router.delete("/exports/{export_id}", status_code=204)
-def delete_export(export_id: int, _: Lead, state: State, db: Db) -> Response:
+def delete_export(export_id: int, _: LeadOnExport, state: State, db: Db) -> Response:
     """Forget an export and delete its file (409 while it is queued or running)."""
     with db.write() as session:
         datasets.delete_export(session, media=state.media, export_id=export_id)
@@ -96,7 +104,7 @@ def delete_export(export_id: int, _: Lead, state: State, db: Db) -> Response:
 
 
 @router.post("/exports/{export_id}/link", response_model=DownloadLink)
-def download_link(export_id: int, user: Lead, state: State, db: Db) -> DownloadLink:
+def download_link(export_id: int, user: LeadOnExport, state: State, db: Db) -> DownloadLink:
     """A link to the finished export's file that works without the Authorization header for
     a minute, so a browser can save a large file straight to disk."""
     with db.write() as session:
@@ -110,7 +118,7 @@ def download_link(export_id: int, user: Lead, state: State, db: Db) -> DownloadL
 
 
 def _downloader(request: Request, state: State, export_id: int, key: str | None) -> User:
-    """The lead behind a download: by the bearer token, or by a link's key."""
+    """Who downloads: by the bearer token, or by a link's key."""
     if key is None:
         user = current_user(bearer_token(request), state)
     else:
@@ -122,5 +130,4 @@ def _downloader(request: Request, state: State, export_id: int, key: str | None)
                     f"this download link has expired or is not one for export {export_id}; "
                     "ask for a new one (POST /api/exports/{id}/link)"
                 ) from exc
-    check_role(user, "lead")
     return user

@@ -4,7 +4,7 @@ from typing import Literal
 
 from fastapi import APIRouter, Query
 
-from server.api.deps import CurrentUser, Db, State
+from server.api.deps import Db, OnJob, OnSuggestion, OnTrack, OnVideo, State
 from server.auth import has_role
 from server.db.models import Job
 from server.errors import Forbidden, NotFound
@@ -24,7 +24,7 @@ MODEL_JOBS = ("prelabel", "score")
 
 @router.post("/videos/{video_id}/prelabels", response_model=PrelabelOut, status_code=202)
 def request_prelabels(
-    video_id: int, body: PrelabelIn, user: CurrentUser, db: Db, state: State
+    video_id: int, body: PrelabelIn, user: OnVideo, db: Db, state: State
 ) -> PrelabelOut:
     """Queue TAP-Net pre-labels for ``points``, or for points sampled inside the objects'
     stage-1 boxes; poll ``GET /api/jobs/{id}``, then read ``GET .../suggestions``."""
@@ -38,7 +38,7 @@ def request_prelabels(
 
 
 @router.get("/jobs/{job_id}", response_model=JobPublic)
-def get_job(job_id: int, user: CurrentUser, db: Db) -> JobPublic:
+def get_job(job_id: int, user: OnJob, db: Db) -> JobPublic:
     """A job's status, progress and error: pre-label and score jobs for everyone, the other
     kinds (ingest, flow, export, import) for leads."""
     with db.read() as session:
@@ -53,7 +53,7 @@ def get_job(job_id: int, user: CurrentUser, db: Db) -> JobPublic:
 @router.get("/videos/{video_id}/suggestions", response_model=list[SuggestionPublic])
 def list_suggestions(
     video_id: int,
-    _: CurrentUser,
+    _: OnVideo,
     db: Db,
     status: Literal["open", "accepted"] | None = Query(default=None),
 ) -> list[SuggestionPublic]:
@@ -67,7 +67,7 @@ def list_suggestions(
 
 @router.post("/suggestions/{suggestion_id}/accept", response_model=TrackPublic, status_code=201)
 def accept_suggestion(
-    suggestion_id: int, body: AcceptIn, user: CurrentUser, db: Db, state: State
+    suggestion_id: int, body: AcceptIn, user: OnSuggestion, db: Db, state: State
 ) -> TrackPublic:
     """Make a draft track of the suggestion: sparse keyframes that reproduce the prediction
     within about 1 px; the track's ``provenance`` names the suggestion."""
@@ -87,7 +87,7 @@ def accept_suggestion(
 @router.get("/tracks/{track_id}/score", response_model=TrackScorePublic)
 def get_score(
     track_id: int,
-    user: CurrentUser,
+    user: OnTrack,
     db: Db,
     revision: int | None = Query(default=None, ge=1, description="default: the current one"),
 ) -> TrackScorePublic:
