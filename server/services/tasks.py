@@ -21,12 +21,11 @@ from datetime import datetime, timedelta
 from typing import Any
 
 from sqlalchemy import and_, or_, select, update
-from sqlalchemy.dialects.postgresql import insert as postgresql_insert
-from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 from sqlalchemy.sql.elements import ColumnElement
 
 from server.auth import has_role
+from server.db.engine import upsert_insert
 from server.db.models import (
     Project,
     ProjectMember,
@@ -82,12 +81,11 @@ def ensure_tasks(session: Session, *, project_id: int | None = None) -> None:
     existing = set(session.scalars(select(Task.key).where(Task.kind != "review")))
     missing = [r for r in rows if r["key"] not in existing]
     if missing:
-        insert = (
-            postgresql_insert
-            if session.get_bind().dialect.name == "postgresql"
-            else (sqlite_insert)
+        session.execute(
+            upsert_insert(session, Task)
+            .values(missing)
+            .on_conflict_do_nothing(index_elements=["key"])
         )
-        session.execute(insert(Task).values(missing).on_conflict_do_nothing(index_elements=["key"]))
 
 
 def _row(key: str, project_id: int, video_id: int, kind: str, **extra: Any) -> dict[str, Any]:

@@ -8,7 +8,8 @@ from datetime import datetime, timedelta
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from server.auth import Passwords, lockout_remaining, new_token, token_hash
+from server.auth import MAX_LOCKOUT_S, Passwords, lockout_remaining, new_token, token_hash
+from server.db.engine import upsert_insert
 from server.db.models import ROLES, ApiToken, LoginFailure, User, utcnow
 from server.errors import Conflict, NotFound, TooManyRequests, Unauthorized, Unprocessable
 from server.services import tasks
@@ -29,38 +30,71 @@ def create_user(
     return user
 
 
-def check_not_throttled(session: Session, *, username: str, free_failures: int) -> None:
-    """Raise 429 while ``username`` must wait after repeated failures."""
-    record = session.get(LoginFailure, username)
-    if record is None:
-        return
-    wait = lockout_remaining(record.failures, record.last_failure_at, utcnow(), free_failures)
-    if wait > 0:
-        raise TooManyRequests(
-            f"too many failed logins for {username!r}; try again in {math.ceil(wait)} s",
-            headers={"Retry-After": str(math.ceil(wait))},
-        )
+ADDRESS_FREE_FACTOR = 4
+"""A client address may fail this many times as often as one user name before it waits."""
+
+
+def start_login(session: Session, *, username: str, address: str, free_failures: int) -> None:
+    """Count a login attempt as failed for the user name and for the client's address
+    *before* the password is checked, or raise 429 while either must wait (Retry-After).
+
+    Counting first, in one write transaction with the rows locked, serialises parallel
+    guesses: the sixth of forty at once already finds five failures. A success takes its
+    count back (:func:`login_succeeded`). An address's count starts again once it has been
+    quiet for the longest wait, so a shared address is not locked out for good.
+    """
+    now = utcnow()
+    keys = ((username, free_failures), (f"ip:{address}", ADDRESS_FREE_FACTOR * free_failures))
+    records = []
+    for key, free in keys:
+        record = _locked_failures(session, key, now)
+        if key.startswith("ip:") and (now - record.last_failure_at).total_seconds() > (
+            MAX_LOCKOUT_S
+        ):
+            record.failures = 0
+        wait = lockout_remaining(record.failures, record.last_failure_at, now, free)
+        if wait > 0:
+            session.rollback()
+            whom = f"for {username!r}" if key == username else "from your address"
+            raise TooManyRequests(
+                f"too many failed logins {whom}; try again in {math.ceil(wait)} s",
+                headers={"Retry-After": str(math.ceil(wait))},
+            )
+        records.append(record)
+    for record in records:
+        record.failures += 1
+        record.last_failure_at = now
+    session.commit()
+
+
+def _locked_failures(session: Session, key: str, now: datetime) -> LoginFailure:
+    """The row of ``key``, made if missing (parallel first attempts make one) and locked."""
+    session.execute(
+        upsert_insert(session, LoginFailure)
+        .values(username=key, failures=0, last_failure_at=now)
+        .on_conflict_do_nothing()
+    )
+    record = session.get(LoginFailure, key, with_for_update=True, populate_existing=True)
+    assert record is not None
+    return record
+
+
+def login_succeeded(session: Session, *, username: str, address: str) -> None:
+    """Forget the user name's failures, and take this attempt back from the address's."""
+    record = session.get(LoginFailure, username, with_for_update=True)
+    if record is not None:
+        session.delete(record)
+    record = session.get(LoginFailure, f"ip:{address}", with_for_update=True)
+    if record is not None and record.failures > 0:
+        record.failures -= 1
 
 
 def find_user(session: Session, *, username: str) -> User | None:
     return session.scalar(select(User).where(User.username == username, User.active.is_(True)))
 
 
-def record_login_failure(session: Session, *, username: str) -> None:
-    record = session.get(LoginFailure, username)
-    if record is None:
-        session.add(LoginFailure(username=username, failures=1, last_failure_at=utcnow()))
-    else:
-        record.failures += 1
-        record.last_failure_at = utcnow()
-    session.commit()
-
-
 def issue_token(session: Session, *, user: User, ttl_hours: float) -> tuple[str, datetime]:
-    """Clear the user's failure count and return a new bearer token and its expiry."""
-    record = session.get(LoginFailure, user.username)
-    if record is not None:
-        session.delete(record)
+    """A new bearer token for ``user`` and its expiry."""
     token, digest = new_token()
     expires = utcnow() + timedelta(hours=ttl_hours)
     session.add(ApiToken(token_hash=digest, user_id=user.id, expires_at=expires))

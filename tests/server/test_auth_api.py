@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
 
 from sqlalchemy import select, update
 
 from server.db.models import ApiToken, LoginFailure, User, utcnow
+from server.services.users import ADDRESS_FREE_FACTOR
 from tests.live import LiveServer
 
 
@@ -71,6 +73,26 @@ def test_repeated_failures_are_slowed_down(service: LiveServer) -> None:
     assert service.login("annotator", "annotator-password").status_code == 200
     with service.db.read() as session:
         assert session.get(LoginFailure, "annotator") is None
+
+
+def test_parallel_guesses_are_counted_before_the_password_is_checked(
+    service: LiveServer,
+) -> None:
+    free = service.settings.login_free_failures
+    with ThreadPoolExecutor(max_workers=20) as pool:
+        answers = list(pool.map(lambda _: service.login("annotator", "guess"), range(40)))
+    statuses = [a.status_code for a in answers]
+    assert set(statuses) == {401, 429}, statuses
+    # free at once; then one more after each wait (1 s, 2 s, 4 s...) while the 40 still come in
+    assert free <= statuses.count(401) <= free + 2, statuses
+
+
+def test_many_user_names_from_one_address_are_slowed_down(service: LiveServer) -> None:
+    allowed = ADDRESS_FREE_FACTOR * service.settings.login_free_failures
+    statuses = [service.login(f"nobody{i}", "guess").status_code for i in range(allowed + 5)]
+    assert statuses == [401] * allowed + [429] * 5, statuses
+    refused = service.login("nobody-else", "guess")
+    assert refused.status_code == 429 and "from your address" in refused.json()["detail"]
 
 
 def test_leads_create_users(service: LiveServer) -> None:

@@ -1,6 +1,6 @@
 """Login, logout and who am I."""
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
 
 from server.api.deps import CurrentUser, State, Token
 from server.errors import Unauthorized
@@ -11,18 +11,24 @@ router = APIRouter(tags=["auth"])
 
 
 @router.post("/auth/login", response_model=LoginOut)
-def login(body: LoginIn, state: State) -> LoginOut:
-    """Exchange a user name and password for a bearer token."""
-    free = state.settings.login_free_failures
+def login(body: LoginIn, request: Request, state: State) -> LoginOut:
+    """Exchange a user name and password for a bearer token. Repeated failures for a user
+    name, or from one address, make further attempts wait (429 with Retry-After)."""
+    address = request.client.host if request.client else "unknown"
+    with state.db.write() as writes:
+        users.start_login(
+            writes,
+            username=body.username,
+            address=address,
+            free_failures=state.settings.login_free_failures,
+        )
     with state.db.read() as reads:
-        users.check_not_throttled(reads, username=body.username, free_failures=free)
         user = users.find_user(reads, username=body.username)
     if not state.passwords.verify(user.password_hash if user else None, body.password):
-        with state.db.write() as writes:
-            users.record_login_failure(writes, username=body.username)
         raise Unauthorized("wrong user name or password")
     assert user is not None
     with state.db.write() as writes:
+        users.login_succeeded(writes, username=body.username, address=address)
         token, expires = users.issue_token(
             writes, user=user, ttl_hours=state.settings.token_ttl_hours
         )
