@@ -59,22 +59,30 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def cmd_user_add(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
     from server.app import open_storage
     from server.auth import Passwords
+    from server.schemas import UserCreate
     from server.services.users import create_user
 
     settings = _settings(args)
     password = args.password or getpass.getpass(f"password for {args.name}: ")
-    if len(password) < 8:
-        raise SystemExit("error: the password must have at least 8 characters")
+    try:  # the same rules as POST /api/users
+        body = UserCreate(username=args.name, password=password, role=args.role)
+    except ValidationError as exc:
+        problems = "; ".join(
+            f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_url=False)
+        )
+        raise SystemExit(f"error: {problems}") from None
     db, _ = open_storage(settings)
     with db.write() as session:
         user = create_user(
             session,
             passwords=Passwords(settings.argon2_time_cost, settings.argon2_memory_kib),
-            username=args.name,
-            password=password,
-            role=args.role,
+            username=body.username,
+            password=body.password,
+            role=body.role,
         )
     print(f"user {user.username} ({user.role}) created with id {user.id}")
     return 0

@@ -90,6 +90,14 @@ def test_cli_errors_are_readable(tmp_path: Path) -> None:
         text=True,
     )
     assert short.returncode != 0 and "at least 8 characters" in short.stderr
+    for name in ("bad name", "ip:1.2.3.4", "x" * 65):  # names the API refuses too
+        args = ["user", "add", name, "--role", "lead", "--password", "long-enough"]
+        refused = subprocess.run(
+            [sys.executable, "-m", "server.cli", *args, "--data-dir", str(tmp_path / "d")],
+            capture_output=True,
+            text=True,
+        )
+        assert refused.returncode != 0 and "username" in refused.stderr, (name, refused.stderr)
 
 
 def test_demo_is_complete_and_idempotent(settings: Settings) -> None:
