@@ -129,9 +129,15 @@ def probe(path: Path, *, limits: Limits) -> SourceInfo:
         raise
     except (av.FFmpegError, UnicodeDecodeError, ValueError) as exc:
         if path.suffix.lower() in VIDEO_SUFFIXES:
-            raise IngestError(422, f"the video could not be decoded: {exc}") from exc
+            raise IngestError(422, f"the video could not be decoded: {_reason(exc)}") from exc
         raise unsupported from exc
     raise IngestError(422, "the video contains no frames")
+
+
+def _reason(exc: Exception) -> str:
+    """What went wrong, for the person who uploaded: FFmpeg's words without the file name
+    (a path inside the server's media store is none of their business)."""
+    return getattr(exc, "strerror", None) or type(exc).__name__
 
 
 def _image_members(archive: zipfile.ZipFile, *, limits: Limits) -> list[zipfile.ZipInfo]:
@@ -231,7 +237,7 @@ def _video_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int
                 yield frame.to_ndarray(width=size[0], height=size[1], format="rgb24")
                 index += 1
         except av.FFmpegError as exc:
-            raise IngestError(422, f"decoding failed after frame {index}: {exc}") from exc
+            raise IngestError(422, f"decoding failed after frame {index}: {_reason(exc)}") from exc
         finally:
             container.close()
 

@@ -104,6 +104,12 @@ def test_corrupt_mp4_is_refused(service: LiveServer, tmp_path: Path) -> None:
     (tmp_path / "broken.mp4").write_bytes(data[: len(data) // 3])
     response = service.upload(tmp_path / "broken.mp4")
     assert response.status_code == 422 and "broken.mp4" in response.json()["detail"]
+    assert str(service.settings.data_dir) not in response.json()["detail"]  # no server paths
+    (tmp_path / "noise.mp4").write_bytes(b"not a video at all" * 100)
+    response = service.upload(tmp_path / "noise.mp4")
+    assert response.status_code == 422, response.text
+    assert "could not be decoded" in response.json()["detail"]
+    assert str(service.settings.data_dir) not in response.json()["detail"]
     _stored_nothing(service)
 
 
