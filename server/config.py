@@ -40,6 +40,9 @@ class Settings:
         "20000 frames of 1080p. Checked from the headers where they say, else while decoding.",
     )
     max_frames: int = _setting(20000, "Longest accepted video, in frames.")
+    max_import_videos: int = _setting(
+        2000, "Most videos one TAP-Vid import may hold (TAP-Vid-Kinetics has 1144)."
+    )
     image_fps: float = _setting(25.0, "Frame rate recorded for zips and folders of images.")
     jpeg_quality: int = _setting(92, "JPEG quality of stored frames (1-100).")
     token_ttl_hours: float = _setting(24.0 * 7, "Lifetime of a login token, in hours.")

@@ -67,6 +67,7 @@ from server.db.models import (
     Video,
     utcnow,
 )
+from server.ingest import IngestError, Limits
 from server.jobs.queue import JobContext, enqueue
 from server.media import MediaStore
 
@@ -432,21 +433,46 @@ def _count_kinetics_videos(shards: Path) -> int:
 
 
 def _stage(
-    source: Path, fmt: Format, staging: Path, max_frames: int, on_progress: Callable[[float], None]
+    source: Path,
+    fmt: Format,
+    staging: Path,
+    settings: Settings,
+    on_progress: Callable[[float], None],
 ) -> list[_Staged]:
-    """Read and validate every video, writing its frames as PNG under ``staging``."""
+    """Read and validate every video, writing its frames as PNG under ``staging``, within
+    the ingest limits: frames per video, pixels per frame, and RGB bytes for the whole
+    import (a pickle may name one array many times: small to upload, huge to store), and at
+    most ``max_import_videos`` videos."""
+    limits, max_frames = Limits.from_settings(settings), settings.max_frames
+    decoded = 0
     if fmt == "tapvid-kinetics":
         videos: Any = read_dataset(source, fmt)
         total = _count_kinetics_videos(source)
     else:  # one pickle, loaded whole by the reader anyway: validate everything first
         videos = list(read_dataset(source, fmt))
         total = len(videos)
+    if total > settings.max_import_videos:
+        raise DatasetError(
+            f"the dataset has {total} videos; an import takes at most "
+            f"{settings.max_import_videos} (TAPVID_MAX_IMPORT_VIDEOS)"
+        )
     staged = []
     for k, (name, frames, points, occluded) in enumerate(videos):
         if not 1 <= len(name) <= 255:
             raise DatasetError(f"video {k}: a video name must have 1 to 255 characters")
         if len(frames) > max_frames:
             raise DatasetError(f"video {name!r} has {len(frames)} frames; at most {max_frames}")
+        try:
+            limits.check_frame(frames.shape[2], frames.shape[1], f"video {name!r}")
+        except IngestError as exc:
+            raise DatasetError(exc.message) from exc
+        decoded += frames.size
+        if decoded > limits.max_decoded:
+            raise DatasetError(
+                f"the videos up to {name!r} already hold {decoded / 2**30:.1f} GiB of frames, "
+                f"more than an import may store ({limits.max_decoded / 2**30:g} GiB, "
+                "TAPVID_MAX_DECODED_GIB)"
+            )
         folder = staging / str(k)
         folder.mkdir(parents=True)
         for t, frame in enumerate(frames):
@@ -560,7 +586,7 @@ def import_dataset(
     fmt: Format = row.format  # type: ignore[assignment]
     try:
         source = _source(folder, fmt, settings.max_upload_mb * 2**20)
-        staged = _stage(source, fmt, staging, settings.max_frames, on_progress)
+        staged = _stage(source, fmt, staging, settings, on_progress)
         summary = _store(db, media, row, staged, settings.image_fps)
     except TapVidFormatError as exc:  # name the upload, not the path in the media store
         message = str(exc)

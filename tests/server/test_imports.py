@@ -13,6 +13,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from server.config import Settings
 from tests.live import LiveServer
 from tests.server.test_exports_api import wait_job
 
@@ -192,3 +193,29 @@ def test_a_pickle_that_would_run_code_runs_nothing_and_stores_nothing(
     assert str(service.settings.media_root) not in result["error"]
     _stored_nothing(service)
     assert not marker.exists()
+
+
+def test_an_import_is_bounded_however_its_pickle_shares_arrays(
+    database_url: str, tmp_path: Path
+) -> None:
+    shared = _record(video=np.full((4, 8, 8, 3), 7, np.uint8))
+    copies = pickle.dumps({f"copy {i}": shared for i in range(60)}, protocol=4)  # 60 x one array
+    assert len(copies) < 3 * len(pickle.dumps({"one": shared}, protocol=4))
+    big = _pickle({"big": _record(video=np.zeros((4, 16, 16, 3), np.uint8))})
+    settings = Settings.from_env(
+        env={}, data_dir=tmp_path / "data", database_url=database_url, argon2_time_cost=1,
+        argon2_memory_kib=8192, max_import_videos=50, max_frame_megapixels=0.0001,
+        max_decoded_gib=40 * shared["video"].nbytes / 2**30,
+    )  # fmt: skip
+    with LiveServer(settings) as live:
+        live.seed()
+        for content, message in [
+            (copies, "60 videos; an import takes at most 50"),
+            (pickle.dumps({f"copy {i}": shared for i in range(45)}), "more than an import may"),
+            (big, "16x16 pixels, over the limit"),
+        ]:
+            response = _post(live, "tapvid-davis", "copies.pkl", content)
+            assert response.status_code == 202, response.text
+            result = wait_job(live, f"/api/imports/{response.json()['id']}")
+            assert result["status"] == "failed" and message in result["error"], result
+            _stored_nothing(live)
