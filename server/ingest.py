@@ -100,6 +100,7 @@ class IngestResult:
     fps: float
     source_width: int
     source_height: int
+    warning: str | None = None  # for the lead: the file gave fewer frames than it says it has
 
 
 def probe(path: Path, *, limits: Limits) -> SourceInfo:
@@ -217,12 +218,16 @@ def _decode_image(data: bytes, name: str) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
-def _video_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int, float | None]:
+def _video_frames(
+    path: Path, limits: Limits
+) -> tuple[Iterator[np.ndarray], int, float | None, int]:
+    """The frames, how many there should be (for progress), the frame rate, and the frame
+    count the container itself states (0 when it does not)."""
     container = av.open(str(path))
     stream = container.streams.video[0]
     stream.thread_type = "AUTO"
     rate = stream.average_rate or stream.guessed_rate
-    total = int(stream.frames or 0)
+    stated = total = int(stream.frames or 0)
     if not total and stream.duration and rate:
         total = int(float(stream.duration * stream.time_base) * float(rate))
 
@@ -241,7 +246,7 @@ def _video_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int
         finally:
             container.close()
 
-    return frames(), total, float(rate) if rate else None
+    return frames(), total, float(rate) if rate else None, stated
 
 
 def _zip_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int]:
@@ -289,11 +294,12 @@ def decode_to_frames(
     shutil.rmtree(out_dir, ignore_errors=True)
     partial.mkdir(parents=True)
     try:
+        stated = 0
         if zipfile.is_zipfile(source):
             frames, total = _zip_frames(source, limits)
             fps: float | None = image_fps
         else:
-            frames, total, fps = _video_frames(source, limits)
+            frames, total, fps, stated = _video_frames(source, limits)
         result = _write_frames(
             frames, partial, total, max_height, max_frames, jpeg_quality, limits, on_progress
         )
@@ -301,7 +307,13 @@ def decode_to_frames(
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
-    return IngestResult(fps=fps or image_fps, **result)
+    warning = None
+    if stated and result["n_frames"] != stated:
+        warning = (
+            f"decoded {result['n_frames']} of the {stated} frames the file says it has: it may "
+            "be truncated or damaged; check the video before annotating it"
+        )
+    return IngestResult(fps=fps or image_fps, warning=warning, **result)
 
 
 def _write_frames(

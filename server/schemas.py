@@ -130,6 +130,9 @@ class VideoPublic(BaseModel):
     status: Literal["queued", "processing", "ready", "failed"]
     progress: float
     error: str | None
+    warning: str | None = Field(
+        default=None, description="a ready video whose file gave fewer frames than it states"
+    )
     n_frames: int | None
     width: int | None
     height: int | None

@@ -147,6 +147,8 @@ class Video(Base):
     status: Mapped[str] = mapped_column(String(16), default="queued")
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     error: Mapped[str | None] = mapped_column(Text, default=None)
+    # A ready video whose file gave fewer frames than it states (truncated or damaged).
+    warning: Mapped[str | None] = mapped_column(Text, default=None)
     n_frames: Mapped[int | None] = mapped_column(Integer, default=None)
     width: Mapped[int | None] = mapped_column(Integer, default=None)
     height: Mapped[int | None] = mapped_column(Integer, default=None)

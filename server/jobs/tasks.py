@@ -92,6 +92,7 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
                 fps=result.fps,
                 source_width=result.source_width,
                 source_height=result.source_height,
+                warning=result.warning,
                 flow_status="pending",
                 flow_progress=0.0,
                 flow_error=None,

@@ -304,3 +304,19 @@ def _jobs_left(service: LiveServer) -> int:
         return session.scalar(
             select(func.count()).select_from(Job).where(Job.status.in_(["queued", "running"]))
         )
+
+
+def test_a_damaged_video_that_decodes_part_way_is_ready_with_a_warning(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    frames = make_frames(30, 48, 64)
+    data = bytearray(write_video(frames, tmp_path / "ok.avi", codec="mpeg4").read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 3000] = bytes(range(256)) * 11 + bytes(184)  # a damaged stretch
+    (tmp_path / "damaged.avi").write_bytes(bytes(data))
+    video = service.wait_video(service.upload(tmp_path / "damaged.avi").json()["id"])
+    assert video["status"] == "ready", video
+    assert video["n_frames"] < 30
+    assert f"decoded {video['n_frames']} of the 30 frames" in video["warning"], video
+    whole = service.wait_video(service.upload(tmp_path / "ok.avi").json()["id"])
+    assert whole["n_frames"] == 30 and whole["warning"] is None

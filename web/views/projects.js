@@ -84,7 +84,9 @@ function videoRow(v) {
     ? h('a', { href: `#/videos/${v.id}`, dataset: { testid: 'video-link' } }, v.name)
     : h('span', { dataset: { testid: 'video-link' }, title: 'not ready yet' }, v.name);
   const size = v.width ? `${v.width}×${v.height} · ${v.n_frames} fr` : '';
-  return h('li', {}, name, h('span', { class: 'muted' }, size),
+  const warning = v.warning ? h('span', { class: 'warning', title: v.warning,
+    dataset: { testid: 'video-warning' } }, `⚠ ${v.warning}`) : '';
+  return h('li', {}, name, h('span', { class: 'muted' }, size), warning,
     progressBar(`frames ${v.status}`, ready ? 1 : v.progress, v.status, v.error),
     progressBar(`flow ${v.flow_status}`, v.flow_status === 'ready' ? 1 : v.flow_progress, v.flow_status,
       v.flow_error));
