@@ -176,3 +176,23 @@ def test_drag_a_keyframe(page: Page, live: LiveServer, video: dict[str, Any]) ->
     [track] = tracks(live, video["id"])
     assert [k["kind"] for k in track["keyframes"]] == ["ENTER"]
     assert near(track["keyframes"][0], 0.3 * WIDTH, 0.6 * HEIGHT), track["keyframes"]
+
+
+def test_leaving_a_video_page_draws_nothing_it_closed(
+    page: Page, live: LiveServer, video: dict[str, Any]
+) -> None:
+    """The workspace closes its frames when the page is left; a redraw on its way then (the
+    magnifier following the mouse, a resize) must not draw a closed bitmap (a console error,
+    which fails the test through the page fixture)."""
+    sign_in(page, live)
+    for _ in range(3):
+        open_video(page, video)
+        page.keyboard.press("m")  # the magnifier redraws on every mouse move
+        x, y = canvas_point(page, 0.5, 0.5)
+        page.mouse.move(x, y)
+        page.evaluate("location.hash = '#/projects'")
+        page.mouse.move(x + 40, y - 20, steps=4)
+        page.set_viewport_size({"width": 1100, "height": 700})
+        page.set_viewport_size({"width": 1400, "height": 860})
+        expect(page.locator("#video-heading")).to_contain_text("Videos of")
+        page.keyboard.press("m")

@@ -226,7 +226,7 @@ export class FrameView {
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = '#0b0c0e';
     ctx.fillRect(0, 0, this.canvas.width, this.canvas.height);
-    if (s.image) {
+    if (drawable(s.image)) {
       const { sx, sy, ox, oy } = this.view;
       ctx.setTransform(dpr * sx, 0, 0, dpr * sy, dpr * ox, dpr * oy);
       ctx.imageSmoothingEnabled = sx < 3;
@@ -249,7 +249,7 @@ export class FrameView {
 
   drawLoupe() {
     const s = this.scene;
-    const show = s.display.magnifier && this.hover && s.image;
+    const show = s.display.magnifier && this.hover && drawable(s.image);
     this.loupe.hidden = !show;
     if (!show) return;
     const ctx = this.loupe.getContext('2d');
@@ -283,4 +283,10 @@ export class FrameView {
     ctx.moveTo(size / 2 + 4, size / 2); ctx.lineTo(size, size / 2);
     ctx.stroke();
   }
+}
+
+/** An image that can still be drawn: a closed ImageBitmap (the workspace closes its frames
+ * when the video page is left, while a last redraw may still be on its way) has no size. */
+function drawable(image) {
+  return Boolean(image && image.width && image.height);
 }
