@@ -30,6 +30,9 @@ a crash is recognised (:meth:`FlowStore.open` refuses it unless asked not to).
 from __future__ import annotations
 
 import asyncio
+import threading
+from collections import OrderedDict
+from collections.abc import Hashable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
@@ -51,6 +54,7 @@ MAX_FLOW = 32767 / SCALE  # largest storable component, px
 MISSING = -32768  # int16 code for "no value" (NaN)
 MAX_ERROR = np.sqrt(2) / (2 * SCALE)  # bound on the quantisation error of a flow vector, px
 DEFAULT_TILE = 256
+DEFAULT_TILE_CACHE_BYTES = 256 * 2**20
 FORMAT = "tapvid-annotator/flow"
 VERSION = 1
 
@@ -126,16 +130,65 @@ def dequantize(codes: np.ndarray) -> np.ndarray:
     return flow
 
 
+class TileCache:
+    """Decoded chunks (one frame pair by one tile, int16 codes) of every open store in the
+    process, least recently used dropped beyond ``max_bytes``. Thread-safe.
+
+    Decoding a chunk costs a millisecond or two, and a save reads the same ones again and
+    again (the frames around the keyframes it changed, the propagation after the last one),
+    so keeping them turns a save on a long video from seconds into milliseconds."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self._tiles: OrderedDict[Hashable, np.ndarray] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: Hashable) -> np.ndarray | None:
+        with self._lock:
+            tile = self._tiles.get(key)
+            if tile is not None:
+                self._tiles.move_to_end(key)
+            return tile
+
+    def put(self, key: Hashable, tile: np.ndarray) -> None:
+        if tile.nbytes > self.max_bytes:
+            return
+        with self._lock:
+            old = self._tiles.pop(key, None)
+            self._bytes += tile.nbytes - (old.nbytes if old is not None else 0)
+            self._tiles[key] = tile
+            while self._bytes > self.max_bytes:
+                _, dropped = self._tiles.popitem(last=False)
+                self._bytes -= dropped.nbytes
+
+    @property
+    def nbytes(self) -> int:
+        return self._bytes
+
+    def clear(self) -> None:
+        with self._lock:
+            self._tiles.clear()
+            self._bytes = 0
+
+
+TILES = TileCache(DEFAULT_TILE_CACHE_BYTES)
+"""The process's tile cache (``TILES.max_bytes`` may be changed; 0 turns it off)."""
+
+
 class FlowArray:
     """One direction's flow, read as float32 ``[n_pairs, H, W, 2]`` in pixels.
 
     Indexing is numpy basic indexing on that shape: ``a[i]`` is pair ``i`` ``[H, W, 2]``,
     ``a[i, r0:r1, c0:c1]`` a window, ``a[i0:i1]`` several pairs. Only the chunks (one pair by
-    one tile) that the key touches are read and decoded.
+    one tile) that the key touches are read and decoded, and decoded chunks are kept in
+    :data:`TILES` under ``name`` (which must change when the store is written anew).
     """
 
-    def __init__(self, array: zarr.Array) -> None:
+    def __init__(self, array: zarr.Array, name: Hashable = None) -> None:
         self._array = array
+        self._name = name
+        self._tile = array.chunks[1:3]
 
     @property
     def shape(self) -> tuple[int, int, int, int]:
@@ -145,7 +198,62 @@ class FlowArray:
         return self.shape[0]
 
     def __getitem__(self, key: Any) -> np.ndarray:
-        return dequantize(np.asarray(self._array[key]))
+        window = _window(key, self.shape) if self._name is not None else None
+        if window is None or TILES.max_bytes <= 0:
+            return dequantize(np.asarray(self._array[key]))
+        pairs, (r0, r1), (c0, c1), squeeze = window
+        th, tw = self._tile
+        out = np.empty((len(pairs), r1 - r0, c1 - c0, 2), np.int16)
+        for k, i in enumerate(pairs):
+            for tr in range(r0 // th, (r1 - 1) // th + 1):
+                for tc in range(c0 // tw, (c1 - 1) // tw + 1):
+                    tile = self._tile_codes(i, tr, tc)
+                    y0, x0 = max(r0, tr * th), max(c0, tc * tw)
+                    y1, x1 = min(r1, (tr + 1) * th), min(c1, (tc + 1) * tw)
+                    out[k, y0 - r0 : y1 - r0, x0 - c0 : x1 - c0] = tile[
+                        y0 - tr * th : y1 - tr * th, x0 - tc * tw : x1 - tc * tw
+                    ]
+        return dequantize(out[0] if squeeze else out)
+
+    def _tile_codes(self, i: int, tr: int, tc: int) -> np.ndarray:
+        key = (self._name, i, tr, tc)
+        tile = TILES.get(key)
+        if tile is None:
+            th, tw = self._tile
+            tile = np.asarray(self._array[i, tr * th : (tr + 1) * th, tc * tw : (tc + 1) * tw])
+            tile.flags.writeable = False  # shared by every reader
+            TILES.put(key, tile)
+        return tile
+
+
+def _window(key: Any, shape: tuple[int, ...]) -> tuple[range, tuple, tuple, bool] | None:
+    """``(pairs, (r0, r1), (c0, c1), one pair)`` for the keys :class:`FlowArray` serves from
+    tiles (``i``, ``i0:i1``, with optional unit-step row and column slices), else None."""
+    parts = key if isinstance(key, tuple) else (key,)
+    if len(parts) > 3 or not parts:
+        return None
+    n, height, width = shape[:3]
+    first = parts[0]
+    if isinstance(first, int | np.integer):
+        i = int(first) + (n if first < 0 else 0)
+        if not 0 <= i < n:
+            raise IndexError(f"pair {first} is outside 0..{n - 1}")
+        pairs, squeeze = range(i, i + 1), True
+    elif isinstance(first, slice) and first.step in (None, 1):
+        pairs, squeeze = range(*first.indices(n)), False
+    else:
+        return None
+    spans = []
+    for part, size in zip((*parts[1:], slice(None), slice(None))[:2], (height, width), strict=True):
+        if not isinstance(part, slice) or part.step not in (None, 1):
+            return None
+        start, stop, _ = part.indices(size)
+        if stop <= start:
+            return None
+        spans.append((start, stop))
+    if not pairs:
+        return None
+    return pairs, spans[0], spans[1], squeeze
 
 
 class FlowStore:
@@ -162,8 +270,8 @@ class FlowStore:
             raise ValueError(f"not a version-{VERSION} flow store: {attrs.get('format')!r}")
         self._group = group
         self._arrays: dict[Direction, zarr.Array] = {d: group[d] for d in DIRECTIONS}  # type: ignore[misc]
-        self.forward = FlowArray(self._arrays["forward"])
-        self.backward = FlowArray(self._arrays["backward"])
+        self.forward = FlowArray(self._arrays["forward"], _tile_name(group, "forward"))
+        self.backward = FlowArray(self._arrays["backward"], _tile_name(group, "backward"))
         self.n_pairs, self.height, self.width, _ = self.forward.shape
         self._written: dict[Direction, set[int]] = {d: set() for d in DIRECTIONS}
 
@@ -241,3 +349,16 @@ class FlowStore:
     def nbytes_stored(self) -> int:
         """Bytes the two arrays occupy (their chunks and metadata)."""
         return sum(int(array.nbytes_stored()) for array in self._arrays.values())
+
+
+def _tile_name(group: zarr.Group, direction: Direction) -> Hashable:
+    """The name of a complete store's tiles in :data:`TILES`: its location and when it was
+    completed (a store written anew gets a new name); None (no caching) while incomplete."""
+    if not group.attrs.get("complete", False):
+        return None
+    store = group.store
+    root = getattr(store, "root", None)
+    if root is None:
+        return None
+    metadata = Path(root) / group.path / "zarr.json"
+    return (str(metadata), metadata.stat().st_mtime_ns, direction)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +15,11 @@ from assist.flow_store import (
     MAX_FLOW,
     MISSING,
     SCALE,
+    TILES,
     Delta2D,
     FlowStore,
     IncompleteFlowStoreError,
+    TileCache,
 )
 from assist.synthetic import make_video
 
@@ -73,6 +76,7 @@ def test_window_reads_match_whole_frames_and_read_only_their_tiles(tmp_path: Pat
     # Remove one tile (pair 2, rows 16..31, cols 32..47): reads elsewhere never touch it, and
     # it reads back as missing (NaN), not as zero flow.
     (tmp_path / "flow.zarr" / "forward" / "c" / "2" / "1" / "2" / "0").unlink()
+    TILES.clear()  # the tiles read above are kept decoded; read them from disk again
     assert np.array_equal(store.forward[2, 0:16, :], whole[0:16])
     assert np.array_equal(store.forward[2, :, 0:32], whole[:, 0:32])
     hole = store.forward[2, 16:32, 32:48]
@@ -163,3 +167,30 @@ def test_video_flow_into_a_store_is_complete_and_compact(tmp_path: Path) -> None
     files = sum(p.stat().st_size for p in (tmp_path / "flow.zarr").rglob("*") if p.is_file())
     assert size <= files < size + 1000  # nbytes_stored counts what is on disk
     assert size * 249 < 0.5e9
+
+
+def test_decoded_tiles_are_kept_bounded_and_never_stale(tmp_path: Path) -> None:
+    rng = np.random.default_rng(2)
+
+    def write(flow: np.ndarray) -> FlowStore:
+        store = FlowStore.create(tmp_path / "f.zarr", 2, H, W, tile=TILE, overwrite=True)
+        for i in range(2):
+            store.write("forward", i, flow[i])
+            store.write("backward", i, flow[i])
+        store.mark_complete()
+        return FlowStore.open(tmp_path / "f.zarr")
+
+    TILES.clear()
+    first = rng.normal(0, 3, (2, H, W, 2)).astype(np.float32)
+    store = write(first)
+    window = store.forward[1, 20:30, 40:50]
+    (tmp_path / "f.zarr" / "forward" / "c" / "1" / "1" / "2" / "0").unlink()
+    assert np.array_equal(store.forward[1, 20:30, 40:50], window)  # kept decoded: no read
+    assert TILES.nbytes > 0
+    time.sleep(0.01)  # a store written anew is another store, whatever was kept of the old
+    second = write(first + 1.0)
+    assert np.allclose(second.forward[1, 20:30, 40:50], window + 1.0, atol=MAX_ERROR)
+    small = TileCache(max_bytes=3 * TILE * TILE * 2 * 2)  # room for three tiles
+    for k in range(5):
+        small.put(k, np.zeros((TILE, TILE, 2), np.int16))
+    assert small.get(0) is None and small.get(4) is not None and small.nbytes <= small.max_bytes
