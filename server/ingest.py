@@ -310,8 +310,9 @@ def decode_to_frames(
     warning = None
     if stated and result["n_frames"] != stated:
         warning = (
-            f"decoded {result['n_frames']} of the {stated} frames the file says it has: it may "
-            "be truncated or damaged; check the video before annotating it"
+            f"decoded {result['n_frames']} of the {stated} frames the file says it has (it "
+            "may be truncated or damaged, or hold empty frames that repeat the one before); "
+            "check the video before annotating it"
         )
     return IngestResult(fps=fps or image_fps, warning=warning, **result)
 
