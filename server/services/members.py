@@ -126,14 +126,6 @@ def role_in(session: Session, *, user_id: int, project_id: int) -> str | None:
     return found.role if found is not None else None
 
 
-def project_ids(session: Session, *, user_id: int, role: str = "annotator") -> list[int]:
-    """The projects in which the user has at least ``role``."""
-    rows = session.execute(
-        select(ProjectMember.project_id, ProjectMember.role).where(ProjectMember.user_id == user_id)
-    )
-    return sorted(pid for pid, held in rows if has_role(held, role))
-
-
 def list_members(session: Session, *, project_id: int) -> list[ProjectMember]:
     get_project(session, project_id=project_id)
     return list(
