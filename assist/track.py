@@ -262,8 +262,9 @@ def interpolate_gap(
     except SearchTooLarge as cut:
         path = cut.path
         note = (
-            f"frames {a.t}-{b.t}: the clicks are far from where the flow leads, so the exact "
-            f"path search was cut off; the path follows the flow near its guide instead"
+            f"frames {a.t}-{b.t}: the clicks are far from where the motion leads, so the "
+            "search for the best path was cut off to answer quickly; the track there follows "
+            "the motion as well as it could in that time (add a keyframe where it drifts)"
         )
     out = path + 0.5
     out[0], out[-1] = (a.x, a.y), (b.x, b.y)
