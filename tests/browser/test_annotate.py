@@ -196,3 +196,26 @@ def test_leaving_a_video_page_draws_nothing_it_closed(
         page.set_viewport_size({"width": 1400, "height": 860})
         expect(page.locator("#video-heading")).to_contain_text("Videos of")
         page.keyboard.press("m")
+
+
+def test_the_tools_stay_in_view_with_thirty_tracks(
+    page: Page, live: LiveServer, video: dict[str, Any]
+) -> None:
+    for i in range(30):
+        keyframes = [{"t": i % 10, "x": 10.0 + i, "y": 20.0, "kind": "ENTER"}]
+        with live.client("annotator") as client:
+            created = client.post(
+                f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes}
+            )
+            assert created.status_code == 201, created.text
+    sign_in(page, live)
+    open_video(page, video)
+    rows = page.locator("#doc-list li")
+    expect(rows).to_have_count(30)
+    rows.last.scroll_into_view_if_needed()
+    height = page.viewport_size["height"]
+    for tool in ("track-new", "track-exit", "track-submit"):
+        box = page.get_by_test_id(tool).bounding_box()
+        assert box is not None and 0 <= box["y"] and box["y"] + box["height"] <= height, tool
+    assert rows.last.bounding_box()["y"] + rows.last.bounding_box()["height"] <= height
+    screenshot(page, "annotate-thirty-tracks")
