@@ -82,3 +82,11 @@ def test_lead_deletes_videos_and_is_asked_again_for_an_annotated_one(
     expect(rows).to_have_count(1)
     videos = api(live, "lead", "GET", f"/api/projects/{project['id']}/videos")
     assert [v["id"] for v in videos] == [ids[1]]
+
+
+def test_the_save_pill_shows_only_once_signed_in(page: Page, live: LiveServer) -> None:
+    page.goto(live.base_url + "/")
+    expect(page.get_by_test_id("login-username")).to_be_visible()
+    expect(page.get_by_test_id("save-state")).to_be_hidden()
+    sign_in(page, live)
+    expect(page.get_by_test_id("save-state")).to_be_visible()

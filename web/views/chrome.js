@@ -54,6 +54,7 @@ export class ChromeView {
   renderSession(session) {
     this.el.user.textContent = session ? `${session.user.username} (${session.user.role})` : '';
     this.el.logout.hidden = !session;
+    this.el.save.hidden = !session; // nothing to save before signing in
   }
 
   /** crumbs: [[text, href|null], ...] */
