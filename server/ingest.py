@@ -35,6 +35,8 @@ VIDEO_SUFFIXES = {".mp4", ".m4v", ".webm", ".mov", ".mkv", ".avi", ".gif", ".mpg
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
 CONTAINERS = {"mov", "mp4", "matroska", "webm", "avi", "gif", "mpeg", "mpegts", "ogg", "flv", "asf"}
 ZIP_EXPANSION_LIMIT = 8  # a zip may unpack to at most this many times the upload limit
+FPS_TOLERANCE = 0.05
+"""The stated frame rate stands unless the timestamps' average differs by more than this."""
 IMAGE_BYTES_PER_PIXEL = 8  # an image file may be at most this large per pixel (16-bit RGBA)
 
 
@@ -101,6 +103,7 @@ class IngestResult:
     source_width: int
     source_height: int
     warning: str | None = None  # for the lead: the file gave fewer frames than it says it has
+    stated_fps: float | None = None  # the file's own rate, where its timestamps disagree
 
 
 def probe(path: Path, *, limits: Limits) -> SourceInfo:
@@ -218,11 +221,28 @@ def _decode_image(data: bytes, name: str) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
-def _video_frames(
-    path: Path, limits: Limits
-) -> tuple[Iterator[np.ndarray], int, float | None, int]:
-    """The frames, how many there should be (for progress), the frame rate, and the frame
-    count the container itself states (0 when it does not)."""
+@dataclass
+class _Decoding:
+    """A video file being decoded: its frames, how many there should be (for progress),
+    what the file states (frame rate, frame count: 0 when it does not say), and the
+    timestamps of the first and last frame decoded so far."""
+
+    frames: Iterator[np.ndarray]
+    total: int
+    fps: float | None
+    stated_frames: int
+    first_time: float | None = None
+    last_time: float | None = None
+
+    def timed_fps(self, n_frames: int) -> float | None:
+        """The average frame rate of the timestamps, for ``n_frames`` decoded."""
+        if n_frames < 2 or self.first_time is None or self.last_time is None:
+            return None
+        span = self.last_time - self.first_time
+        return (n_frames - 1) / span if span > 0 else None
+
+
+def _video_frames(path: Path, limits: Limits) -> _Decoding:
     container = av.open(str(path))
     stream = container.streams.video[0]
     stream.thread_type = "AUTO"
@@ -239,6 +259,10 @@ def _video_frames(
                 if size is None:
                     limits.check_frame(frame.width, frame.height, "the video")
                     size = (frame.width, frame.height)
+                if frame.time is not None:
+                    if decoding.first_time is None:
+                        decoding.first_time = frame.time
+                    decoding.last_time = frame.time
                 yield frame.to_ndarray(width=size[0], height=size[1], format="rgb24")
                 index += 1
         except av.FFmpegError as exc:
@@ -246,7 +270,8 @@ def _video_frames(
         finally:
             container.close()
 
-    return frames(), total, float(rate) if rate else None, stated
+    decoding = _Decoding(frames(), total, float(rate) if rate else None, stated)
+    return decoding
 
 
 def _zip_frames(path: Path, limits: Limits) -> tuple[Iterator[np.ndarray], int]:
@@ -294,27 +319,38 @@ def decode_to_frames(
     shutil.rmtree(out_dir, ignore_errors=True)
     partial.mkdir(parents=True)
     try:
-        stated = 0
         if zipfile.is_zipfile(source):
             frames, total = _zip_frames(source, limits)
-            fps: float | None = image_fps
+            decoding = _Decoding(frames, total, image_fps, 0)
         else:
-            frames, total, fps, stated = _video_frames(source, limits)
+            decoding = _video_frames(source, limits)
         result = _write_frames(
-            frames, partial, total, max_height, max_frames, jpeg_quality, limits, on_progress
+            decoding.frames,
+            partial,
+            decoding.total,
+            max_height,
+            max_frames,
+            jpeg_quality,
+            limits,
+            on_progress,
         )
         os.replace(partial, out_dir)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
+    n, stated = result["n_frames"], decoding.stated_frames
     warning = None
-    if stated and result["n_frames"] != stated:
+    if stated and n != stated:
         warning = (
-            f"decoded {result['n_frames']} of the {stated} frames the file says it has (it "
-            "may be truncated or damaged, or hold empty frames that repeat the one before); "
-            "check the video before annotating it"
+            f"decoded {n} of the {stated} frames the file says it has (it may be truncated "
+            "or damaged, or hold empty frames that repeat the one before); check the video "
+            "before annotating it"
         )
-    return IngestResult(fps=fps or image_fps, warning=warning, **result)
+    fps, stated_fps = decoding.fps, None
+    timed = decoding.timed_fps(n)
+    if timed is not None and (fps is None or abs(timed / fps - 1) > FPS_TOLERANCE):
+        fps, stated_fps = timed, fps  # a variable frame rate: the timestamps' average
+    return IngestResult(fps=fps or image_fps, stated_fps=stated_fps, warning=warning, **result)
 
 
 def _write_frames(

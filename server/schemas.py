@@ -137,6 +137,11 @@ class VideoPublic(BaseModel):
     width: int | None
     height: int | None
     fps: float | None
+    stated_fps: float | None = Field(
+        default=None,
+        description="the frame rate the file states, where its timestamps disagree (fps is "
+        "then the timestamps' average)",
+    )
     source_width: int | None
     source_height: int | None
     flow_status: Literal["pending", "running", "ready", "failed"]

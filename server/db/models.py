@@ -153,6 +153,8 @@ class Video(Base):
     width: Mapped[int | None] = mapped_column(Integer, default=None)
     height: Mapped[int | None] = mapped_column(Integer, default=None)
     fps: Mapped[float | None] = mapped_column(Float, default=None)
+    # The rate the file states, kept where its timestamps disagree (then fps is theirs).
+    stated_fps: Mapped[float | None] = mapped_column(Float, default=None)
     source_width: Mapped[int | None] = mapped_column(Integer, default=None)
     source_height: Mapped[int | None] = mapped_column(Integer, default=None)
     flow_status: Mapped[str] = mapped_column(String(16), default="pending")

@@ -93,6 +93,7 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
                 source_width=result.source_width,
                 source_height=result.source_height,
                 warning=result.warning,
+                stated_fps=result.stated_fps,
                 flow_status="pending",
                 flow_progress=0.0,
                 flow_error=None,

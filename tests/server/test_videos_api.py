@@ -6,8 +6,10 @@ from __future__ import annotations
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from fractions import Fraction
 from pathlib import Path
 
+import av
 import numpy as np
 import pytest
 from sqlalchemy import func, select, update
@@ -320,3 +322,26 @@ def test_a_damaged_video_that_decodes_part_way_is_ready_with_a_warning(
     assert f"decoded {video['n_frames']} of the 30 frames" in video["warning"], video
     whole = service.wait_video(service.upload(tmp_path / "ok.avi").json()["id"])
     assert whole["n_frames"] == 30 and whole["warning"] is None
+
+
+def test_a_variable_frame_rate_video_reports_the_rate_of_its_timestamps(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    path = tmp_path / "vfr.mkv"  # the stream says 25 fps; its frames are 0.4 s apart
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("libx264", rate=25)
+        stream.width, stream.height, stream.pix_fmt = 64, 48, "yuv420p"
+        for i, frame in enumerate(FRAMES):
+            picture = av.VideoFrame.from_ndarray(frame, format="rgb24")
+            picture.pts, picture.time_base = i * 400, Fraction(1, 1000)
+            for packet in stream.encode(picture):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    video = service.wait_video(service.upload(path).json()["id"])
+    assert video["status"] == "ready" and video["n_frames"] == 12, video
+    assert video["fps"] == pytest.approx(2.5, rel=0.01) and video["stated_fps"] == 25, video
+    steady = service.wait_video(
+        service.upload(write_video(FRAMES, tmp_path / "c.mp4")).json()["id"]
+    )
+    assert steady["fps"] == pytest.approx(25, rel=0.05) and steady["stated_fps"] is None

@@ -17,7 +17,8 @@ export class InfoView {
     const p = track?.points?.[t];
     const rows = [
       ['video', video.name], ['size', `${video.width} × ${video.height}`],
-      ['frames', `${video.n_frames} @ ${video.fps ?? '?'} fps`],
+      ['frames', `${video.n_frames} @ ${fps(video.fps)} fps`
+        + (video.stated_fps ? ` (by its timestamps; the file says ${fps(video.stated_fps)})` : '')],
       ['flow', video.flow_status === 'running'
         ? `running ${Math.round(video.flow_progress * 100)}%` : video.flow_status],
       ['frame', `${t} / ${video.n_frames - 1}`],
@@ -45,4 +46,9 @@ export class InfoView {
     this.root.append(list, h('p', { class: 'legend' },
       '▲ ENTER  ■ MOVE  ✕ EXIT · solid ring: keyframe on this frame, dashed: assisted'));
   }
+}
+
+/** A frame rate for people: 2.3, 25, 29.97. */
+function fps(value) {
+  return value === null || value === undefined ? '?' : String(Math.round(value * 100) / 100);
 }
