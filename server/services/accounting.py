@@ -157,9 +157,9 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
     first_round = [t for t in tracks if t.id not in seconds]
 
     reviewed: Counter[int] = Counter(r.track_id for r in rounds if r.verdict is not None)
+    # A video's annotators are the people whose annotations are stored: the authors of its
+    # tracks' revisions and of its objects (not whoever merely spent time on it or agreed).
     people: dict[int, set[int]] = defaultdict(set)
-    for (user_id, _, video_id, _), _seconds in time.items():
-        people[video_id].add(user_id)
     video_of = {t.id: t.video_id for t in tracks}
     for track_id, author in session.execute(
         select(TrackRevision.track_id, TrackRevision.author_id).where(
@@ -168,10 +168,6 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
     ):
         if author is not None:
             people[video_of[track_id]].add(author)
-    for video_id, user_id in session.execute(
-        select(Activity.video_id, Activity.user_id).where(Activity.project_id == project_id)
-    ):
-        people[video_id].add(user_id)
     for video_id, author in session.execute(
         select(VideoObject.video_id, VideoObject.created_by).where(
             VideoObject.video_id.in_([v.id for v in videos])
@@ -295,13 +291,16 @@ def _work_per_user(
 
 
 def _stage(video: Video, tasks: list[Task], states: Counter[str]) -> str:
-    """Where a video stands: its ingest status, then objects, points, review, done."""
+    """Where a video stands: its ingest status, then objects, points, review, done, from its
+    tracks as much as from its tasks (tracks made outside the task queue count too)."""
     if video.status != "ready":
         return video.status
     by_kind = {kind: [t for t in tasks if t.kind == kind] for kind in STAGES}
-    if not by_kind["objects"] or any(t.status != "done" for t in by_kind["objects"]):
+    objects_open = not by_kind["objects"] or any(t.status != "done" for t in by_kind["objects"])
+    if objects_open and not sum(states.values()):
         return "objects"
-    if any(t.status != "done" for t in by_kind["points"]) or states["draft"]:
+    points_open = not objects_open and any(t.status != "done" for t in by_kind["points"])
+    if points_open or states["draft"]:
         return "points"
     if states["in_review"] or not states["accepted"]:
         return "review"

@@ -496,13 +496,15 @@ def test_accounting_equals_what_the_script_implies(service: LiveServer, video: d
         "carol": (0, 0, 0, 1),  # listed although her time was all idle
     }
     [row] = board["videos"]
-    assert row["active_seconds"] == 420 and row["annotators"] == 3
+    # annotators: the authors of stored work, alice (annotated) and bob (corrected); carol only
+    # agreed, which stores no annotation
+    assert row["active_seconds"] == 420 and row["annotators"] == 2
     assert (row["segments"], row["clicks_per_segment"], row["frames_per_segment"]) == (2, 2, 8)
     assert row["rounds_per_track"] == 2
     totals = board["totals"]
     assert (totals["clicks"], totals["annotators_per_video"], totals["active_seconds"]) == (
         4,
-        3,
+        2,
         420,
     )
     csv = call(
@@ -564,3 +566,21 @@ def test_comments_are_pinned_to_frames_and_bad_requests_change_nothing(
     assert (project["lease_minutes"], project["min_review_rounds"]) == (30, 1)
     assert project["name"] == "Test project"
     assert ok(call(service, "lead", "PATCH", url, json={"name": "Renamed"}))["name"] == "Renamed"
+
+
+def test_the_dashboard_counts_work_done_outside_the_task_queue(
+    service: LiveServer, video: dict
+) -> None:
+    """Tracks saved, submitted and agreed without ever taking a task: the video is not
+    stuck at "objects", and its annotators are the people who stored annotations."""
+    vid = video["id"]
+    track = new_track(service, "annotator", vid, keyframes=TRACK)
+    ok(call(service, "annotator", "POST", f"/api/tracks/{track['id']}/submit"))
+    review = claim(service, "reviewer", "review")
+    verdict = {"verdict": "agree", "base_revision": track["revision"]}
+    ok(call(service, "reviewer", "POST", f"/api/tracks/{track['id']}/review", json=verdict))
+    assert review["kind"] == "review"
+    board = ok(call(service, "lead", "GET", f"/api/projects/{service.project_id}/dashboard"))
+    [row] = [v for v in board["videos"] if v["video_id"] == vid]
+    assert row["tracks"]["accepted"] == 1 and row["stage"] != "objects", row
+    assert row["annotators"] == 1, row  # the reviewer agreed: no annotation of theirs stored
