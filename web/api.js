@@ -54,6 +54,7 @@ export class Api {
   tracks(vid) { return this.request('GET', `/videos/${vid}/tracks`); }
   track(tid) { return this.request('GET', `/tracks/${tid}`); }
   revisions(tid) { return this.request('GET', `/tracks/${tid}/revisions`); }
+  rounds(tid) { return this.request('GET', `/tracks/${tid}/rounds`); }
   createTrack(vid, body) { return this.request('POST', `/videos/${vid}/tracks`, body); }
   updateTrack(tid, body) { return this.request('PUT', `/tracks/${tid}`, body); }
   interpolate(vid, body, opts) {

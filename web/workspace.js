@@ -60,15 +60,23 @@ export class Workspace {
     const doc = this.store.docs('track').find((d) => d.id === trackId);
     if (!doc) throw new Error(`track ${trackId} is not a track of this video`);
     this.store.select('track', doc.key);
-    const revisions = await this.api.revisions(trackId);
-    const previous = revisions.length > 1 ? revisions[revisions.length - 2] : null;
+    // The overlay is the track as this round found it: the last round's result, made by
+    // someone else (none in the first round), never the holder's own previous autosave.
+    const [revisions, rounds, members] = await Promise.all([this.api.revisions(trackId),
+      this.api.rounds(trackId), this.api.members(this.store.state.video.project_id)
+        .catch(() => [])]);
+    const round = rounds.length ? rounds[rounds.length - 1] : null;
+    const previous = round?.start_revision
+      ? revisions.find((r) => r.revision === round.start_revision) : null;
     let compare = null;
     if (previous) {
       const dense = await this.api.interpolate(this.store.state.video.id,
         { keyframes: previous.keyframes, interpolation: previous.interpolation })
         .catch(() => linearDense(previous.keyframes, this.store.state.video.n_frames));
+      const author = members.find((m) => m.user_id === previous.author_id);
       compare = { keyframes: previous.keyframes, points: dense.points, color: '#ffffff',
-        revision: previous.revision };
+        revision: previous.revision, round: round.number - 1,
+        by: author?.username ?? (previous.author_id ? `user ${previous.author_id}` : 'an import') };
     }
     const held = this.store.state.task;
     const task = held?.track_id === trackId ? held : null;

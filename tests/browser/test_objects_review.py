@@ -6,7 +6,7 @@ from typing import Any
 
 from playwright.sync_api import Page, expect
 
-from tests.browser.conftest import HEIGHT, WIDTH, screenshot
+from tests.browser.conftest import HEIGHT, WIDTH, PageErrors, screenshot
 from tests.browser.helpers import (
     canvas_point,
     click_at,
@@ -63,9 +63,12 @@ def test_objects_boxes_every_interval_then_a_track_on_the_object(
     assert track["tag"].startswith("cup")
 
 
-def test_review_view_overlays_the_previous_revision_read_only(
-    page: Page, live: LiveServer, video: dict[str, Any]
+def test_review_view_overlays_the_last_round_s_result_read_only(
+    page: Page, live: LiveServer, video: dict[str, Any], errors: PageErrors
 ) -> None:
+    """The overlay is the track as the round found it, by someone else: nothing in the first
+    round (never the annotator's own previous autosave), the annotator's submission when
+    the next reviewer looks at a correction."""
     first = [
         {"t": 0, "x": 40.0, "y": 40.0, "kind": "ENTER"},
         {"t": 30, "x": 200.0, "y": 60.0, "kind": "EXIT"},
@@ -77,20 +80,39 @@ def test_review_view_overlays_the_previous_revision_read_only(
         second = [first[0], {"t": 15, "x": 150.0, "y": 160.0, "kind": "MOVE"}, first[1]]
         body = {"base_revision": 1, "keyframes": second}
         assert client.put(f"/api/tracks/{track['id']}", json=body).status_code == 200
+        assert client.post(f"/api/tracks/{track['id']}/submit").status_code == 200
     sign_in(page, live, "reviewer")
     page.goto(f"{live.base_url}/#/videos/{video['id']}/review/{track['id']}")
     expect(page.locator("#annotate-view")).to_have_attribute("data-ready", str(video["id"]))
     bar = page.locator("#review-bar")
     expect(bar).to_contain_text(f"Review of track {track['id']} r2")
-    expect(bar).to_contain_text("previous revision r1")
+    expect(bar).to_contain_text("first round: nothing earlier to compare")
     go_to(page, 15)
     click_at(page, 0.9, 0.9)  # read-only: nothing changes
     page.keyboard.press("e")
     expect(page.get_by_test_id("track-new")).to_be_disabled()
-    screenshot(page, "review")
     assert tracks(live, video["id"])[0]["revision"] == 2
+
+    with live.client("reviewer") as client:  # round 1: the reviewer corrects the MOVE
+        task = client.get("/api/tasks/next", params={"kind": "review"}).json()
+        assert task["track_id"] == track["id"]
+        corrected = [first[0], {"t": 15, "x": 120.0, "y": 150.0, "kind": "MOVE"}, first[1]]
+        verdict = {"verdict": "correct", "base_revision": 2, "keyframes": corrected}
+        answer = client.post(f"/api/tracks/{track['id']}/review", json=verdict)
+        assert answer.status_code == 200, answer.text
+    errors.allow_http(401)  # requests under way when the token is revoked
+    page.locator("#logout").click()
+    sign_in(page, live, "lead")  # round 2 goes to someone else: the overlay is round 1's start
+    page.goto(f"{live.base_url}/#/videos/{video['id']}/review/{track['id']}")
+    expect(bar).to_contain_text(f"Review of track {track['id']} r3")
+    expect(bar).to_contain_text("round 1's result r2 by annotator overlaid")
+    screenshot(page, "review")
     page.locator("#review-bar a").click()
     expect(bar).to_be_hidden()
+    with live.client("lead") as client:  # close round 2: no review task left for other tests
+        task = client.get("/api/tasks/next", params={"kind": "review"}).json()
+        agree = {"verdict": "agree", "base_revision": 3}
+        assert client.post(f"/api/tracks/{task['track_id']}/review", json=agree).status_code == 200
 
 
 def test_sign_in_errors_and_sign_out(page: Page, live: LiveServer, errors: Any) -> None:
@@ -103,6 +125,7 @@ def test_sign_in_errors_and_sign_out(page: Page, live: LiveServer, errors: Any) 
     sign_in(page, live)
     expect(page.locator(".videos .bar").first).to_contain_text("frames ready")
     screenshot(page, "projects")
+    errors.allow_http(401)  # requests under way when the token is revoked
     page.locator("#logout").click()
     expect(page.get_by_test_id("login-username")).to_be_visible()
     page.reload()

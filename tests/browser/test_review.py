@@ -123,7 +123,8 @@ def test_lead_dashboard_shows_progress_and_people(
     board = page.get_by_test_id("dashboard")
     expect(board).to_contain_text("Videos")
     row = board.get_by_test_id("dash-videos").locator("tr", has_text=video["name"]).last
-    expect(row).to_contain_text("objects")  # its stage: the objects task is not done
+    # its stage follows its track (submitted, so in review), though no objects task was done
+    expect(row).to_contain_text("review")
     expect(row).to_contain_text("0 / 1")  # accepted of all tracks
     data = api(live, "lead", "GET", f"/api/projects/{live.project_id}/dashboard")
     assert data["progress"]["tracks"]["in_review"] >= 1
@@ -136,4 +137,4 @@ def test_lead_dashboard_shows_progress_and_people(
     assert download.value.suggested_filename == f"project-{live.project_id}-videos.csv"
     lines = Path(download.value.path()).read_text().splitlines()
     assert lines[0].startswith("video_id,name,stage,")
-    assert any(line.startswith(f"{video['id']},{video['name']},objects,") for line in lines)
+    assert any(line.startswith(f"{video['id']},{video['name']},review,") for line in lines)

@@ -102,8 +102,9 @@ export class ChromeView {
     this.el.review.hidden = !review;
     if (!review) return;
     const prev = review.previous
-      ? `previous revision r${review.previous.revision} overlaid (white, dashed)`
-      : 'no previous revision';
+      ? `round ${review.previous.round}'s result r${review.previous.revision} by `
+        + `${review.previous.by} overlaid (white, dashed)`
+      : 'first round: nothing earlier to compare';
     const button = (text, event, testid, attrs = {}) => h('button', { type: 'button',
       dataset: { testid }, onclick: () => this.fire(event), ...attrs }, text);
     const open = !review.outcome;
