@@ -17,6 +17,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import server.jobs.tasks  # noqa: F401 - registers the job kinds
 from server.api.deps import AppState
+from server.api.docs import install_docs
 from server.api.routes import ROUTERS
 from server.auth import Passwords
 from server.config import Settings
@@ -72,11 +73,20 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
                 workers.stop()
             db.dispose()
 
-    app = FastAPI(title="tapvid-annotator", version="0.1.0", lifespan=lifespan)
+    # /docs is Swagger UI from local files (server/api/docs.py); FastAPI's pages load theirs
+    # from CDNs, which the CSP blocks.
+    app = FastAPI(
+        title="tapvid-annotator",
+        version="0.1.0",
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+    )
     app.state.tapvid = state
     install_error_handlers(app)
-    for router in ROUTERS:
-        app.include_router(router, prefix="/api")
+    for router, errors in ROUTERS:
+        app.include_router(router, prefix="/api", responses=errors)
+    install_docs(app)
     if (WEB_DIR / "index.html").exists():
         app.mount("/", StaticFiles(directory=WEB_DIR, html=True), name="web")
     app.add_middleware(BodyLimitAndHeaders, upload_limit=settings.max_upload_mb * 2**20)

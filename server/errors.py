@@ -2,13 +2,18 @@
 
 Services raise :class:`AppError` subclasses; ``install_error_handlers`` turns them, and
 FastAPI's own validation errors, into that shape with the right 4xx status.
+``error_responses`` documents that shape in the OpenAPI document (``ErrorOut``), in place of
+FastAPI's default 422 schema, which is not what the API sends.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 
@@ -61,6 +66,34 @@ class Unprocessable(AppError):
 
 class TooManyRequests(AppError):
     status = 429
+
+
+class ErrorOut(BaseModel):
+    """The body of every error response."""
+
+    detail: str
+
+
+ERROR_DESCRIPTIONS = {
+    400: "The body could not be read (not JSON, not UTF-8, a broken multipart form)",
+    401: "No valid bearer token: log in with POST /api/auth/login",
+    403: "Your role, in the project or as an account, does not allow this",
+    404: "Something the request names does not exist",
+    409: "Not possible in the current state of what it names; the detail says why",
+    410: "The file is no longer kept",
+    413: "The body or upload is larger than the limit",
+    415: "The file is not of a kind the server takes",
+    422: "The request is invalid; the detail names each wrong field and why",
+    429: "Too many failed logins: wait for Retry-After seconds",
+}
+
+
+def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """``responses=`` for a route or router: ``statuses`` with the ``{"detail": ...}`` body."""
+    return {
+        status: {"model": ErrorOut, "description": ERROR_DESCRIPTIONS[status]}
+        for status in statuses
+    }
 
 
 def _location(loc: tuple | list) -> str:

@@ -7,6 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from server.ids import Id
 from server.schemas import InterpolationName, JobPublic
 
 
@@ -18,7 +19,7 @@ class QueryPoint(BaseModel):
     t: int
     x: float
     y: float
-    object_id: int | None = None
+    object_id: Id | None = None
 
 
 class PrelabelIn(BaseModel):
@@ -30,7 +31,7 @@ class PrelabelIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     points: list[QueryPoint] | None = Field(default=None, min_length=1, max_length=500)
     points_per_object: int | None = Field(default=None, ge=1, le=100)
-    object_ids: list[int] | None = Field(default=None, min_length=1, max_length=100)
+    object_ids: list[Id] | None = Field(default=None, min_length=1, max_length=100)
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="of the point sampling")
 
 
@@ -64,7 +65,7 @@ class SuggestionPublic(BaseModel):
 class AcceptIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     tag: str = Field(default="", max_length=200)
-    object_id: int | None = Field(default=None, description="default: the suggestion's object")
+    object_id: Id | None = Field(default=None, description="default: the suggestion's object")
     interpolation: InterpolationName = "assist"
 
 

@@ -7,6 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from server.ids import Id
 from server.schemas import InterpolationName, TrackPublic
 from server.services.tasks import TaskView
 
@@ -58,7 +59,7 @@ class TaskPublic(BaseModel):
 
 class TaskAssign(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    user_id: int | None = Field(description="the new holder; null puts the task back in the queue")
+    user_id: Id | None = Field(description="the new holder; null puts the task back in the queue")
 
 
 class ReviewIn(BaseModel):

@@ -14,13 +14,14 @@ import inspect
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, Path, Request
+from fastapi import Depends, Request
 
 from server.auth import Passwords, has_role
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import User
 from server.errors import Forbidden, Unauthorized
+from server.ids import Id
 from server.jobs.worker import InProcessWorkers
 from server.media import MediaStore
 from server.services import members
@@ -105,9 +106,7 @@ def member(resource: str, role: str = "annotator"):  # noqa: ANN201 - a dependen
             return members.member(session, user=user, project_id=project_id, role=role)
 
     parameters = [
-        inspect.Parameter(
-            resource, inspect.Parameter.KEYWORD_ONLY, annotation=Annotated[int, Path()]
-        ),
+        inspect.Parameter(resource, inspect.Parameter.KEYWORD_ONLY, annotation=Id),
         inspect.Parameter("user", inspect.Parameter.KEYWORD_ONLY, annotation=CurrentUser),
         inspect.Parameter("state", inspect.Parameter.KEYWORD_ONLY, annotation=State),
     ]

@@ -15,8 +15,7 @@ def create_project(
 ) -> Project:
     """A new project whose first leads (members with the lead role) are ``user`` and the
     users ``leads``."""
-    if session.scalar(select(Project.id).where(Project.name == data.name)) is not None:
-        raise Conflict(f"a project named {data.name!r} already exists")
+    _check_name_free(session, name=data.name)
     project = Project(**data.model_dump(), created_by=user.id if user else None)
     session.add(project)
     session.flush()
@@ -51,7 +50,16 @@ def get_project(session: Session, *, project_id: int) -> Project:
 def update_project(session: Session, *, project_id: int, data: ProjectUpdate) -> Project:
     """Change the settings given in ``data``; the others stay."""
     project = get_project(session, project_id=project_id)
+    if data.name is not None and data.name != project.name:
+        _check_name_free(session, name=data.name)
     for name, value in data.model_dump(exclude_none=True).items():
         setattr(project, name, value)
     session.commit()
     return project
+
+
+def _check_name_free(session: Session, *, name: str) -> None:
+    """409 when another project has this name (names are unique: a rename is refused as a
+    new project would be, not left to the database's constraint)."""
+    if session.scalar(select(Project.id).where(Project.name == name)) is not None:
+        raise Conflict(f"a project named {name!r} already exists")

@@ -5,13 +5,14 @@ from typing import Any, Literal
 from fastapi import APIRouter, Response
 
 from server.api.deps import Db, LeadOfProject
+from server.ids import Id
 from server.services import accounting
 
 router = APIRouter(tags=["dashboard"])
 
 
 @router.get("/projects/{project_id}/dashboard")
-def dashboard(project_id: int, _: LeadOfProject, db: Db) -> dict[str, Any]:
+def dashboard(project_id: Id, _: LeadOfProject, db: Db) -> dict[str, Any]:
     """Progress and accounting figures of the project (see ``services.accounting``)."""
     with db.write() as session:
         return accounting.dashboard(session, project_id=project_id)
@@ -23,7 +24,7 @@ def dashboard(project_id: int, _: LeadOfProject, db: Db) -> dict[str, Any]:
     responses={200: {"content": {"text/csv": {}}}},
 )
 def dashboard_csv(
-    project_id: int,
+    project_id: Id,
     _: LeadOfProject,
     db: Db,
     table: Literal["videos", "time", "users"] = "videos",

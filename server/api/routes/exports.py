@@ -13,7 +13,8 @@ from server.api.deps import (
     current_user,
 )
 from server.db.models import Export, User
-from server.errors import Unauthorized
+from server.errors import Unauthorized, error_responses
+from server.ids import Id
 from server.schemas import DownloadLink, ExportCreate, ExportPublic
 from server.services import datasets, double, members, users
 
@@ -45,7 +46,7 @@ def export_public(export: Export) -> ExportPublic:
 
 @router.post("/projects/{project_id}/exports", response_model=ExportPublic, status_code=202)
 def create_export(
-    project_id: int, body: ExportCreate, user: LeadOfProject, state: State, db: Db
+    project_id: Id, body: ExportCreate, user: LeadOfProject, state: State, db: Db
 ) -> ExportPublic:
     """Queue an export as a TAP-Vid dataset (``tapvid-davis``, ``tapvid-kinetics`` or
     ``tapvid-rgb-stacking``); poll ``GET /api/exports/{id}``, then download it."""
@@ -60,7 +61,7 @@ def create_export(
 
 
 @router.get("/projects/{project_id}/exports", response_model=list[ExportPublic])
-def list_exports(project_id: int, user: LeadOfProject, db: Db) -> list[ExportPublic]:
+def list_exports(project_id: Id, user: LeadOfProject, db: Db) -> list[ExportPublic]:
     """The project's exports, newest first (only the newest ``TAPVID_EXPORTS_KEEP`` finished
     ones keep their files; the others show ``removed_at``)."""
     with db.read() as session:
@@ -69,7 +70,7 @@ def list_exports(project_id: int, user: LeadOfProject, db: Db) -> list[ExportPub
 
 
 @router.get("/exports/{export_id}", response_model=ExportPublic)
-def get_export(export_id: int, _: LeadOnExport, db: Db) -> ExportPublic:
+def get_export(export_id: Id, _: LeadOnExport, db: Db) -> ExportPublic:
     """An export's status, progress, error and, once written, its summary."""
     with db.read() as session:
         return export_public(datasets.get_export(session, export_id=export_id))
@@ -78,10 +79,13 @@ def get_export(export_id: int, _: LeadOnExport, db: Db) -> ExportPublic:
 @router.get(
     "/exports/{export_id}/download",
     response_class=FileResponse,
-    responses={200: {"content": {"application/octet-stream": {}, "application/zip": {}}}},
+    responses={
+        200: {"content": {"application/octet-stream": {}, "application/zip": {}}},
+        **error_responses(410),
+    },
 )
 def download_export(
-    export_id: int, request: Request, state: State, db: Db, key: str | None = None
+    export_id: Id, request: Request, state: State, db: Db, key: str | None = None
 ) -> FileResponse:
     """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards. Send
     the bearer token, or ``key`` from ``POST /api/exports/{id}/link``."""
@@ -96,15 +100,17 @@ def download_export(
 
 
 @router.delete("/exports/{export_id}", status_code=204)
-def delete_export(export_id: int, _: LeadOnExport, state: State, db: Db) -> Response:
+def delete_export(export_id: Id, _: LeadOnExport, state: State, db: Db) -> Response:
     """Forget an export and delete its file (409 while it is queued or running)."""
     with db.write() as session:
         datasets.delete_export(session, media=state.media, export_id=export_id)
     return Response(status_code=204)
 
 
-@router.post("/exports/{export_id}/link", response_model=DownloadLink)
-def download_link(export_id: int, user: LeadOnExport, state: State, db: Db) -> DownloadLink:
+@router.post(
+    "/exports/{export_id}/link", response_model=DownloadLink, responses=error_responses(410)
+)
+def download_link(export_id: Id, user: LeadOnExport, state: State, db: Db) -> DownloadLink:
     """A link to the finished export's file that works without the Authorization header for
     a minute, so a browser can save a large file straight to disk."""
     with db.write() as session:

@@ -8,6 +8,7 @@ from fastapi import APIRouter, File, Form, UploadFile
 from server.api.deps import Db, LeadOfProject, LeadOnImport, State
 from server.api.uploads import receive_upload
 from server.db.models import Import
+from server.ids import Id
 from server.schemas import DatasetFormat, ImportPublic
 from server.services import datasets
 
@@ -32,7 +33,7 @@ def import_public(row: Import) -> ImportPublic:
 
 @router.post("/projects/{project_id}/imports", response_model=ImportPublic, status_code=202)
 def create_import(
-    project_id: int,
+    project_id: Id,
     user: LeadOfProject,
     state: State,
     db: Db,
@@ -70,7 +71,7 @@ def create_import(
 
 
 @router.get("/imports/{import_id}", response_model=ImportPublic)
-def get_import(import_id: int, _: LeadOnImport, db: Db) -> ImportPublic:
+def get_import(import_id: Id, _: LeadOnImport, db: Db) -> ImportPublic:
     """An import's status, progress, error and, once stored, ``summary`` (video ids, tracks)."""
     with db.read() as session:
         return import_public(datasets.get_import(session, import_id=import_id))

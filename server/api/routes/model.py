@@ -1,6 +1,6 @@
 """TAP-Net in the service: pre-label jobs, suggestions and accepting them, track scores."""
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
 
@@ -8,6 +8,7 @@ from server.api.deps import Db, OnJob, OnSuggestion, OnTrack, OnVideo, State
 from server.auth import has_role
 from server.db.models import Job
 from server.errors import Forbidden, NotFound
+from server.ids import Id
 from server.model_schemas import (
     AcceptIn,
     PrelabelIn,
@@ -24,7 +25,7 @@ MODEL_JOBS = ("prelabel", "score")
 
 @router.post("/videos/{video_id}/prelabels", response_model=PrelabelOut, status_code=202)
 def request_prelabels(
-    video_id: int, body: PrelabelIn, user: OnVideo, db: Db, state: State
+    video_id: Id, body: PrelabelIn, user: OnVideo, db: Db, state: State
 ) -> PrelabelOut:
     """Queue TAP-Net pre-labels for ``points``, or for points sampled inside the objects'
     stage-1 boxes; poll ``GET /api/jobs/{id}``, then read ``GET .../suggestions``."""
@@ -38,7 +39,7 @@ def request_prelabels(
 
 
 @router.get("/jobs/{job_id}", response_model=JobPublic)
-def get_job(job_id: int, user: OnJob, db: Db) -> JobPublic:
+def get_job(job_id: Id, user: OnJob, db: Db) -> JobPublic:
     """A job's status, progress and error: pre-label and score jobs for everyone, the other
     kinds (ingest, flow, export, import) for leads."""
     with db.read() as session:
@@ -52,7 +53,7 @@ def get_job(job_id: int, user: OnJob, db: Db) -> JobPublic:
 
 @router.get("/videos/{video_id}/suggestions", response_model=list[SuggestionPublic])
 def list_suggestions(
-    video_id: int,
+    video_id: Id,
     _: OnVideo,
     db: Db,
     status: Literal["open", "accepted"] | None = Query(default=None),
@@ -67,7 +68,7 @@ def list_suggestions(
 
 @router.post("/suggestions/{suggestion_id}/accept", response_model=TrackPublic, status_code=201)
 def accept_suggestion(
-    suggestion_id: int, body: AcceptIn, user: OnSuggestion, db: Db, state: State
+    suggestion_id: Id, body: AcceptIn, user: OnSuggestion, db: Db, state: State
 ) -> TrackPublic:
     """Make a draft track of the suggestion: sparse keyframes that reproduce the prediction
     within about 1 px; the track's ``provenance`` names the suggestion."""
@@ -86,10 +87,10 @@ def accept_suggestion(
 
 @router.get("/tracks/{track_id}/score", response_model=TrackScorePublic)
 def get_score(
-    track_id: int,
+    track_id: Id,
     user: OnTrack,
     db: Db,
-    revision: int | None = Query(default=None, ge=1, description="default: the current one"),
+    revision: Annotated[Id | None, Query(description="default: the current one")] = None,
 ) -> TrackScorePublic:
     """The model's score of a submitted revision of the track; 404 until it is scored."""
     with db.read() as session:

@@ -3,6 +3,7 @@
 from fastapi import APIRouter
 
 from server.api.deps import Db, OnObject, OnVideo
+from server.ids import Id
 from server.schemas import ObjectCreate, ObjectPublic, ObjectUpdate
 from server.services import objects
 
@@ -10,7 +11,7 @@ router = APIRouter(tags=["objects"])
 
 
 @router.post("/videos/{video_id}/objects", response_model=ObjectPublic, status_code=201)
-def create_object(video_id: int, body: ObjectCreate, user: OnVideo, db: Db) -> ObjectPublic:
+def create_object(video_id: Id, body: ObjectCreate, user: OnVideo, db: Db) -> ObjectPublic:
     """Add a labelled object with its boxes (``{frame: [x0, y0, x1, y1]}``)."""
     with db.write() as session:
         return ObjectPublic.model_validate(
@@ -19,7 +20,7 @@ def create_object(video_id: int, body: ObjectCreate, user: OnVideo, db: Db) -> O
 
 
 @router.get("/videos/{video_id}/objects", response_model=list[ObjectPublic])
-def list_objects(video_id: int, _: OnVideo, db: Db) -> list[ObjectPublic]:
+def list_objects(video_id: Id, _: OnVideo, db: Db) -> list[ObjectPublic]:
     """The video's objects."""
     with db.read() as session:
         return [
@@ -28,7 +29,7 @@ def list_objects(video_id: int, _: OnVideo, db: Db) -> list[ObjectPublic]:
 
 
 @router.put("/objects/{object_id}", response_model=ObjectPublic)
-def update_object(object_id: int, body: ObjectUpdate, user: OnObject, db: Db) -> ObjectPublic:
+def update_object(object_id: Id, body: ObjectUpdate, user: OnObject, db: Db) -> ObjectPublic:
     """Change label or boxes; 409 when ``base_revision`` is not current."""
     with db.write() as session:
         return ObjectPublic.model_validate(

@@ -4,6 +4,7 @@ from fastapi import APIRouter, Response
 
 from server.api.deps import CurrentUser, Db, InProject, Lead, LeadOfProject
 from server.db.models import ProjectMember
+from server.ids import Id
 from server.schemas import (
     MemberCreate,
     MemberPublic,
@@ -46,7 +47,7 @@ def list_projects(user: CurrentUser, db: Db) -> list[ProjectPublic]:
 
 
 @router.get("/projects/{project_id}", response_model=ProjectPublic)
-def get_project(project_id: int, member: InProject, db: Db) -> ProjectPublic:
+def get_project(project_id: Id, member: InProject, db: Db) -> ProjectPublic:
     """One project."""
     with db.read() as session:
         return _public(projects.get_project(session, project_id=project_id), member.role)
@@ -54,7 +55,7 @@ def get_project(project_id: int, member: InProject, db: Db) -> ProjectPublic:
 
 @router.patch("/projects/{project_id}", response_model=ProjectPublic)
 def update_project(
-    project_id: int, body: ProjectUpdate, member: LeadOfProject, db: Db
+    project_id: Id, body: ProjectUpdate, member: LeadOfProject, db: Db
 ) -> ProjectPublic:
     """Change the project's name or settings (K, M, box interval, review rounds, lease, idle
     time)."""
@@ -64,14 +65,14 @@ def update_project(
 
 
 @router.get("/projects/{project_id}/members", response_model=list[MemberPublic])
-def list_members(project_id: int, _: InProject, db: Db) -> list[MemberPublic]:
+def list_members(project_id: Id, _: InProject, db: Db) -> list[MemberPublic]:
     """Who works in the project, and in which role."""
     with db.read() as session:
         return [_member(m) for m in members.list_members(session, project_id=project_id)]
 
 
 @router.post("/projects/{project_id}/members", response_model=MemberPublic, status_code=201)
-def add_member(project_id: int, body: MemberCreate, lead: LeadOfProject, db: Db) -> MemberPublic:
+def add_member(project_id: Id, body: MemberCreate, lead: LeadOfProject, db: Db) -> MemberPublic:
     """Add a user to the project with a role there; 409 when they are a member already."""
     with db.write() as session:
         row = members.add_member(
@@ -84,7 +85,7 @@ def add_member(project_id: int, body: MemberCreate, lead: LeadOfProject, db: Db)
 
 @router.patch("/projects/{project_id}/members/{user_id}", response_model=MemberPublic)
 def change_member(
-    project_id: int, user_id: int, body: MemberUpdate, _: LeadOfProject, db: Db
+    project_id: Id, user_id: Id, body: MemberUpdate, _: LeadOfProject, db: Db
 ) -> MemberPublic:
     """Give a member another role in the project (409 for its last lead); review tasks they
     may no longer do go back to the queue."""
@@ -95,7 +96,7 @@ def change_member(
 
 
 @router.delete("/projects/{project_id}/members/{user_id}", status_code=204)
-def remove_member(project_id: int, user_id: int, _: LeadOfProject, db: Db) -> Response:
+def remove_member(project_id: Id, user_id: Id, _: LeadOfProject, db: Db) -> Response:
     """Take a user out of the project (409 for its last lead): the tasks they hold there go
     back to the queue; their tracks and objects stay."""
     with db.write() as session:

@@ -4,6 +4,7 @@ from fastapi import APIRouter
 
 from server.api.deps import Db, OnTrack, ReviewerOnTrack, State
 from server.errors import Conflict
+from server.ids import Id
 from server.schemas import TrackPublic
 from server.services import double, workflow
 from server.workflow_schemas import CommentIn, CommentPublic, ReviewIn, ReviewOut, RoundPublic
@@ -12,7 +13,7 @@ router = APIRouter(tags=["reviews"])
 
 
 @router.post("/tracks/{track_id}/submit", response_model=TrackPublic)
-def submit(track_id: int, user: OnTrack, db: Db) -> TrackPublic:
+def submit(track_id: Id, user: OnTrack, db: Db) -> TrackPublic:
     """Hand a draft track to review (state ``in_review``, a review task for someone else)."""
     with db.write() as session:
         double.check_visible(session, user=user, track_id=track_id)
@@ -27,7 +28,7 @@ def submit(track_id: int, user: OnTrack, db: Db) -> TrackPublic:
 
 
 @router.post("/tracks/{track_id}/review", response_model=ReviewOut)
-def review(track_id: int, body: ReviewIn, user: ReviewerOnTrack, db: Db, state: State) -> ReviewOut:
+def review(track_id: Id, body: ReviewIn, user: ReviewerOnTrack, db: Db, state: State) -> ReviewOut:
     """The verdict of the holder of the track's review task: ``agree`` or ``correct``."""
     with db.read() as session:
         correction = workflow.prepare_correction(
@@ -54,7 +55,7 @@ def review(track_id: int, body: ReviewIn, user: ReviewerOnTrack, db: Db, state: 
 
 
 @router.get("/tracks/{track_id}/rounds", response_model=list[RoundPublic])
-def rounds(track_id: int, user: OnTrack, db: Db) -> list[RoundPublic]:
+def rounds(track_id: Id, user: OnTrack, db: Db) -> list[RoundPublic]:
     """Every round of the track: who edited, who reviewed, the verdict, the diff."""
     with db.read() as session:
         double.check_visible(session, user=user, track_id=track_id)
@@ -64,7 +65,7 @@ def rounds(track_id: int, user: OnTrack, db: Db) -> list[RoundPublic]:
 
 
 @router.post("/tracks/{track_id}/comments", response_model=CommentPublic, status_code=201)
-def add_comment(track_id: int, body: CommentIn, user: OnTrack, db: Db) -> CommentPublic:
+def add_comment(track_id: Id, body: CommentIn, user: OnTrack, db: Db) -> CommentPublic:
     """Pin a comment to a frame of the track."""
     with db.write() as session:
         double.check_visible(session, user=user, track_id=track_id)
@@ -74,7 +75,7 @@ def add_comment(track_id: int, body: CommentIn, user: OnTrack, db: Db) -> Commen
 
 
 @router.get("/tracks/{track_id}/comments", response_model=list[CommentPublic])
-def list_comments(track_id: int, user: OnTrack, db: Db) -> list[CommentPublic]:
+def list_comments(track_id: Id, user: OnTrack, db: Db) -> list[CommentPublic]:
     """The track's comments, by frame."""
     with db.read() as session:
         double.check_visible(session, user=user, track_id=track_id)

@@ -4,6 +4,7 @@ from fastapi import APIRouter, Response
 
 from server.api.deps import Db, LeadOfProject
 from server.datasets import stats_png
+from server.ids import Id
 from server.schemas import ProjectStatsPublic, TrackSelection
 from server.services import datasets, double
 
@@ -12,7 +13,7 @@ router = APIRouter(tags=["stats"])
 
 @router.get("/projects/{project_id}/stats", response_model=ProjectStatsPublic)
 def get_stats(
-    project_id: int, user: LeadOfProject, db: Db, tracks: TrackSelection = "accepted"
+    project_id: Id, user: LeadOfProject, db: Db, tracks: TrackSelection = "accepted"
 ) -> ProjectStatsPublic:
     """Points per video, trajectory diameters (fractions of the image), visible segments,
     occluded fractions and trajectory clusters of the tracks an export would write."""
@@ -28,7 +29,7 @@ def get_stats(
     responses={200: {"content": {"image/png": {}}}},
 )
 def get_stats_plot(
-    project_id: int, user: LeadOfProject, db: Db, tracks: TrackSelection = "accepted"
+    project_id: Id, user: LeadOfProject, db: Db, tracks: TrackSelection = "accepted"
 ) -> Response:
     """The statistics as histograms (PNG), as a figure for a paper."""
     with db.read() as session:

@@ -3,6 +3,7 @@
 from fastapi import APIRouter, Response
 
 from server.api.deps import CurrentUser, Db, LeadOfProject, LeadOnTask, OnTask, State
+from server.ids import Id
 from server.services import double, tasks
 from server.workflow_schemas import TaskAssign, TaskKind, TaskPublic
 
@@ -15,7 +16,7 @@ router = APIRouter(tags=["tasks"])
     responses={204: {"description": "no task you may take"}},
 )
 def next_task(
-    user: CurrentUser, db: Db, state: State, kind: TaskKind, project_id: int | None = None
+    user: CurrentUser, db: Db, state: State, kind: TaskKind, project_id: Id | None = None
 ) -> TaskPublic | Response:
     """Your held task of this kind, else claim the oldest one you may take (204 when none).
     A ``double`` task comes with your tracks of its query points (``GET
@@ -30,14 +31,14 @@ def next_task(
 
 
 @router.get("/tasks/{task_id}", response_model=TaskPublic)
-def get_task(task_id: int, _: OnTask, db: Db) -> TaskPublic:
+def get_task(task_id: Id, _: OnTask, db: Db) -> TaskPublic:
     """One task."""
     with db.read() as session:
         return TaskPublic.of(tasks.view(session, task=tasks.get_task(session, task_id=task_id)))
 
 
 @router.post("/tasks/{task_id}/heartbeat", response_model=TaskPublic)
-def heartbeat(task_id: int, user: OnTask, db: Db) -> TaskPublic:
+def heartbeat(task_id: Id, user: OnTask, db: Db) -> TaskPublic:
     """Extend your lease (and count the time as active)."""
     with db.write() as session:
         task = tasks.heartbeat(session, task_id=task_id, user=user)
@@ -45,7 +46,7 @@ def heartbeat(task_id: int, user: OnTask, db: Db) -> TaskPublic:
 
 
 @router.post("/tasks/{task_id}/release", response_model=TaskPublic)
-def release(task_id: int, user: OnTask, db: Db) -> TaskPublic:
+def release(task_id: Id, user: OnTask, db: Db) -> TaskPublic:
     """Give the task back to the queue (its holder, or a lead)."""
     with db.write() as session:
         task = tasks.release(session, task_id=task_id, user=user)
@@ -53,7 +54,7 @@ def release(task_id: int, user: OnTask, db: Db) -> TaskPublic:
 
 
 @router.post("/tasks/{task_id}/complete", response_model=TaskPublic)
-def complete(task_id: int, user: OnTask, db: Db) -> TaskPublic:
+def complete(task_id: Id, user: OnTask, db: Db) -> TaskPublic:
     """Finish an objects or points task; 409 says what is still missing."""
     with db.write() as session:
         task = tasks.complete(session, task_id=task_id, user=user)
@@ -61,7 +62,7 @@ def complete(task_id: int, user: OnTask, db: Db) -> TaskPublic:
 
 
 @router.post("/tasks/{task_id}/assign", response_model=TaskPublic)
-def assign(task_id: int, body: TaskAssign, _: LeadOnTask, db: Db) -> TaskPublic:
+def assign(task_id: Id, body: TaskAssign, _: LeadOnTask, db: Db) -> TaskPublic:
     """Give the task to a user (a fresh lease), or back to the queue with ``user_id: null``."""
     with db.write() as session:
         task = tasks.assign(session, task_id=task_id, user_id=body.user_id)
@@ -69,7 +70,7 @@ def assign(task_id: int, body: TaskAssign, _: LeadOnTask, db: Db) -> TaskPublic:
 
 
 @router.get("/projects/{project_id}/tasks", response_model=list[TaskPublic])
-def list_tasks(project_id: int, _: LeadOfProject, db: Db) -> list[TaskPublic]:
+def list_tasks(project_id: Id, _: LeadOfProject, db: Db) -> list[TaskPublic]:
     """Every task of the project with state, assignee and why a waiting task waits."""
     with db.write() as session:
         return [TaskPublic.of(v) for v in tasks.list_tasks(session, project_id=project_id)]

@@ -3,6 +3,7 @@
 from fastapi import APIRouter
 
 from server.api.deps import Db, OnTrack, OnVideo, State
+from server.ids import Id
 from server.schemas import (
     InterpolateIn,
     InterpolateOut,
@@ -18,7 +19,7 @@ router = APIRouter(tags=["tracks"])
 
 @router.post("/videos/{video_id}/tracks", response_model=TrackPublic, status_code=201)
 def create_track(
-    video_id: int, body: TrackCreate, user: OnVideo, db: Db, state: State
+    video_id: Id, body: TrackCreate, user: OnVideo, db: Db, state: State
 ) -> TrackPublic:
     """Create a track from keyframes; the dense track is computed and stored."""
     with db.read() as session:
@@ -36,7 +37,7 @@ def create_track(
 
 
 @router.get("/videos/{video_id}/tracks", response_model=list[TrackPublic])
-def list_tracks(video_id: int, user: OnVideo, db: Db) -> list[TrackPublic]:
+def list_tracks(video_id: Id, user: OnVideo, db: Db) -> list[TrackPublic]:
     """Every track of a video (that you may see: see ``services.double``)."""
     with db.read() as session:
         found = tracks.list_tracks(session, video_id=video_id)
@@ -45,7 +46,7 @@ def list_tracks(video_id: int, user: OnVideo, db: Db) -> list[TrackPublic]:
 
 
 @router.get("/tracks/{track_id}", response_model=TrackPublic)
-def get_track(track_id: int, user: OnTrack, db: Db) -> TrackPublic:
+def get_track(track_id: Id, user: OnTrack, db: Db) -> TrackPublic:
     """One track."""
     with db.read() as session:
         double.check_visible(session, user=user, track_id=track_id)
@@ -54,7 +55,7 @@ def get_track(track_id: int, user: OnTrack, db: Db) -> TrackPublic:
 
 @router.put("/tracks/{track_id}", response_model=TrackPublic)
 def update_track(
-    track_id: int, body: TrackUpdate, user: OnTrack, db: Db, state: State
+    track_id: Id, body: TrackUpdate, user: OnTrack, db: Db, state: State
 ) -> TrackPublic:
     """Save a new revision; 409 when ``base_revision`` is not the current revision."""
     with db.read() as session:
@@ -68,7 +69,7 @@ def update_track(
 
 
 @router.get("/tracks/{track_id}/revisions", response_model=list[TrackRevisionPublic])
-def list_revisions(track_id: int, user: OnTrack, db: Db) -> list[TrackRevisionPublic]:
+def list_revisions(track_id: Id, user: OnTrack, db: Db) -> list[TrackRevisionPublic]:
     """Every saved revision of a track, oldest first."""
     with db.read() as session:
         double.check_visible(session, user=user, track_id=track_id)
@@ -80,7 +81,7 @@ def list_revisions(track_id: int, user: OnTrack, db: Db) -> list[TrackRevisionPu
 
 @router.post("/videos/{video_id}/interpolate", response_model=InterpolateOut)
 def interpolate(
-    video_id: int, body: InterpolateIn, _: OnVideo, db: Db, state: State
+    video_id: Id, body: InterpolateIn, _: OnVideo, db: Db, state: State
 ) -> InterpolateOut:
     """Preview the dense track for keyframes without saving anything."""
     with db.read() as session:

@@ -4,6 +4,7 @@ one, set a new password."""
 from fastapi import APIRouter
 
 from server.api.deps import Db, Lead, State
+from server.ids import Id
 from server.schemas import UserAccount, UserCreate, UserUpdate
 from server.services import users
 
@@ -32,7 +33,7 @@ def list_users(_: Lead, db: Db) -> list[UserAccount]:
 
 
 @router.patch("/users/{user_id}", response_model=UserAccount)
-def update_user(user_id: int, body: UserUpdate, _: Lead, state: State) -> UserAccount:
+def update_user(user_id: Id, body: UserUpdate, _: Lead, state: State) -> UserAccount:
     """Change a user's role, deactivate or reactivate them, or set a new password.
     Deactivating or a new password ends their sessions; tasks they may no longer do go back
     to the queue; 409 when no active lead would remain."""

@@ -8,15 +8,22 @@ from fastapi.responses import FileResponse
 
 from server.api.deps import Db, InProject, LeadOfProject, LeadOnVideo, OnVideo, State
 from server.api.uploads import receive_upload
+from server.errors import error_responses
+from server.ids import Id
 from server.schemas import VideoPublic
 from server.services import videos
 
 router = APIRouter(tags=["videos"])
 
 
-@router.post("/projects/{project_id}/videos", response_model=VideoPublic, status_code=202)
+@router.post(
+    "/projects/{project_id}/videos",
+    response_model=VideoPublic,
+    status_code=202,
+    responses=error_responses(415),
+)
 def upload_video(
-    project_id: int,
+    project_id: Id,
     user: LeadOfProject,
     state: State,
     file: Annotated[UploadFile, File(description="A video file, or a zip of numbered images")],
@@ -44,7 +51,7 @@ def upload_video(
 
 
 @router.get("/projects/{project_id}/videos", response_model=list[VideoPublic])
-def list_videos(project_id: int, _: InProject, db: Db) -> list[VideoPublic]:
+def list_videos(project_id: Id, _: InProject, db: Db) -> list[VideoPublic]:
     """The project's videos with their processing state."""
     with db.read() as session:
         return [
@@ -58,7 +65,7 @@ def list_videos(project_id: int, _: InProject, db: Db) -> list[VideoPublic]:
     status_code=204,
     responses={202: {"description": "Its ingest is being cancelled; the video goes with it"}},
 )
-def delete_video(video_id: int, _: LeadOnVideo, state: State, discard: bool = False) -> Response:
+def delete_video(video_id: Id, _: LeadOnVideo, state: State, discard: bool = False) -> Response:
     """Delete a video, its frames and flow: 204. While its frames are decoded, 202: the
     ingest is cancelled and the video goes when it stops (within a second). 409 while its
     flow is computed, or while people's annotations are on it unless ``discard=true``
@@ -69,7 +76,7 @@ def delete_video(video_id: int, _: LeadOnVideo, state: State, discard: bool = Fa
 
 
 @router.get("/videos/{video_id}", response_model=VideoPublic)
-def get_video(video_id: int, _: OnVideo, db: Db) -> VideoPublic:
+def get_video(video_id: Id, _: OnVideo, db: Db) -> VideoPublic:
     """One video: size, frame count, ingest and flow progress."""
     with db.read() as session:
         return VideoPublic.model_validate(videos.get_video(session, video_id=video_id))
@@ -83,9 +90,7 @@ def get_video(video_id: int, _: OnVideo, db: Db) -> VideoPublic:
         304: {"description": "Not modified"},
     },
 )
-def get_frame(
-    video_id: int, t: int, request: Request, _: OnVideo, state: State, db: Db
-) -> Response:
+def get_frame(video_id: Id, t: int, request: Request, _: OnVideo, state: State, db: Db) -> Response:
     """Frame ``t`` (decode order, from 0) at the stored resolution; immutable. JPEG, or PNG
     for videos imported from TAP-Vid datasets (their frames are kept losslessly)."""
     with db.read() as session:
