@@ -16,6 +16,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import server.jobs.tasks  # noqa: F401 - registers the job kinds
+from assist.flow_store import TILES
 from server.api.deps import AppState
 from server.api.docs import install_docs
 from server.api.routes import ROUTERS
@@ -51,6 +52,7 @@ def open_storage(settings: Settings) -> tuple[Database, MediaStore]:
 
 def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
     db, media = open_storage(settings)
+    TILES.max_bytes = settings.flow_tile_cache_mb * 2**20
     passwords = Passwords(settings.argon2_time_cost, settings.argon2_memory_kib)
     workers = (
         InProcessWorkers(JobContext(db, media, settings), settings.workers) if run_workers else None

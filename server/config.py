@@ -60,6 +60,11 @@ class Settings:
         "Optical flow engine of the track assist (assist.flow: dis, dis-medium, dis-fast, "
         "farneback); 'off' computes no flow, so every track interpolates linearly.",
     )
+    flow_tile_cache_mb: int = _setting(
+        256,
+        "Decoded flow tiles kept in memory per process, in MiB, so that saves do not decode "
+        "the same flow again (0: none).",
+    )
     model_checkpoint: Path | None = _setting(
         None,
         "TAP-Net weights for pre-labels and scores (empty: the shipped "

@@ -17,9 +17,3 @@ from pydantic import Field
 DB_INT_MAX = 2**31 - 1  # PostgreSQL's INTEGER; SQLite's holds it too
 
 Id = Annotated[int, Field(ge=1, le=DB_INT_MAX)]
-
-
-def names_a_row(value: int) -> bool:
-    """Whether ``value`` is in ``Id``'s range: for a body id still declared a plain ``int``,
-    checked before it reaches the database (one out of range names no row)."""
-    return 1 <= value <= DB_INT_MAX

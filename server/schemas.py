@@ -11,6 +11,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from server.ids import Id
+
 Role = Literal["annotator", "reviewer", "lead"]
 InterpolationName = Literal["assist", "paper", "linear"]
 # What a stored track may show: also "imported" (a TAP-Vid import; its keyframes are its dense
@@ -155,7 +157,7 @@ class TrackCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     keyframes: list[dict[str, Any]] = Field(max_length=100000)
     tag: str = Field(default="", max_length=200)
-    object_id: int | None = None
+    object_id: Id | None = None
     interpolation: InterpolationName = "assist"
 
 
@@ -260,7 +262,7 @@ class ExportCreate(BaseModel):
     format: DatasetFormat
     resolution: Literal[256, "native"] = 256
     tracks: TrackSelection = "accepted"
-    videos: list[int] | None = Field(default=None, min_length=1, max_length=100000)
+    videos: list[Id] | None = Field(default=None, min_length=1, max_length=100000)
     shards: int = Field(default=10, ge=1, le=9999, description="tapvid-kinetics shard count")
 
 

@@ -23,7 +23,6 @@ from assist.track import DenseTrack, GapCache, dense_track
 from server.auth import has_role
 from server.db.models import Track, TrackRevision, User, Video, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
-from server.ids import names_a_row
 from server.media import MediaStore
 from server.schemas import TrackCreate, TrackUpdate
 from server.services.videos import get_video, ready_video
@@ -126,8 +125,7 @@ def create_track(
     example the suggestion it was accepted from)."""
     get_video(session, video_id=prepared.video_id, lock="keep")  # deleted meanwhile: 404
     if data.object_id is not None:
-        # TrackCreate.object_id is a plain int: one past the column's range names no object.
-        obj = session.get(VideoObject, data.object_id) if names_a_row(data.object_id) else None
+        obj = session.get(VideoObject, data.object_id)
         if obj is None or obj.video_id != prepared.video_id:
             raise Unprocessable(
                 f"object {data.object_id} is not an object of video {prepared.video_id}"
