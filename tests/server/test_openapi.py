@@ -85,11 +85,11 @@ def test_ids_out_of_range_are_422_not_500(service: LiveServer, video: dict, valu
             assert response.status_code == 422, (url, response.text)
             detail = response.json()["detail"]
             assert isinstance(detail, str) and name in detail, (url, detail)
-        # A body field that is a plain int: no object of the video has that id.
+        # A body field that names a row is an Id too.
         keyframed = {"keyframes": keyframes, "object_id": value}
         response = client.post(f"/api/videos/{vid}/tracks", json=keyframed)
         assert response.status_code == 422, response.text
-        assert response.json() == {"detail": f"object {value} is not an object of video {vid}"}
+        assert "object_id" in response.json()["detail"], response.text
         # The largest id in range is a 404 like any id that names nothing.
         response = client.get(f"/api/projects/{DB_INT_MAX}")
         assert response.status_code in (403, 404), response.text
