@@ -87,30 +87,18 @@ def project_of(session: Session, *, resource: str, value: int) -> int:
     return _scalar_or_404(session, query(value), what, value)
 
 
+def _via_video(model: Any) -> Callable[[int], Any]:
+    """The query of the project of a ``model`` row, through its ``video_id``."""
+    return lambda v: (
+        select(Video.project_id).join(model, model.video_id == Video.id).where(model.id == v)
+    )
+
+
 _OWNERS: dict[str, tuple[str, Callable[[int], Any]]] = {
     "video_id": ("video", lambda v: select(Video.project_id).where(Video.id == v)),
-    "track_id": (
-        "track",
-        lambda v: (
-            select(Video.project_id).join(Track, Track.video_id == Video.id).where(Track.id == v)
-        ),
-    ),
-    "object_id": (
-        "object",
-        lambda v: (
-            select(Video.project_id)
-            .join(VideoObject, VideoObject.video_id == Video.id)
-            .where(VideoObject.id == v)
-        ),
-    ),
-    "suggestion_id": (
-        "suggestion",
-        lambda v: (
-            select(Video.project_id)
-            .join(Suggestion, Suggestion.video_id == Video.id)
-            .where(Suggestion.id == v)
-        ),
-    ),
+    "track_id": ("track", _via_video(Track)),
+    "object_id": ("object", _via_video(VideoObject)),
+    "suggestion_id": ("suggestion", _via_video(Suggestion)),
     "task_id": ("task", lambda v: select(Task.project_id).where(Task.id == v)),
     "export_id": ("export", lambda v: select(Export.project_id).where(Export.id == v)),
     "import_id": ("import", lambda v: select(Import.project_id).where(Import.id == v)),
