@@ -179,6 +179,10 @@ class VideoObject(Base):
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # Deleted, and restorable: a deleted object is left out of every list, task, figure and
+    # export (``services.objects``), and so are the tracks deleted with it at the same moment.
+    deleted_at: Mapped[datetime | None] = mapped_column(default=None, index=True)
+    deleted_by: Mapped[int | None] = mapped_column(default=None)  # a user id (migration 0011)
 
 
 class Track(Base):
@@ -203,6 +207,10 @@ class Track(Base):
     updated_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # Deleted, and restorable with every revision: left out of lists, tasks, figures and
+    # exports (``services.tracks.delete_track``).
+    deleted_at: Mapped[datetime | None] = mapped_column(default=None, index=True)
+    deleted_by: Mapped[int | None] = mapped_column(default=None)  # a user id (migration 0011)
 
 
 class TrackRevision(Base):
