@@ -230,7 +230,10 @@ class TrackRevision(Base):
 
 
 class Job(Base):
-    """Long work (ingest, flow, export) with persisted state, so progress and crashes show."""
+    """Long work (ingest, flow, export, ...) with persisted state, so progress and crashes
+    show; also the outbox of the job engine (``server.jobs.outbox``): ``sent_at`` is when the
+    row was handed to its queue (empty: not yet), ``heartbeat_at`` the last sign of life of
+    the worker running it."""
 
     __tablename__ = "jobs"
 
@@ -244,6 +247,8 @@ class Job(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(default=None)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
+    sent_at: Mapped[datetime | None] = mapped_column(default=None)
+    heartbeat_at: Mapped[datetime | None] = mapped_column(default=None)
 
 
 class Export(Base):
