@@ -1,57 +1,78 @@
-"""Simulated annotator: how many clicks each interpolation mode needs for an accurate track.
+"""Simulated annotator: how many clicks each interpolation mode needs for an accurate track,
+on videos uploaded through the service's real ingest path.
 
-On synthetic videos with exact ground truth (``assist.synthetic``, camera shake on), for each
-ground-truth track and each of its visible segments, an annotator places ``ENTER`` and
-``EXIT`` at the segment's true ends, then repeatedly clicks the true position at the frame
-where the current dense track is worst, until every visible frame is within ``--tolerance``
-px at 256x256 scale or the segment's click budget is spent. The same segments run with
-``assist``, ``paper`` and ``linear`` (``assist.track.dense_track``, flow from the default
-engine, stored in a ``FlowStore`` and read back whole: the values the server reads). Prints
-clicks per segment, visible frames per click, final accuracy (``<delta^x`` at 256 scale) and
-the ratios against the issue's targets (>= 4x fewer clicks than linear, >= 1.5x fewer than
-paper, >= 20 frames per click).
+Synthetic videos with exact ground truth, ``--scenes gentle`` (``assist.synthetic``, camera
+shake on; 4 videos x 120 frames at 256x256 by default) or ``--scenes hard``
+(``scenes.hard``: fast pans, shake, occluding sprites, motion blur, lighting, noise; 3 x 100
+frames at 640x360 by default, evaluation seeds), are encoded with ``--codec`` (``h264``,
+``vp9`` or ``mpeg4``, ``scenes.codecs``) and uploaded to a real server (``tapvid-annotator
+serve`` as a subprocess, SQLite, default flow engine) through ``POST
+/api/projects/{pid}/videos``; the server decodes them into its frames and computes its
+flow. For each ground-truth track and each of its visible segments, the annotator places
+``ENTER`` and ``EXIT`` at the segment's true ends, then repeatedly clicks the true position
+at the frame where the current dense track is worst, until every visible frame is within
+``--tolerance`` px at 256x256 scale (x scaled by 256/width and y by 256/height, as TAP-Vid
+does) or the segment's click budget is spent. Every dense track is the server's answer to
+``POST /api/videos/{vid}/interpolate`` with the segment's keyframes, for ``assist``,
+``paper`` and ``linear``; at the end each track's keyframes go once more through it, whole,
+and that answer is scored. Prints per visible segment the clicks, of which ``ENTER``/``EXIT``
+and corrections, visible frames per click, final accuracy (``<1px``, ``<2px`` and
+``<delta^x_avg`` at 256 scale) and the ratios against issue 15's targets (>= 4x fewer clicks
+than linear, >= 1.5x fewer than paper, >= 20 frames per click).
 
 ``--prelabels`` adds a row, ``prelabel``: the annotator starts from a TAP-Net pre-label
 instead of from scratch (issue 7, item 5). The model (``--checkpoint``, default the shipped
-one) predicts each track from its first visible point; the suggestion is accepted as the
-service does (``server.services.prelabels.keyframes_for``: sparse keyframes reproducing it
-within 1 px through the ``assist`` interpolation). Then, per true visible segment, the
-annotator deletes the suggestion's keyframes on frames that are truly occluded (a click
-each), clicks ``ENTER`` and ``EXIT`` at the segment's true ends unless the suggestion has
-them there within tolerance, and corrects at the worst frame as before. Clicks count every
-click the annotator made, none of the suggestion's own keyframes.
+one) predicts each track from its first visible point on the server's frames; the
+suggestion is accepted as the service does (``server.services.prelabels.keyframes_for`` on
+the server's stored flow: sparse keyframes reproducing it within 1 px through the
+``assist`` interpolation). Then, per true visible segment, the annotator deletes the
+suggestion's keyframes on frames that are truly occluded (a click each), clicks ``ENTER``
+and ``EXIT`` at the segment's true ends unless the suggestion has them there within
+tolerance, and corrects at the worst frame as before. Clicks count every click the
+annotator made, none of the suggestion's own keyframes.
 
-    .venv/bin/python benchmarks/simulated_annotator.py [--videos 4] [--tracks 12]
-    .venv/bin/python benchmarks/simulated_annotator.py --prelabels   # + TAP-Net pre-labels
+    .venv/bin/python benchmarks/simulated_annotator.py                    # gentle, H.264
+    .venv/bin/python benchmarks/simulated_annotator.py --scenes hard      # 3 x 100, 640x360
+    .venv/bin/python benchmarks/simulated_annotator.py --scenes hard --codec vp9
+    .venv/bin/python benchmarks/simulated_annotator.py --prelabels        # + TAP-Net pre-labels
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import socket
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
+import httpx
 import numpy as np
 
-from assist.flow import DEFAULT_ENGINE, compute_video_flow, get_engine
+from assist.flow import DEFAULT_ENGINE
 from assist.flow_store import FlowStore
-from assist.keyframes import Keyframe, parse_keyframes
-from assist.synthetic import make_video
-from assist.track import (
-    MAX_SOLVE_SECONDS,
-    ArrayFlow,
-    Interpolation,
-    VideoFlow,
-    dense_track,
-    interpolate_gap,
-)
+from assist.keyframes import Keyframe
+from assist.synthetic import make_video as make_gentle
+from assist.track import MAX_SOLVE_SECONDS, ArrayFlow, Interpolation, VideoFlow
+from scenes.codecs import CODECS, write_video
+from scenes.hard import EVAL_SEEDS
+from scenes.hard import make_video as make_hard
 
 METHODS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
 PRELABEL = "prelabel"  # assist, starting from an accepted TAP-Net suggestion
 THRESHOLDS = (1, 2, 4, 8, 16)
+CLI = [sys.executable, "-m", "server.cli"]
+PASSWORD = "bench-password"
+MEDIA_TYPES = {".mp4": "video/mp4", ".webm": "video/webm", ".avi": "video/x-msvideo"}
+DEFAULTS = {  # scene set -> videos, frames, width, height
+    "gentle": (4, 120, 256, 256),
+    "hard": (3, 100, 640, 360),
+}
 
 
 @dataclass
@@ -60,6 +81,7 @@ class Tally:
 
     segments: int = 0
     clicks: int = 0
+    entries: int = 0  # of the clicks, those placing ENTER/EXIT (or deleting a keyframe)
     visible: int = 0
     unfinished: int = 0
     cut: int = 0  # gaps of the final tracks whose exact search hit MAX_SOLVE_SECONDS
@@ -74,36 +96,120 @@ def visible_runs(occluded: np.ndarray) -> list[tuple[int, int]]:
     return [(int(s), int(e) - 1) for s, e in zip(edges[::2], edges[1::2], strict=True)]
 
 
+class Service:
+    """The real server as a subprocess on a fresh data folder, and a logged-in client."""
+
+    def __init__(self, data: Path) -> None:
+        self.data = data
+        self.env = {
+            **os.environ,
+            "TAPVID_DATABASE_URL": "",
+            "TAPVID_ARGON2_TIME_COST": "1",
+            "TAPVID_ARGON2_MEMORY_KIB": "8192",
+        }
+        for command in (
+            ["user", "add", "lead", "--role", "lead", "--password", PASSWORD],
+            ["project", "create", "Bench"],
+        ):
+            subprocess.run([*CLI, *command, "--data-dir", str(data)], env=self.env, check=True)
+        with socket.socket() as sock:
+            sock.bind(("127.0.0.1", 0))
+            port = sock.getsockname()[1]
+        command = [*CLI, "serve", "--port", str(port), "--data-dir", str(data)]
+        self.process = subprocess.Popen(command, env=self.env, stdout=subprocess.DEVNULL)
+        url = f"http://127.0.0.1:{port}"
+        for _ in range(600):
+            try:
+                if httpx.get(f"{url}/api/health").status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            time.sleep(0.1)
+        else:
+            self.close()
+            raise RuntimeError("the server did not start")
+        login = httpx.post(f"{url}/api/auth/login", json={"username": "lead", "password": PASSWORD})
+        login.raise_for_status()
+        headers = {"Authorization": f"Bearer {login.json()['token']}"}
+        self.client = httpx.Client(base_url=url, headers=headers, timeout=600)
+
+    def close(self) -> None:
+        self.process.terminate()
+        self.process.wait(30)
+
+    def upload(self, path: Path) -> dict[str, Any]:
+        """Upload a video file into project 1 and wait until its frames and flow are ready."""
+        with path.open("rb") as handle:
+            response = self.client.post(
+                "/api/projects/1/videos",
+                files={"file": (path.name, handle, MEDIA_TYPES[path.suffix])},
+            )
+        response.raise_for_status()
+        video_id = response.json()["id"]
+        while True:
+            video = self.client.get(f"/api/videos/{video_id}").json()
+            if video["status"] == "failed" or video["flow_status"] == "failed":
+                raise RuntimeError(f"ingest of {path.name} failed: {video}")
+            if video["flow_status"] == "ready":
+                return video
+            time.sleep(1)
+
+    def interpolate(
+        self, video_id: int, keys: list[Keyframe], method: str
+    ) -> tuple[np.ndarray, np.ndarray, str | None]:
+        """The server's dense track for ``keys``: points ``[T, 2]`` (NaN where occluded),
+        occluded ``[T]`` and its note."""
+        response = self.client.post(
+            f"/api/videos/{video_id}/interpolate",
+            json={"keyframes": [k.as_dict() for k in keys], "interpolation": method},
+        )
+        response.raise_for_status()
+        body = response.json()
+        points = np.array([p if p is not None else (np.nan, np.nan) for p in body["points"]])
+        return points, np.array(body["occluded"]), body["note"]
+
+    def flow(self, video_id: int) -> VideoFlow:
+        """The flow the server stored for the video."""
+        store = FlowStore.open(self.data / "media" / "videos" / str(video_id) / "flow.zarr")
+        return ArrayFlow(store.forward[:], store.backward[:])
+
+    def frames(self, video: dict[str, Any]) -> np.ndarray:
+        """The frames the server decoded, uint8 RGB ``[T, H, W, 3]``."""
+        folder = self.data / "media" / "videos" / str(video["id"]) / "frames"
+        files = sorted(folder.iterdir(), key=lambda f: int(f.stem))
+        return np.stack([cv2.imread(str(f), cv2.IMREAD_COLOR)[..., ::-1] for f in files])
+
+
 def annotate_segment(
+    service: Service,
+    video_id: int,
     truth: np.ndarray,
     start: int,
     end: int,
     method: Interpolation,
-    flow: VideoFlow,
-    scale: float,
+    scale: np.ndarray,
     tolerance: float,
     budget: int,
     given: dict[int, Keyframe] | None = None,
-) -> tuple[list[Keyframe], int]:
-    """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``)
-    and the clicks it took, starting from the ``given`` keyframes of a suggestion (frames in
-    ``start..end``) when there are any.
-
-    Gaps between consecutive keyframes are independent, so each is interpolated once and
-    reused until a click splits it (the same ``interpolate_gap`` that ``dense_track`` runs).
-    """
+) -> tuple[list[Keyframe], int, int]:
+    """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``),
+    the clicks it took and how many of them placed ``ENTER``/``EXIT`` (or fixed a wrong
+    occlusion), starting from the ``given`` keyframes of a suggestion (frames in
+    ``start..end``) when there are any. ``scale`` ``(sx, sy)`` takes pixels to 256x256."""
 
     def click(t: int, kind: str) -> Keyframe:
         return Keyframe(t, float(truth[t, 0]), float(truth[t, 1]), kind)  # type: ignore[arg-type]
 
+    def off(kf: Keyframe) -> float:
+        return float(np.hypot(*((np.array([kf.x, kf.y]) - truth[kf.t]) * scale)))
+
     def close(kf: Keyframe | None, kind: str) -> bool:
-        off = np.hypot(kf.x - truth[kf.t, 0], kf.y - truth[kf.t, 1]) * scale if kf else np.inf
-        return kf is not None and kf.kind == kind and off <= tolerance
+        return kf is not None and kf.kind == kind and off(kf) <= tolerance
 
     given = given or {}
     if start == end:
         clicks = 0 if close(given.get(start), "ENTER") else 1  # ENTER and EXIT: one click
-        return [click(start, "ENTER"), click(end, "EXIT")], clicks
+        return [click(start, "ENTER"), click(end, "EXIT")], clicks, clicks
     keys = {t: Keyframe(k.t, k.x, k.y, "MOVE") for t, k in given.items() if start < t < end}
     # A suggested ENTER or EXIT inside the true segment is a wrong occlusion: a click each.
     clicks = sum(k.kind != "MOVE" for t, k in given.items() if start < t < end)
@@ -113,35 +219,49 @@ def annotate_segment(
         else:
             keys[t] = click(t, kind)
             clicks += 1
-    gaps: dict[tuple[Keyframe, Keyframe], np.ndarray] = {}  # a click may replace a keyframe
+    entries = clicks
     while True:
         frames = sorted(keys)
-        track = np.empty((end - start + 1, 2))
-        for a, b in zip(frames[:-1], frames[1:], strict=True):
-            gap = (keys[a], keys[b])
-            if gap not in gaps:
-                gaps[gap] = interpolate_gap(keys[a], keys[b], method, flow)[0]
-            track[a - start : b - start + 1] = gaps[gap]
-        error = np.linalg.norm(track - truth[start : end + 1], axis=1) * scale
+        points, _, _ = service.interpolate(video_id, [keys[t] for t in frames], method)
+        error = np.hypot(*((points[start : end + 1] - truth[start : end + 1]) * scale).T)
+        error = np.nan_to_num(error, nan=np.inf)  # marked occluded inside the segment
         worst = int(np.argmax(error))
         if error[worst] <= tolerance or clicks >= budget:
-            return [keys[t] for t in frames], clicks
+            return [keys[t] for t in frames], clicks, entries
         keys[start + worst] = click(start + worst, "MOVE")
         clicks += 1
 
 
+def make_scene(scenes: str, seed: int, n_frames: int, width: int, height: int) -> Any:
+    """A gentle (``assist.synthetic``) or hard (``scenes.hard``, raw frames: the codec is the
+    upload's) scene."""
+    if scenes == "gentle":
+        return make_gentle(seed, n_frames, height, width)
+    return make_hard(EVAL_SEEDS[seed], n_frames, height, width)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--videos", type=int, default=4)
+    parser.add_argument("--scenes", choices=sorted(DEFAULTS), default="gentle")
+    parser.add_argument("--codec", choices=sorted(CODECS), default="h264")
+    parser.add_argument("--quality", type=float, default=None, help="codec quality (CRF)")
+    parser.add_argument("--videos", type=int, default=None, help="default: 4 gentle, 3 hard")
     parser.add_argument("--tracks", type=int, default=12, help="ground-truth tracks per video")
-    parser.add_argument("--frames", type=int, default=120)
-    parser.add_argument("--size", type=int, default=256, help="frame height and width, px")
+    parser.add_argument("--frames", type=int, default=None, help="default: 120 gentle, 100 hard")
+    parser.add_argument("--width", type=int, default=None, help="default: 256 gentle, 640 hard")
+    parser.add_argument("--height", type=int, default=None, help="default: 256 gentle, 360 hard")
     parser.add_argument("--tolerance", type=float, default=2.0, help="px at 256x256 scale")
     parser.add_argument("--budget", type=int, default=60, help="clicks per segment at most")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--prelabels", action="store_true", help="add TAP-Net pre-labels")
     parser.add_argument("--checkpoint", default=None, help="TAP-Net weights (default shipped)")
     args = parser.parse_args()
+    n_videos, n_frames, width, height = (
+        given if given is not None else default
+        for given, default in zip(
+            (args.videos, args.frames, args.width, args.height), DEFAULTS[args.scenes], strict=True
+        )
+    )
     methods: list[str] = [*METHODS, PRELABEL] if args.prelabels else list(METHODS)
     predictor = None
     if args.prelabels:
@@ -149,74 +269,106 @@ def main() -> None:
 
         predictor = TapNetPredictor(args.checkpoint, device="cpu")
         print(f"pre-labels: {predictor.name} ({predictor.checkpoint_sha256})")
-    scale = 256 / args.size
+    scale = np.array([256 / width, 256 / height])
     print(
-        f"{args.videos} videos x {args.tracks} tracks, {args.frames} frames of "
-        f"{args.size}x{args.size} (camera shake on), flow engine {DEFAULT_ENGINE!r}, "
-        f"tolerance {args.tolerance} px at 256 scale, budget {args.budget} clicks/segment"
+        f"{args.scenes} scenes: {n_videos} videos x {args.tracks} tracks, {n_frames} frames of "
+        f"{width}x{height}, uploaded as {args.codec} (quality "
+        f"{args.quality or CODECS[args.codec].default_quality:g}), server flow engine "
+        f"{DEFAULT_ENGINE!r}, tolerance {args.tolerance} px at 256 scale, budget "
+        f"{args.budget} clicks/segment"
     )
     tallies = {m: Tally() for m in methods}
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
-        for v in range(args.videos):
-            video = make_video(args.seed + v, args.frames, args.size, args.size)
-            store = FlowStore.create(Path(tmp) / f"{v}.zarr", args.frames - 1, args.size, args.size)
-            began = time.perf_counter()
-            compute_video_flow(video.iter_frames(), get_engine(), store)
-            flow_s = time.perf_counter() - began
-            stored = FlowStore.open(Path(tmp) / f"{v}.zarr")
-            flow = ArrayFlow(stored.forward[:], stored.backward[:])  # the stored values
-            truth = video.sample_tracks(args.tracks, rng)
-            print(f"video {v}: flow {flow_s:.1f} s", flush=True)
-            suggested = prelabel_keyframes(predictor, video, truth, flow) if predictor else None
-            for n in range(args.tracks):
-                points, occluded = truth.points[n], truth.occluded[n]
-                runs = visible_runs(occluded)
-                for method in methods:
-                    tally = tallies[method]
-                    began = time.perf_counter()
-                    keyframes: list[Keyframe] = []
-                    given = {}
-                    if method == PRELABEL:
-                        assert suggested is not None
-                        given = suggested[n]
-                        tally.clicks += sum(occluded[t] for t in given)  # deleted keyframes
-                    for start, end in runs:
-                        keys, clicks = annotate_segment(
-                            points,
-                            start,
-                            end,
-                            "assist" if method == PRELABEL else method,  # type: ignore[arg-type]
-                            flow,
-                            scale,
-                            args.tolerance,
-                            args.budget,
-                            {t: k for t, k in given.items() if start <= t <= end},
-                        )
-                        keyframes += keys
-                        tally.clicks += clicks
-                    checked = parse_keyframes(keyframes, args.frames, args.size, args.size)
-                    dense = dense_track(
-                        checked,
-                        args.frames,
-                        "assist" if method == PRELABEL else method,  # type: ignore[arg-type]
-                        flow,
-                    )
-                    tally.seconds += time.perf_counter() - began
-                    tally.cut += (dense.note or "").count("cut off")
-                    visible = ~occluded
-                    assert np.array_equal(dense.occluded, occluded)
-                    error = np.linalg.norm(dense.points - points, axis=1)[visible] * scale
-                    tally.segments += len(runs)
-                    tally.visible += int(visible.sum())
-                    tally.unfinished += int(error.max(initial=0) > args.tolerance)
-                    for d in THRESHOLDS:
-                        tally.within[d] += int(np.count_nonzero(error < d))
+        service = Service(Path(tmp) / "data")
+        try:
+            for v in range(n_videos):
+                video = make_scene(args.scenes, args.seed + v, n_frames, width, height)
+                began = time.perf_counter()
+                path = write_video(
+                    video.iter_frames(), Path(tmp) / f"video{v}", args.codec, args.quality
+                )
+                stored = service.upload(path)
+                ingest_s = time.perf_counter() - began
+                truth = video.sample_tracks(args.tracks, rng)
+                print(
+                    f"video {v}: {path.stat().st_size / 1e6:.2f} MB {path.suffix}, encoded, "
+                    f"uploaded, frames and flow ready in {ingest_s:.0f} s; tracks "
+                    f"{truth.occluded.mean():.1%} occluded",
+                    flush=True,
+                )
+                suggested = None
+                if predictor is not None:
+                    frames = service.frames(stored)
+                    flow = service.flow(stored["id"])
+                    suggested = prelabel_keyframes(predictor, frames, truth, flow)
+                for n in range(args.tracks):
+                    simulate_track(
+                        service, stored["id"], truth.points[n], truth.occluded[n],
+                        suggested[n] if suggested is not None else None, methods, tallies,
+                        scale, args,
+                    )  # fmt: skip
+        finally:
+            service.close()
     report(tallies, args.tolerance)
 
 
+def simulate_track(
+    service: Service,
+    video_id: int,
+    points: np.ndarray,
+    occluded: np.ndarray,
+    suggestion: dict[int, Keyframe] | None,
+    methods: list[str],
+    tallies: dict[str, Tally],
+    scale: np.ndarray,
+    args: argparse.Namespace,
+) -> None:
+    """Annotate one ground-truth track with every method and add it to the tallies."""
+    runs = visible_runs(occluded)
+    for method in methods:
+        tally = tallies[method]
+        interpolation: Interpolation = "assist" if method == PRELABEL else method  # type: ignore[assignment]
+        began = time.perf_counter()
+        keyframes: list[Keyframe] = []
+        given: dict[int, Keyframe] = {}
+        if method == PRELABEL:
+            assert suggestion is not None
+            given = suggestion
+            deleted = sum(bool(occluded[t]) for t in given)  # keyframes on hidden frames
+            tally.clicks += deleted
+            tally.entries += deleted
+        for start, end in runs:
+            keys, clicks, entries = annotate_segment(
+                service,
+                video_id,
+                points,
+                start,
+                end,
+                interpolation,
+                scale,
+                args.tolerance,
+                args.budget,
+                {t: k for t, k in given.items() if start <= t <= end},
+            )
+            keyframes += keys
+            tally.clicks += clicks
+            tally.entries += entries
+        dense, dense_occluded, note = service.interpolate(video_id, keyframes, interpolation)
+        tally.seconds += time.perf_counter() - began
+        tally.cut += (note or "").count("cut off")
+        visible = ~occluded
+        assert np.array_equal(dense_occluded, occluded)
+        error = np.hypot(*((dense - points) * scale).T)[visible]
+        tally.segments += len(runs)
+        tally.visible += int(visible.sum())
+        tally.unfinished += int(error.max(initial=0) > args.tolerance)
+        for d in THRESHOLDS:
+            tally.within[d] += int(np.count_nonzero(error < d))
+
+
 def prelabel_keyframes(
-    predictor: Any, video: Any, truth: Any, flow: VideoFlow
+    predictor: Any, frames: np.ndarray, truth: Any, flow: VideoFlow
 ) -> list[dict[int, Keyframe]]:
     """Per track, the keyframes of its TAP-Net suggestion accepted as the service does."""
     from server.services.prelabels import EDGE, keyframes_for
@@ -224,10 +376,11 @@ def prelabel_keyframes(
     first = truth.occluded.argmin(axis=1)  # each track's first visible frame
     rows = np.arange(len(first))
     queries = np.column_stack([first, truth.points[rows, first]])
-    points, occluded, _ = predictor.predict(video.frames, queries)
-    size = video.frames.shape[1]
+    points, occluded, _ = predictor.predict(frames, queries)
+    height, width = frames.shape[1:3]
+    inside = points.astype(np.float64).clip(0, [width - EDGE, height - EDGE])
     out = []
-    for p, o in zip(points.astype(np.float64).clip(0, size - EDGE), occluded, strict=True):
+    for p, o in zip(inside, occluded, strict=True):
         if o.all():
             out.append({})
             continue
@@ -244,15 +397,18 @@ def prelabel_keyframes(
 
 def report(tallies: dict[str, Tally], tolerance: float) -> None:
     print(
-        f"\n{'method':8} {'segments':>8} {'clicks':>7} {'clicks/seg':>10} {'frames/click':>12} "
-        f"{'<2px':>7} {'<d_avg':>7} {'over tol':>8} {'cut':>4} {'time s':>7}"
+        f"\n{'method':8} {'segments':>8} {'clicks':>7} {'clicks/seg':>10} {'enter+exit':>10} "
+        f"{'fixes/seg':>9} {'frames/click':>12} {'<1px':>7} {'<2px':>7} {'<d_avg':>7} "
+        f"{'over tol':>8} {'cut':>4} {'time s':>7}"
     )
     for method, t in tallies.items():
         avg = np.mean([t.within[d] / t.visible for d in THRESHOLDS])
         print(
             f"{method:8} {t.segments:8d} {t.clicks:7d} {t.clicks / t.segments:10.2f} "
-            f"{t.visible / t.clicks:12.1f} {t.within[2] / t.visible:7.4f} {avg:7.4f} "
-            f"{t.unfinished:8d} {t.cut:4d} {t.seconds:7.1f}"
+            f"{t.entries / t.segments:10.2f} {(t.clicks - t.entries) / t.segments:9.2f} "
+            f"{t.visible / t.clicks:12.1f} {t.within[1] / t.visible:7.4f} "
+            f"{t.within[2] / t.visible:7.4f} {avg:7.4f} {t.unfinished:8d} {t.cut:4d} "
+            f"{t.seconds:7.1f}"
         )
     assist, paper, linear = (tallies[m].clicks for m in METHODS)
     if PRELABEL in tallies:
@@ -264,8 +420,11 @@ def report(tallies: dict[str, Tally], tolerance: float) -> None:
         f"\nclicks linear/assist {linear / assist:.2f}x (target >= 4), "
         f"paper/assist {paper / assist:.2f}x (target >= 1.5), "
         f"assist frames/click {tallies['assist'].visible / assist:.1f} (target >= 20); "
-        f"tracks over {tolerance} px anywhere: counted in 'over tol'; 'cut': gaps of the final "
-        f"tracks whose exact search was cut off at {MAX_SOLVE_SECONDS:g} s"
+        f"per visible segment: 'enter+exit' clicks placing ENTER/EXIT (pre-labels: also "
+        f"deleting or fixing wrong occlusions), 'fixes/seg' the corrections; '<1px' share of "
+        f"visible frames within 1 px after the corrections; 'over tol': tracks over "
+        f"{tolerance} px anywhere; 'cut': gaps of the final tracks whose exact search was cut "
+        f"off at {MAX_SOLVE_SECONDS:g} s"
     )
 
 
