@@ -3,8 +3,18 @@
 A 250-frame 1080p video has 249 frame pairs; as float32 its flow is 4.1 GB per direction. The
 track assist needs all of it but reads it in pieces (a few frames, a window around a point),
 so it is stored here as a zarr v3 group with two arrays, ``forward`` and ``backward``, each of
-logical shape ``[n_pairs, H, W, 2]`` (``flow[i, row, col] = (dx, dy)``, DESIGN.md), chunked as
-one frame pair by ``tile x tile`` pixels, so a reader touches only the tiles it needs.
+logical shape ``[n_pairs, H, W, 2]`` (``flow[i, row, col] = (dx, dy)``, DESIGN.md).
+
+Layout: each frame pair of a direction is one stored object, a zarr *shard*, made of
+``block x block``-pixel inner chunks (:data:`DEFAULT_BLOCK`, 64) and ending in zarr's index
+of where each block lies. A reader fetches the index and the byte range of the blocks a key
+touches, and decodes only those: a point's 2x2 window decodes 8 K values, not a 256 x 256
+tile's 131 K. One object per pair keeps the file count low and suits range reads from an
+object store. :class:`FlowArray` reads and :meth:`FlowStore.write` writes these objects
+directly through the zarr store (zarr's own per-call machinery cost 2.7 ms a read and 110 ms a
+pair written); what they read and write is plain zarr v3 sharding, which zarr itself reads
+too. Stores written before (chunks of one pair by ``256 x 256`` pixels, no shards) are read
+the same way, a whole chunk being one block; any other layout is read through zarr.
 
 Encoding (lossy only in the first step, and within a proven bound):
 
@@ -12,15 +22,16 @@ Encoding (lossy only in the first step, and within a proven bound):
    Rounding moves each component by at most ``1/48`` px, so every flow *vector* moves by at
    most ``sqrt(2) / 48 = 0.0295 < 1/32`` px. Components beyond ``MAX_FLOW = 32767 / 24 =
    1365.29`` px (in either direction) are clipped to it; :meth:`FlowStore.write` returns how
-   many were. NaN is stored as ``MISSING`` (-32768), which is also the fill value: a tile
+   many were. NaN is stored as ``MISSING`` (-32768), which is also the fill value: a block
    never written reads back as NaN, never as a plausible zero flow.
-2. **Lossless**: components are split into planes (transpose) and each plane of a tile is
+2. **Lossless**: components are split into planes (transpose) and each plane of a block is
    replaced by its 2-D planar prediction residual ``x[r, c] - x[r, c-1] - x[r-1, c] +
    x[r-1, c-1]`` (:class:`Delta2D`; smooth flow leaves small residuals), then bit-shuffled
    and zstd-compressed by blosc. DIS flow of 1080p synthetic video takes 1.05-1.38 MB per
-   frame pair for both directions (0.26-0.34 GB for a 250-frame video; the noisier end is
-   sensor noise plus JPEG), against 16.6 MB as int16 and 33 MB as float32; see
-   ``benchmarks/flow_speed.py``.
+   frame pair for both directions in 256-px chunks (0.26-0.34 GB for a 250-frame video; the
+   noisier end is sensor noise plus JPEG), against 16.6 MB as int16 and 33 MB as float32; see
+   ``benchmarks/flow_speed.py``. 64-px blocks take 8-9% more (on vtest.avi's 576p DIS flow
+   and on synthetic 1080p): each block's first row and column are predicted from nothing.
 
 A store is created with ``complete = false`` in its attributes; :meth:`FlowStore.mark_complete`
 sets it once every pair of both directions has been written, so a store left half-written by
@@ -30,19 +41,40 @@ a crash is recognised (:meth:`FlowStore.open` refuses it unless asked not to).
 from __future__ import annotations
 
 import asyncio
+import math
 import threading
 from collections import OrderedDict
-from collections.abc import Hashable
+from collections.abc import Hashable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
+import google_crc32c  # zarr's own crc32c codec uses it, for the same shard index checksum
 import numpy as np
 import zarr
-from zarr.abc.codec import ArrayArrayCodec
-from zarr.codecs import BloscCodec, BloscShuffle, BytesCodec, TransposeCodec
+from numcodecs import Blosc
+from zarr.abc.codec import ArrayArrayCodec, Codec
+from zarr.abc.store import (
+    ByteRequest,
+    RangeByteRequest,
+    Store,
+    SuffixByteRequest,
+    SupportsGetSync,
+    SupportsSetSync,
+)
+from zarr.codecs import (
+    BloscCodec,
+    BloscShuffle,
+    BytesCodec,
+    Crc32cCodec,
+    ShardingCodec,
+    ShardingCodecIndexLocation,
+    TransposeCodec,
+)
+from zarr.codecs.bytes import Endian
 from zarr.core.array_spec import ArraySpec
-from zarr.core.buffer import NDBuffer
+from zarr.core.buffer import NDBuffer, default_buffer_prototype
+from zarr.core.sync import sync
 from zarr.registry import register_codec
 
 from assist.flow import Direction
@@ -53,10 +85,18 @@ SCALE = 24  # int16 units per pixel
 MAX_FLOW = 32767 / SCALE  # largest storable component, px
 MISSING = -32768  # int16 code for "no value" (NaN)
 MAX_ERROR = np.sqrt(2) / (2 * SCALE)  # bound on the quantisation error of a flow vector, px
-DEFAULT_TILE = 256
+DEFAULT_BLOCK = 64
+"""Side of the square blocks (inner chunks) that a read decodes, px. Decoding one takes about
+70 us against 0.85 ms for a 256-px one; 32 px halves that again but stores 45% more."""
 DEFAULT_TILE_CACHE_BYTES = 256 * 2**20
 FORMAT = "tapvid-annotator/flow"
 VERSION = 1
+_NOT_STORED = 2**64 - 1  # a shard index's offset and length of a block that was never stored
+_SHUFFLES = {
+    BloscShuffle.noshuffle: Blosc.NOSHUFFLE,
+    BloscShuffle.shuffle: Blosc.SHUFFLE,
+    BloscShuffle.bitshuffle: Blosc.BITSHUFFLE,
+}
 
 
 class IncompleteFlowStoreError(RuntimeError):
@@ -91,7 +131,8 @@ class Delta2D(ArrayArrayCodec):
 
     @staticmethod
     def decode_array(r: np.ndarray) -> np.ndarray:
-        return np.cumsum(np.cumsum(r, axis=-2, dtype=r.dtype), axis=-1, dtype=r.dtype)
+        x = np.add.accumulate(r, axis=-2, dtype=r.dtype)
+        return np.add.accumulate(x, axis=-1, dtype=r.dtype, out=x)
 
     async def _encode_single(self, chunk: NDBuffer, chunk_spec: ArraySpec) -> NDBuffer:
         out = await asyncio.to_thread(self.encode_array, np.asarray(chunk.as_ndarray_like()))
@@ -131,12 +172,12 @@ def dequantize(codes: np.ndarray) -> np.ndarray:
 
 
 class TileCache:
-    """Decoded chunks (one frame pair by one tile, int16 codes) of every open store in the
+    """Decoded blocks (one frame pair by one block, int16 codes) of every open store in the
     process, least recently used dropped beyond ``max_bytes``. Thread-safe.
 
-    Decoding a chunk costs a millisecond or two, and a save reads the same ones again and
-    again (the frames around the keyframes it changed, the propagation after the last one),
-    so keeping them turns a save on a long video from seconds into milliseconds."""
+    A save reads the same blocks again and again (the frames around the keyframes it changed,
+    the propagation after the last one), so keeping them decoded spares the reads and the
+    decoding of the next save."""
 
     def __init__(self, max_bytes: int) -> None:
         self.max_bytes = max_bytes
@@ -175,20 +216,25 @@ class TileCache:
 TILES = TileCache(DEFAULT_TILE_CACHE_BYTES)
 """The process's tile cache (``TILES.max_bytes`` may be changed; 0 turns it off)."""
 
+Block = tuple[int, int]
+"""``(row, col)`` of a block in a frame pair's grid of blocks."""
+
 
 class FlowArray:
     """One direction's flow, read as float32 ``[n_pairs, H, W, 2]`` in pixels.
 
     Indexing is numpy basic indexing on that shape: ``a[i]`` is pair ``i`` ``[H, W, 2]``,
-    ``a[i, r0:r1, c0:c1]`` a window, ``a[i0:i1]`` several pairs. Only the chunks (one pair by
-    one tile) that the key touches are read and decoded, and decoded chunks are kept in
-    :data:`TILES` under ``name`` (which must change when the store is written anew).
+    ``a[i, r0:r1, c0:c1]`` a window, ``a[i0:i1]`` several pairs. Only the blocks that the key
+    touches are read and decoded (see the module docstring), and decoded blocks are kept in
+    :data:`TILES` under ``name`` (which must change when the store is written anew; ``None``
+    keeps nothing).
     """
 
     def __init__(self, array: zarr.Array, name: Hashable = None) -> None:
         self._array = array
         self._name = name
-        self._tile = array.chunks[1:3]
+        self._layout = _Layout.of(array)
+        self._indexes: dict[str, np.ndarray | None] = {}  # shard indexes read by this reader
 
     @property
     def shape(self) -> tuple[int, int, int, int]:
@@ -198,37 +244,57 @@ class FlowArray:
         return self.shape[0]
 
     def __getitem__(self, key: Any) -> np.ndarray:
-        window = _window(key, self.shape) if self._name is not None else None
-        if window is None or TILES.max_bytes <= 0:
+        layout = self._layout
+        window = _window(key, self.shape) if layout is not None else None
+        if layout is None or window is None:
             return dequantize(np.asarray(self._array[key]))
         pairs, (r0, r1), (c0, c1), squeeze = window
-        th, tw = self._tile
+        bh, bw = layout.block
+        wanted = [
+            (br, bc)
+            for br in range(r0 // bh, (r1 - 1) // bh + 1)
+            for bc in range(c0 // bw, (c1 - 1) // bw + 1)
+        ]
         out = np.empty((len(pairs), r1 - r0, c1 - c0, 2), np.int16)
         for k, i in enumerate(pairs):
-            for tr in range(r0 // th, (r1 - 1) // th + 1):
-                for tc in range(c0 // tw, (c1 - 1) // tw + 1):
-                    tile = self._tile_codes(i, tr, tc)
-                    y0, x0 = max(r0, tr * th), max(c0, tc * tw)
-                    y1, x1 = min(r1, (tr + 1) * th), min(c1, (tc + 1) * tw)
-                    out[k, y0 - r0 : y1 - r0, x0 - c0 : x1 - c0] = tile[
-                        y0 - tr * th : y1 - tr * th, x0 - tc * tw : x1 - tc * tw
-                    ]
+            for (br, bc), block in zip(wanted, self._blocks(i, wanted), strict=True):
+                y0, x0 = max(r0, br * bh), max(c0, bc * bw)
+                y1, x1 = min(r1, (br + 1) * bh), min(c1, (bc + 1) * bw)
+                out[k, y0 - r0 : y1 - r0, x0 - c0 : x1 - c0] = block[
+                    y0 - br * bh : y1 - br * bh, x0 - bc * bw : x1 - bc * bw
+                ]
         return dequantize(out[0] if squeeze else out)
 
-    def _tile_codes(self, i: int, tr: int, tc: int) -> np.ndarray:
-        key = (self._name, i, tr, tc)
-        tile = TILES.get(key)
-        if tile is None:
-            th, tw = self._tile
-            tile = np.asarray(self._array[i, tr * th : (tr + 1) * th, tc * tw : (tc + 1) * tw])
-            tile.flags.writeable = False  # shared by every reader
-            TILES.put(key, tile)
-        return tile
+    def _write(self, i: int, codes: np.ndarray) -> None:
+        """Store pair ``i`` (int16 codes ``[H, W, 2]``)."""
+        if self._layout is not None and self._layout.per_shard is not None:
+            self._layout.write(i, codes)
+        else:  # a layout this module does not write itself
+            self._array[i] = codes
+        self._indexes.clear()
+
+    def _blocks(self, i: int, wanted: list[Block]) -> list[np.ndarray]:
+        """The int16 codes ``[bh, bw, 2]`` of blocks ``wanted`` of pair ``i``, from
+        :data:`TILES` where they are kept, the others read (and kept)."""
+        assert self._layout is not None
+        if self._name is None or TILES.max_bytes <= 0:
+            return self._layout.read(i, wanted, self._indexes)
+        keys = [(self._name, i, *b) for b in wanted]
+        found = [TILES.get(key) for key in keys]
+        missing = [b for b, block in zip(wanted, found, strict=True) if block is None]
+        if missing:
+            read = dict(zip(missing, self._layout.read(i, missing, self._indexes), strict=True))
+            for k, b in enumerate(wanted):
+                if found[k] is None:
+                    block = found[k] = read[b]
+                    block.flags.writeable = False  # shared by every reader
+                    TILES.put(keys[k], block)
+        return found  # type: ignore[return-value]
 
 
 def _window(key: Any, shape: tuple[int, ...]) -> tuple[range, tuple, tuple, bool] | None:
     """``(pairs, (r0, r1), (c0, c1), one pair)`` for the keys :class:`FlowArray` serves from
-    tiles (``i``, ``i0:i1``, with optional unit-step row and column slices), else None."""
+    blocks (``i``, ``i0:i1``, with optional unit-step row and column slices), else None."""
     parts = key if isinstance(key, tuple) else (key,)
     if len(parts) > 3 or not parts:
         return None
@@ -254,6 +320,196 @@ def _window(key: Any, shape: tuple[int, ...]) -> tuple[range, tuple, tuple, bool
     if not pairs:
         return None
     return pairs, spans[0], spans[1], squeeze
+
+
+def _planar_blosc(codecs: Iterable[Codec]) -> BloscCodec | None:
+    """The blosc codec of ``codecs`` if they are this module's chain (transpose to planes,
+    :class:`Delta2D`, little-endian bytes, blosc), else None."""
+    chain = tuple(codecs)
+    if len(chain) != 4:
+        return None
+    transpose, delta, serializer, blosc = chain
+    if not (
+        isinstance(transpose, TransposeCodec)
+        and tuple(transpose.order) == (0, 3, 1, 2)
+        and isinstance(delta, Delta2D)
+        and isinstance(serializer, BytesCodec)
+        and serializer.endian == Endian.little
+        and isinstance(blosc, BloscCodec)
+    ):
+        return None
+    return blosc
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where the blocks of one direction's array lie in its zarr store, and how to decode and
+    encode them without zarr's codec pipeline: ``block`` ``(bh, bw)`` pixels, ``per_shard``
+    ``(rows, cols)`` of blocks in each shard, or None when every block is a chunk object of
+    its own (the layout before shards)."""
+
+    store: Store
+    path: str
+    metadata: Any  # zarr's ArrayV3Metadata, for its chunk keys
+    block: tuple[int, int]
+    per_shard: tuple[int, int] | None
+    blosc: Blosc
+    sync_io: bool  # the store reads and writes without an event loop (a local folder, memory)
+
+    @classmethod
+    def of(cls, array: zarr.Array) -> _Layout | None:
+        """The layout of ``array`` if it is one this module reads directly, else None."""
+        metadata = array.metadata
+        if metadata.zarr_format != 3 or array.dtype != np.int16:
+            return None
+        grid = tuple(getattr(metadata.chunk_grid, "chunk_shape", ()))
+        codecs = tuple(metadata.codecs)
+        per_shard = None
+        if len(codecs) == 1 and isinstance(codecs[0], ShardingCodec):
+            sharding = codecs[0]
+            index = tuple(sharding.index_codecs)
+            if not (
+                sharding.index_location == ShardingCodecIndexLocation.end
+                and len(index) == 2
+                and isinstance(index[0], BytesCodec)
+                and index[0].endian == Endian.little
+                and isinstance(index[1], Crc32cCodec)
+                and len(grid) == 4
+            ):
+                return None
+            shard, grid = grid, tuple(sharding.chunk_shape)
+            codecs = tuple(sharding.codecs)
+            per_shard = (shard[1] // grid[1], shard[2] // grid[2])
+        blosc = _planar_blosc(codecs)
+        if blosc is None or len(grid) != 4 or grid[0] != 1 or grid[3] != 2:
+            return None
+        store = array.store_path.store
+        return cls(
+            store=store,
+            path=array.store_path.path,
+            metadata=metadata,
+            block=(grid[1], grid[2]),
+            per_shard=per_shard,
+            blosc=Blosc(
+                cname=blosc.cname.value,
+                clevel=blosc.clevel,
+                shuffle=_SHUFFLES[blosc.shuffle],
+                blocksize=blosc.blocksize,
+                typesize=2,
+            ),
+            sync_io=isinstance(store, SupportsGetSync) and isinstance(store, SupportsSetSync),
+        )
+
+    def _key(self, coords: tuple[int, ...]) -> str:
+        key = self.metadata.encode_chunk_key(coords)
+        return f"{self.path}/{key}" if self.path else key
+
+    def _get(self, key: str, byte_range: ByteRequest | None = None) -> np.ndarray | None:
+        store: Any = self.store
+        if self.sync_io:
+            found = store.get_sync(key, prototype=_PROTOTYPE, byte_range=byte_range)
+        else:
+            found = sync(store.get(key, _PROTOTYPE, byte_range))
+        return None if found is None else found.as_numpy_array()
+
+    def _decode(self, data: np.ndarray) -> np.ndarray:
+        bh, bw = self.block
+        planes = np.frombuffer(self.blosc.decode(data), "<i2").reshape(2, bh, bw)
+        return np.ascontiguousarray(Delta2D.decode_array(planes).transpose(1, 2, 0))
+
+    def _unwritten(self) -> np.ndarray:
+        return np.full((*self.block, 2), MISSING, np.int16)
+
+    def read(
+        self, i: int, wanted: list[Block], indexes: dict[str, np.ndarray | None]
+    ) -> list[np.ndarray]:
+        """The int16 codes ``[bh, bw, 2]`` of blocks ``wanted`` of pair ``i`` (``MISSING``
+        where a block was never written). Shard indexes are read once into ``indexes`` (by
+        shard key), and the blocks of one shard come in one byte-range read."""
+        if self.per_shard is None:
+            chunks = [self._get(self._key((i, br, bc, 0))) for br, bc in wanted]
+            return [self._unwritten() if c is None else self._decode(c) for c in chunks]
+        nr, nc = self.per_shard
+        by_shard: dict[Block, list[int]] = {}
+        for k, (br, bc) in enumerate(wanted):
+            by_shard.setdefault((br // nr, bc // nc), []).append(k)
+        out: list[np.ndarray | None] = [None] * len(wanted)
+        for (sr, sc), ks in by_shard.items():
+            key = self._key((i, sr, sc, 0))
+            if key not in indexes:
+                indexes[key] = self._index(key)
+            index = indexes[key]
+            spans = []
+            for k in ks:
+                br, bc = wanted[k]
+                start, length = (0, 0) if index is None else index[br % nr, bc % nc]
+                if index is None or start == _NOT_STORED:
+                    out[k] = self._unwritten()
+                else:
+                    spans.append((k, int(start), int(length)))
+            if not spans:
+                continue
+            lo = min(start for _, start, _ in spans)
+            hi = max(start + length for _, start, length in spans)
+            data = self._get(key, RangeByteRequest(lo, hi))
+            if data is None or len(data) != hi - lo:
+                raise ValueError(f"flow shard {key} is shorter than its index says")
+            for k, start, length in spans:
+                out[k] = self._decode(data[start - lo : start - lo + length])
+        return out  # type: ignore[return-value]
+
+    def _index(self, key: str) -> np.ndarray | None:
+        """The ``[rows, cols, 2]`` offsets and lengths of the blocks of shard ``key`` (None if
+        the shard was never written), checked against its crc32c."""
+        nr, nc = self.per_shard  # type: ignore[misc]
+        size = 16 * nr * nc + 4
+        data = self._get(key, SuffixByteRequest(size))
+        if data is None:
+            return None
+        body = data[:-4]
+        if len(data) != size or google_crc32c.value(body) != int.from_bytes(data[-4:], "little"):
+            raise ValueError(f"the index of flow shard {key} is damaged")
+        return np.frombuffer(body, "<u8").reshape(nr, nc, 2)
+
+    def write(self, i: int, codes: np.ndarray) -> None:
+        """Store pair ``i`` (int16 ``[H, W, 2]``) as its shards, as zarr's sharding codec
+        would (blocks all ``MISSING`` left out of the shard, a shard of none deleted)."""
+        assert self.per_shard is not None
+        (bh, bw), (nr, nc) = self.block, self.per_shard
+        height, width = codes.shape[:2]
+        rows, cols = math.ceil(height / (bh * nr)) * nr, math.ceil(width / (bw * nc)) * nc
+        padded = np.full((rows * bh, cols * bw, 2), MISSING, np.int16)
+        padded[:height, :width] = codes
+        blocks = padded.reshape(rows, bh, cols, bw, 2).transpose(0, 2, 4, 1, 3)  # planes
+        unwritten = (blocks == MISSING).all(axis=(2, 3, 4))
+        residuals = np.ascontiguousarray(Delta2D.encode_array(blocks)).astype("<i2", copy=False)
+        for sr in range(rows // nr):
+            for sc in range(cols // nc):
+                index = np.full((nr, nc, 2), _NOT_STORED, "<u8")
+                parts, offset = [], 0
+                for r in range(nr):
+                    for c in range(nc):
+                        if unwritten[sr * nr + r, sc * nc + c]:
+                            continue
+                        data = self.blosc.encode(residuals[sr * nr + r, sc * nc + c])
+                        index[r, c] = (offset, len(data))
+                        parts.append(data)
+                        offset += len(data)
+                key = self._key((i, sr, sc, 0))
+                if not parts:
+                    sync(self.store.delete(key))
+                    continue
+                body = index.tobytes()
+                parts += [body, google_crc32c.value(body).to_bytes(4, "little")]
+                buffer = _PROTOTYPE.buffer.from_bytes(b"".join(parts))
+                store: Any = self.store
+                if self.sync_io:
+                    store.set_sync(key, buffer)
+                else:
+                    sync(store.set(key, buffer))
+
+
+_PROTOTYPE = default_buffer_prototype()
 
 
 class FlowStore:
@@ -282,21 +538,24 @@ class FlowStore:
         n_pairs: int,
         height: int,
         width: int,
-        tile: int = DEFAULT_TILE,
+        block: int = DEFAULT_BLOCK,
         overwrite: bool = False,
     ) -> FlowStore:
-        """An empty, incomplete store for ``n_pairs`` frame pairs of ``height x width``.
+        """An empty, incomplete store for ``n_pairs`` frame pairs of ``height x width``,
+        each pair one shard of ``block x block``-pixel blocks.
 
         Raises if something exists at ``path`` unless ``overwrite``.
         """
-        if n_pairs < 1 or height < 1 or width < 1 or tile < 1:
-            raise ValueError("n_pairs, height, width and tile must be positive")
+        if n_pairs < 1 or height < 1 or width < 1 or block < 1:
+            raise ValueError("n_pairs, height, width and block must be positive")
+        shard = (1, math.ceil(height / block) * block, math.ceil(width / block) * block, 2)
         group = zarr.open_group(str(path), mode="w" if overwrite else "w-", zarr_format=3)
         for direction in DIRECTIONS:
             group.create_array(
                 direction,
                 shape=(n_pairs, height, width, 2),
-                chunks=(1, tile, tile, 2),
+                chunks=(1, block, block, 2),
+                shards=shard,
                 dtype="int16",
                 fill_value=MISSING,
                 filters=[TransposeCodec(order=(0, 3, 1, 2)), Delta2D()],
@@ -334,7 +593,7 @@ class FlowStore:
                 f"flow must be {(self.height, self.width, 2)}, got {tuple(flow.shape)}"
             )
         codes, clipped = quantize(flow)
-        self._arrays[direction][i] = codes
+        (self.forward if direction == "forward" else self.backward)._write(i, codes)
         self._written[direction].add(i)
         return clipped
 

@@ -1,4 +1,6 @@
-"""The flow store: the quantisation bound, window reads, clipping, size, and crash detection."""
+"""The flow store: the quantisation bound, window reads, clipping, size, crash detection, the
+layout (zarr v3 shards of small blocks, read and written without zarr but readable by it), and
+stores written in the layout before shards."""
 
 from __future__ import annotations
 
@@ -8,22 +10,29 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zarr
+from zarr.codecs import BloscCodec, BloscShuffle, BytesCodec, TransposeCodec
 
 from assist.flow import compute_video_flow, get_engine
 from assist.flow_store import (
+    DEFAULT_TILE_CACHE_BYTES,
+    FORMAT,
     MAX_ERROR,
     MAX_FLOW,
     MISSING,
     SCALE,
     TILES,
+    VERSION,
     Delta2D,
     FlowStore,
     IncompleteFlowStoreError,
     TileCache,
+    dequantize,
+    quantize,
 )
 from assist.synthetic import make_video
 
-H, W, TILE = 50, 70, 16  # edge tiles are partial on purpose
+H, W, TILE = 50, 70, 16  # edge blocks are partial on purpose
 
 
 def _random_flow(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -39,7 +48,7 @@ def test_round_trip_error_is_within_one_32nd_of_a_pixel(tmp_path: Path) -> None:
     assert MAX_ERROR <= 1 / 32
     rng = np.random.default_rng(0)
     forward, backward = _random_flow(rng, 3), _random_flow(rng, 3)
-    store = FlowStore.create(tmp_path / "flow.zarr", 3, H, W, tile=TILE)
+    store = FlowStore.create(tmp_path / "flow.zarr", 3, H, W, block=TILE)
     for i in range(3):
         assert store.write("forward", i, forward[i]) == 0
         assert store.write("backward", i, backward[i]) == 0
@@ -58,10 +67,11 @@ def test_round_trip_error_is_within_one_32nd_of_a_pixel(tmp_path: Path) -> None:
     assert meta["data_type"] == "int16"
 
 
-def test_window_reads_match_whole_frames_and_read_only_their_tiles(tmp_path: Path) -> None:
+def test_window_reads_match_whole_frames_and_read_only_their_blocks(tmp_path: Path) -> None:
     rng = np.random.default_rng(1)
     flow = rng.normal(0, 5, (4, H, W, 2)).astype(np.float32)
-    store = FlowStore.create(tmp_path / "flow.zarr", 4, H, W, tile=TILE)
+    flow[3, 16:32, 32:48] = np.nan  # a block of nothing: left out of its shard
+    store = FlowStore.create(tmp_path / "flow.zarr", 4, H, W, block=TILE)
     for i in range(4):
         store.write("forward", i, flow[i])
         store.write("backward", i, -flow[i])
@@ -69,23 +79,122 @@ def test_window_reads_match_whole_frames_and_read_only_their_tiles(tmp_path: Pat
     store = FlowStore.open(tmp_path / "flow.zarr")
     assert store.forward.shape == store.backward.shape == (4, H, W, 2) and len(store.forward) == 4
     whole = store.forward[2]
-    assert np.array_equal(store.forward[2, 10:37, 5:60], whole[10:37, 5:60])  # spans tiles
+    assert np.array_equal(store.forward[2, 10:37, 5:60], whole[10:37, 5:60])  # spans blocks
     assert np.array_equal(store.forward[2, 49, 69], whole[49, 69])
     assert np.array_equal(store.forward[1:3], np.stack([store.forward[1], whole]))
-    assert np.allclose(store.backward[3], -store.forward[3])
-    # Remove one tile (pair 2, rows 16..31, cols 32..47): reads elsewhere never touch it, and
-    # it reads back as missing (NaN), not as zero flow.
-    (tmp_path / "flow.zarr" / "forward" / "c" / "2" / "1" / "2" / "0").unlink()
-    TILES.clear()  # the tiles read above are kept decoded; read them from disk again
+    assert np.allclose(store.backward[3], -store.forward[3], equal_nan=True)
+    assert np.isnan(store.forward[3, 16:32, 32:48]).all()
+    assert np.isnan(store.forward[3]).sum() == 16 * 16 * 2
+    # One object per pair and direction; damage one block of pair 2 (rows 16..31, cols
+    # 32..47): reads elsewhere never touch it, and reading it fails rather than guessing.
+    shard = tmp_path / "flow.zarr" / "forward" / "c" / "2" / "0" / "0" / "0"
+    assert sorted(p.name for p in shard.parent.iterdir()) == ["0"]
+    start, length = _index(shard)[1, 2]
+    data = bytearray(shard.read_bytes())
+    data[start : start + length] = bytes(length)
+    shard.write_bytes(bytes(data))
+    TILES.clear()  # the blocks read above are kept decoded; read them from disk again
+    store = FlowStore.open(tmp_path / "flow.zarr")
     assert np.array_equal(store.forward[2, 0:16, :], whole[0:16])
     assert np.array_equal(store.forward[2, :, 0:32], whole[:, 0:32])
-    hole = store.forward[2, 16:32, 32:48]
-    assert np.isnan(hole).all()
-    assert np.isnan(store.forward[2]).sum() == 16 * 16 * 2
+    with pytest.raises(Exception):  # noqa: B017 - blosc's own error, whatever its type
+        store.forward[2, 20:21, 40:41]
+    shard.unlink()  # a pair never written reads back as missing
+    TILES.clear()
+    assert np.isnan(FlowStore.open(tmp_path / "flow.zarr").forward[2]).all()
+
+
+def _index(shard: Path) -> np.ndarray:
+    """``[rows, cols, 2]`` (offset, length) of each block of a shard of a ``(H, W)`` pair."""
+    rows, cols = -(-H // TILE), -(-W // TILE)
+    body = shard.read_bytes()[-(16 * rows * cols + 4) : -4]
+    return np.frombuffer(body, "<u8").reshape(rows, cols, 2).astype(int)
+
+
+def test_the_layout_is_zarr_sharding_both_ways(tmp_path: Path) -> None:
+    # What FlowStore writes, zarr reads; what zarr writes in the same layout (its blocks in
+    # another order), FlowStore reads; and a damaged shard index is refused.
+    rng = np.random.default_rng(3)
+    flow = rng.normal(0, 5, (2, H, W, 2)).astype(np.float32)
+    flow[1, :20] = np.nan
+    store = FlowStore.create(tmp_path / "flow.zarr", 2, H, W, block=TILE)
+    for i in range(2):
+        store.write("forward", i, flow[i])
+        store.write("backward", i, flow[i])
+    store.mark_complete()
+    array = zarr.open_array(tmp_path / "flow.zarr" / "forward", mode="r+")
+    assert array.shards == (1, 64, 80, 2) and array.chunks == (1, TILE, TILE, 2)
+    ours = FlowStore.open(tmp_path / "flow.zarr")
+    for i in range(2):
+        assert np.array_equal(dequantize(array[i]), ours.forward[i], equal_nan=True)
+        assert np.allclose(ours.forward[i], flow[i], atol=MAX_ERROR, equal_nan=True)
+    array[0] = quantize(-flow[0])[0]  # zarr's own sharding writer
+    TILES.clear()
+    again = FlowStore.open(tmp_path / "flow.zarr")
+    assert np.allclose(again.forward[0], -flow[0], atol=MAX_ERROR)
+    assert np.array_equal(again.forward[0, 3:40, 17:61], dequantize(array[0, 3:40, 17:61]))
+    shard = tmp_path / "flow.zarr" / "backward" / "c" / "0" / "0" / "0" / "0"
+    data = bytearray(shard.read_bytes())
+    data[-10] ^= 1
+    shard.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="index of flow shard .* is damaged"):
+        FlowStore.open(tmp_path / "flow.zarr").backward[0, 0:1, 0:1]
+
+
+def _old_store(path: Path, flow: np.ndarray, tile: int = TILE) -> None:
+    """A store as written before shards: chunks of one pair by ``tile x tile`` pixels."""
+    group = zarr.open_group(path, mode="w-", zarr_format=3)
+    for direction, sign in (("forward", 1), ("backward", -1)):
+        array = group.create_array(
+            direction,
+            shape=flow.shape,
+            chunks=(1, tile, tile, 2),
+            dtype="int16",
+            fill_value=MISSING,
+            filters=[TransposeCodec(order=(0, 3, 1, 2)), Delta2D()],
+            serializer=BytesCodec(),
+            compressors=[BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)],
+            dimension_names=("pair", "row", "col", "component"),
+        )
+        array[:] = quantize(sign * flow)[0]
+    group.attrs.update({"format": FORMAT, "version": VERSION, "scale": SCALE, "complete": True})
+
+
+def test_stores_written_before_shards_are_read_the_same(tmp_path: Path) -> None:
+    rng = np.random.default_rng(4)
+    flow = rng.normal(0, 5, (3, H, W, 2)).astype(np.float32)
+    _old_store(tmp_path / "old.zarr", flow)
+    (tmp_path / "old.zarr" / "forward" / "c" / "1" / "1" / "2" / "0").unlink()
+    new = FlowStore.create(tmp_path / "new.zarr", 3, H, W, block=TILE)
+    for i in range(3):
+        new.write("forward", i, flow[i])
+        new.write("backward", i, -flow[i])
+    new.mark_complete()
+    old, new = FlowStore.open(tmp_path / "old.zarr"), FlowStore.open(tmp_path / "new.zarr")
+    zarr_read = zarr.open_array(tmp_path / "old.zarr" / "forward", mode="r")
+    TILES.clear()
+    for cache in (0, DEFAULT_TILE_CACHE_BYTES):
+        TILES.max_bytes = cache
+        try:
+            for key in (0, 2, (1, slice(10, 40), slice(20, 61)), (2, 49, 69), slice(0, 3)):
+                want = dequantize(np.asarray(zarr_read[key]))
+                assert np.array_equal(old.forward[key], want, equal_nan=True)
+            assert np.isnan(old.forward[1, 16:32, 32:48]).all()  # the chunk removed above
+            assert np.array_equal(old.backward[:], new.backward[:])
+            assert np.array_equal(old.forward[0], new.forward[0])
+        finally:
+            TILES.max_bytes = DEFAULT_TILE_CACHE_BYTES
+    # A chain of codecs this module does not know is still read, through zarr.
+    group = zarr.open_group(tmp_path / "other.zarr", mode="w-", zarr_format=3)
+    for direction in ("forward", "backward"):
+        group.create_array(direction, data=quantize(flow)[0], chunks=(1, TILE, TILE, 2))
+    group.attrs.update({"format": FORMAT, "version": VERSION, "scale": SCALE, "complete": True})
+    other = FlowStore.open(tmp_path / "other.zarr")
+    assert np.array_equal(other.forward[1, 5:30], new.forward[1, 5:30])
 
 
 def test_clipping_and_missing_values(tmp_path: Path) -> None:
-    store = FlowStore.create(tmp_path / "flow.zarr", 1, H, W, tile=TILE)
+    store = FlowStore.create(tmp_path / "flow.zarr", 1, H, W, block=TILE)
     flow = np.zeros((H, W, 2), np.float32)
     flow[0, 0] = (MAX_FLOW + 10, -(MAX_FLOW + 0.04))  # beyond the range both ways
     flow[0, 1] = (np.inf, -np.inf)
@@ -101,7 +210,7 @@ def test_clipping_and_missing_values(tmp_path: Path) -> None:
 
 def test_a_store_its_writer_never_finished_is_detected(tmp_path: Path) -> None:
     path = tmp_path / "flow.zarr"
-    store = FlowStore.create(path, 3, H, W, tile=TILE)
+    store = FlowStore.create(path, 3, H, W, block=TILE)
     store.write("forward", 0, np.ones((H, W, 2)))
     store.write("backward", 0, np.ones((H, W, 2)))
     del store  # the worker process dies here
@@ -111,7 +220,7 @@ def test_a_store_its_writer_never_finished_is_detected(tmp_path: Path) -> None:
     assert not partial.complete
     assert np.allclose(partial.forward[0], 1.0) and np.isnan(partial.forward[1]).all()
     # A restarted writer starts over; it cannot mark the store complete with pairs missing.
-    store = FlowStore.create(path, 3, H, W, tile=TILE, overwrite=True)
+    store = FlowStore.create(path, 3, H, W, block=TILE, overwrite=True)
     for i in range(3):
         store.write("forward", i, np.zeros((H, W, 2)))
     with pytest.raises(IncompleteFlowStoreError, match="3 flow fields were not written"):
@@ -124,7 +233,7 @@ def test_a_store_its_writer_never_finished_is_detected(tmp_path: Path) -> None:
 
 def test_bad_writes_and_paths_are_refused(tmp_path: Path) -> None:
     path = tmp_path / "flow.zarr"
-    store = FlowStore.create(path, 2, H, W, tile=TILE)
+    store = FlowStore.create(path, 2, H, W, block=TILE)
     with pytest.raises(ValueError, match="direction"):
         store.write("sideways", 0, np.zeros((H, W, 2)))  # type: ignore[arg-type]
     with pytest.raises(IndexError):
@@ -173,7 +282,7 @@ def test_decoded_tiles_are_kept_bounded_and_never_stale(tmp_path: Path) -> None:
     rng = np.random.default_rng(2)
 
     def write(flow: np.ndarray) -> FlowStore:
-        store = FlowStore.create(tmp_path / "f.zarr", 2, H, W, tile=TILE, overwrite=True)
+        store = FlowStore.create(tmp_path / "f.zarr", 2, H, W, block=TILE, overwrite=True)
         for i in range(2):
             store.write("forward", i, flow[i])
             store.write("backward", i, flow[i])
@@ -184,13 +293,13 @@ def test_decoded_tiles_are_kept_bounded_and_never_stale(tmp_path: Path) -> None:
     first = rng.normal(0, 3, (2, H, W, 2)).astype(np.float32)
     store = write(first)
     window = store.forward[1, 20:30, 40:50]
-    (tmp_path / "f.zarr" / "forward" / "c" / "1" / "1" / "2" / "0").unlink()
+    (tmp_path / "f.zarr" / "forward" / "c" / "1" / "0" / "0" / "0").unlink()
     assert np.array_equal(store.forward[1, 20:30, 40:50], window)  # kept decoded: no read
     assert TILES.nbytes > 0
     time.sleep(0.01)  # a store written anew is another store, whatever was kept of the old
     second = write(first + 1.0)
     assert np.allclose(second.forward[1, 20:30, 40:50], window + 1.0, atol=MAX_ERROR)
-    small = TileCache(max_bytes=3 * TILE * TILE * 2 * 2)  # room for three tiles
+    small = TileCache(max_bytes=3 * TILE * TILE * 2 * 2)  # room for three blocks
     for k in range(5):
         small.put(k, np.zeros((TILE, TILE, 2), np.int16))
     assert small.get(0) is None and small.get(4) is not None and small.nbytes <= small.max_bytes
