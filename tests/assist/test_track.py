@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,7 @@ from assist.track import (
     ArrayFlow,
     GapCache,
     Limits,
+    _bilinear,
     dense_track,
     interpolate_gap,
     propagate,
@@ -146,6 +149,33 @@ def test_propagation_samples_flow_bilinearly_and_returns_inside() -> None:
     )
     track = dense_track(keys(kf(0, 1.0, 10.0, "ENTER")), T, "paper", flow)
     assert list(track.occluded[:4]) == [False, True, False, False]
+
+
+def test_propagation_in_plain_floats_is_the_bilinear_sampler_bit_for_bit() -> None:
+    # propagate() steps in Python floats; the reference steps with _bilinear (numpy, the
+    # sampler refine uses). Same operations in the same order: the very same numbers,
+    # inside, on and beyond every edge, and on frames one or two pixels wide or high.
+    def reference(forward: np.ndarray, start: tuple[float, float], t1: int) -> np.ndarray:
+        height, width = forward.shape[1:3]
+        out = np.empty((t1 + 1, 2))
+        out[0] = start
+        for t in range(t1):
+            x, y = out[t]
+            c0 = min(max(math.floor(x - 0.5), 0), max(width - 2, 0))
+            r0 = min(max(math.floor(y - 0.5), 0), max(height - 2, 0))
+            window = np.asarray(forward[t, r0 : r0 + 2, c0 : c0 + 2], np.float64)
+            out[t + 1] = out[t] + _bilinear(window[None], out[t : t + 1], r0, c0)[0][0]
+        return out
+
+    rng = np.random.default_rng(7)
+    for trial in range(200):
+        n, height, width = rng.integers(1, 12), rng.integers(1, 9), rng.integers(1, 9)
+        scale = rng.choice([0.3, 2.0, 6.0])
+        forward = rng.normal(0, scale, (n, height, width, 2)).astype(np.float32)
+        start = (rng.uniform(-3, width + 3), rng.uniform(-3, height + 3))
+        if trial % 4 == 0:  # on pixel centres and edges exactly
+            start = (rng.integers(0, width + 1) + 0.5 * rng.integers(0, 2), 0.5 * height)
+        assert np.array_equal(propagate(forward, start, 0, n), reference(forward, start, n))
 
 
 def test_assist_is_sub_pixel_on_real_flow() -> None:
