@@ -239,7 +239,7 @@ def _object(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Warp | None]:
     """One sprite: texture, alpha, homographies ``[n, 3, 3]`` and warp (``SUB`` per frame)."""
     k = min(height, width) / 256
-    diameter = min(height, width) * rng.uniform(0.16, 0.44)
+    diameter = min(height, width) * rng.uniform(0.2, 0.5)
     texture, alpha = _sprite(rng, diameter, k)
     side = alpha.shape[0]
     v = opt.object_speed

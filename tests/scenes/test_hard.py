@@ -72,8 +72,10 @@ def test_a_point_shows_its_own_texture_in_every_frame_it_is_visible() -> None:
                                      tuple(truth.points[n, t] - 0.5))[0, 0]  # fmt: skip
             errors.append(np.abs(seen - expected).max())
     # Bilinear sampling of a textured image at a point between pixel centres is not the
-    # texture's value there; near edges it differs by tens of grey levels.
-    assert np.median(errors) < 4 and np.mean(np.array(errors) < 16) > 0.9
+    # texture's value there, so colours differ by a few grey levels (tens near edges); the
+    # truth moved by half a pixel gives a median of ~6.7 and ~54 % within 8.
+    errors = np.array(errors)
+    assert np.median(errors) < 4.5 and np.mean(errors < 8) > 0.65
 
 
 def _match_offset(a: np.ndarray, pa: np.ndarray, b: np.ndarray, pb: np.ndarray) -> np.ndarray:
@@ -117,10 +119,10 @@ def test_true_motion_is_the_motion_in_the_compressed_frames(compressed: HardVide
 
 
 def test_occluded_points_are_covered_and_visible_ones_are_on_top(long_video: HardVideo) -> None:
-    truth = long_video.sample_tracks(40, np.random.default_rng(4))
+    truth = long_video.sample_tracks(80, np.random.default_rng(4))
     h, w = long_video.height, long_video.width
     agree, total, covered, hidden = 0, 0, 0, 0
-    for t in range(0, long_video.n_frames, 11):
+    for t in range(0, long_video.n_frames, 7):
         labels = long_video.label_map(t)
         xy = truth.points[:, t]
         inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
