@@ -1,18 +1,29 @@
-"""TAP-Net against a flow-chaining baseline on a held-out synthetic set (TAP-Vid metrics).
+"""TAP-Net against flow chaining on a held-out synthetic set (TAP-Vid metrics), and the
+headroom table: where flow chaining loses its AJ.
 
-The set: ``--n24`` videos of 24 frames and ``--n100`` of 100 frames at 256x256 from
-``assist.synthetic.make_video`` with seeds ``EVAL_SEED_BASE + i`` (``model.training``; the
-training seeds are all ``>= 10**9``, so no evaluation video was seen in training), each with
-``--tracks`` ground-truth tracks (two thirds on objects). Queries follow TAP-Vid: ``first``
-(each track's first visible frame) and ``strided`` (every 5th frame where visible); the
-metrics are ``model.tapvid.compute_tapvid_metrics`` averaged over videos.
+The set: ``--n24`` videos of 24 frames and ``--n100`` of 100 frames at 256x256, ``--scenes
+gentle`` (``assist.synthetic.make_video`` with seeds ``EVAL_SEED_BASE + i`` of
+``model.training``; the training seeds are all ``>= 10**9``) or ``--scenes hard``
+(``scenes.hard.make_video`` with evaluation seeds ``scenes.hard.EVAL_SEEDS[i]``, through an
+H.264 round trip as an uploaded video is; training seeds are ``>= TRAIN_SEED_BASE``), each
+with ``--tracks`` ground-truth tracks (two thirds on objects). So no evaluation video was
+seen in training. Queries follow TAP-Vid: ``first`` (each track's first visible frame) and
+``strided`` (every 5th frame where visible); the metrics are
+``model.tapvid.compute_tapvid_metrics`` averaged over videos.
 
 The baseline is the paper's RAFT baseline with DIS flow (``assist.flow`` default engine):
 from the query point, step frame by frame along forward flow (and backward flow for frames
 before the query), the flow sampled bilinearly at the current point (nearest pixel outside
-the frame); a point is occluded exactly when it lies outside the frame.
+the frame); a point is occluded exactly when it lies outside the frame (``dis-chain``). The
+headroom rows take chaining apart: ``chain+fb`` also marks occluded every frame where the
+step into it fails the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``,
+Sundaram et al. 2010, ``w'`` the reverse flow at the step's end); ``chain+true-vis``
+chaining's positions with the true occlusion (what perfect visibility would give);
+``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
+without and with the check (what perfect positions would give).
 
     .venv/bin/python benchmarks/tapnet_eval.py                  # a few minutes on two cores
+    .venv/bin/python benchmarks/tapnet_eval.py --scenes hard
     .venv/bin/python benchmarks/tapnet_eval.py --n24 4 --n100 1 # smoke run
 """
 
@@ -37,9 +48,12 @@ from model.tapvid import (
     sample_queries_strided,
 )
 from model.training import EVAL_SEED_BASE
+from scenes.hard import EVAL_SEEDS
+from scenes.hard import make_video as make_hard
 
 SIZE = 256
 MODES = {"first": sample_queries_first, "strided": sample_queries_strided}
+METHODS = ("tapnet", "dis-chain", "chain+fb", "chain+true-vis", "true+chain-vis", "true+fb-vis")
 
 
 def sample_flow(flow: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -59,9 +73,16 @@ def sample_flow(flow: np.ndarray, xy: np.ndarray) -> np.ndarray:
     )
 
 
+def _inconsistent(step: np.ndarray, back: np.ndarray) -> np.ndarray:
+    """The forward-backward check failing for flow ``step`` ``[N, 2]`` and the reverse flow
+    ``back`` at its end (Sundaram, Brox and Keutzer 2010)."""
+    total = ((step + back) ** 2).sum(axis=1)
+    return total > 0.01 * ((step**2).sum(axis=1) + (back**2).sum(axis=1)) + 0.5
+
+
 def chain_flow(
     forward: np.ndarray, backward: np.ndarray, queries: np.ndarray, size: tuple[int, int]
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flow-chained tracks.
 
     Args:
@@ -71,22 +92,30 @@ def chain_flow(
         size: ``(H, W)``.
 
     Returns:
-        points ``[N, T, 2]`` as ``(x, y)``, occluded ``[N, T]`` (outside the frame).
+        points ``[N, T, 2]`` as ``(x, y)``, outside ``[N, T]`` (the frame) and inconsistent
+        ``[N, T]`` (the step into that frame fails the forward-backward check; never at the
+        query frame).
     """
     n_frames = len(forward) + 1
     t_query = np.round(queries[:, 0]).astype(int)
     points = np.zeros((len(queries), n_frames, 2))
     points[np.arange(len(queries)), t_query] = queries[:, 1:]
+    inconsistent = np.zeros((len(queries), n_frames), bool)
     for t in range(n_frames - 1):  # forward from each query frame
         go = t_query <= t
-        points[go, t + 1] = points[go, t] + sample_flow(forward[t], points[go, t])
+        step = sample_flow(forward[t], points[go, t])
+        points[go, t + 1] = points[go, t] + step
+        inconsistent[go, t + 1] = _inconsistent(step, sample_flow(backward[t], points[go, t + 1]))
     for t in range(n_frames - 1, 0, -1):  # backward
         go = t_query >= t
-        points[go, t - 1] = points[go, t] + sample_flow(backward[t - 1], points[go, t])
+        step = sample_flow(backward[t - 1], points[go, t])
+        points[go, t - 1] = points[go, t] + step
+        back = sample_flow(forward[t - 1], points[go, t - 1])
+        inconsistent[go, t - 1] = _inconsistent(step, back)
     height, width = size
     outside = (points[..., 0] < 0) | (points[..., 0] >= width)
     outside |= (points[..., 1] < 0) | (points[..., 1] >= height)
-    return points, outside
+    return points, outside, inconsistent
 
 
 def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
@@ -95,14 +124,19 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
     predictor = TapNetPredictor(args.checkpoint, device=args.device)
     engine = get_engine("dis")
     results: dict[str, dict[str, dict[str, list]]] = {
-        m: {s: {q: [] for q in MODES} for s in ("24", "100")} for m in ("tapnet", "dis-chain")
+        m: {s: {q: [] for q in MODES} for s in ("24", "100")} for m in METHODS
     }
     seconds = {"tapnet": 0.0, "dis-chain": 0.0}
     plan = [("24", 24)] * args.n24 + [("100", 100)] * args.n100
     for i, (subset, n_frames) in enumerate(plan):
-        video = make_video(EVAL_SEED_BASE + i, n_frames, SIZE, SIZE)
+        if args.scenes == "hard":
+            seed = EVAL_SEEDS[i]
+            video = make_hard(seed, n_frames, SIZE, SIZE, codec="h264")
+        else:
+            seed = EVAL_SEED_BASE + i
+            video = make_video(seed, n_frames, SIZE, SIZE)
         frames = video.frames
-        truth = video.sample_tracks(args.tracks, np.random.default_rng(EVAL_SEED_BASE + i))
+        truth = video.sample_tracks(args.tracks, np.random.default_rng(seed))
         start = time.perf_counter()
         forward = np.stack([engine.compute(frames[t], frames[t + 1]) for t in range(n_frames - 1)])
         backward = np.stack([engine.compute(frames[t + 1], frames[t]) for t in range(n_frames - 1)])
@@ -114,16 +148,26 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             predicted = predictor.predict(frames, txy)[:2]
             seconds["tapnet"] += time.perf_counter() - start
             start = time.perf_counter()
-            chained = chain_flow(forward, backward, txy, (SIZE, SIZE))
+            points, outside, inconsistent = chain_flow(forward, backward, txy, (SIZE, SIZE))
             seconds["dis-chain"] += time.perf_counter() - start
-            for method, (points, occluded) in (("tapnet", predicted), ("dis-chain", chained)):
+            true_points, true_occluded = q["target_points"][0], q["occluded"][0]
+            checked = outside | inconsistent
+            predictions = {
+                "tapnet": predicted,
+                "dis-chain": (points, outside),
+                "chain+fb": (points, checked),
+                "chain+true-vis": (points, true_occluded),
+                "true+chain-vis": (true_points, outside),
+                "true+fb-vis": (true_points, checked),
+            }
+            for method, (xy, occluded) in predictions.items():
                 results[method][subset][mode].append(
                     compute_tapvid_metrics(
                         q["query_points"],
                         q["occluded"],
                         q["target_points"],
                         occluded[None],
-                        points[None],
+                        xy[None],
                         mode,
                     )
                 )
@@ -136,6 +180,7 @@ def main() -> None:
     """Run the evaluation and print AJ, <delta^x_avg and OA per method, subset and mode, and
     each <delta^d (d = 1, 2, 4, 8, 16 px), which says whether points are lost or imprecise."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--scenes", choices=("gentle", "hard"), default="gentle")
     p.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
     p.add_argument("--n24", type=int, default=44, help="24-frame videos")
     p.add_argument("--n100", type=int, default=6, help="100-frame videos")
@@ -146,7 +191,7 @@ def main() -> None:
     results = evaluate(args)
     within = "".join(f"{'<' + str(d):>6}" for d in THRESHOLDS)
     print(
-        f"{'method':10} {'frames':>6} {'mode':8} {'videos':>6} {'AJ':>7} {'<d_avg':>7} {'OA':>7}"
+        f"{'method':15} {'frames':>6} {'mode':8} {'videos':>6} {'AJ':>7} {'<d_avg':>7} {'OA':>7}"
         f"{within}"
     )
     for method, subsets in results.items():
@@ -158,7 +203,7 @@ def main() -> None:
                     continue
                 m = average_over_videos(per_video)
                 print(
-                    f"{method:10} {subset:>6} {mode:8} {len(per_video):6d} "
+                    f"{method:15} {subset:>6} {mode:8} {len(per_video):6d} "
                     f"{100 * m['average_jaccard']:7.1f} "
                     f"{100 * m['average_pts_within_thresh']:7.1f} "
                     f"{100 * m['occlusion_accuracy']:7.1f}"
