@@ -9,32 +9,42 @@ form of Dijkstra", this is a forward dynamic programme with exact pruning.
 Why the answer is exact. Let ``D_k(q)`` be the least cost of reaching pixel ``q`` at frame
 ``k`` and ``g_k(p) = p + flow[k, p]``, so ``D_{k+1}(q) = min_p D_k(p) + ||q - g_k(p)||^2``.
 
-1. A forward pass with budget ``tau`` keeps exactly the states with ``D_k(q) <= tau``, and
-   their values are exact by induction: the best predecessor ``p`` of such a state has
-   ``D_k(p) <= D_{k+1}(q) <= tau`` (costs never decrease along a path), so it was kept, and
-   ``q`` lies in the disc ``||q - g_k(p)||^2 <= tau - D_k(p)`` on which every kept ``p`` is
-   evaluated. So if the pass reaches the end with a value ``<= tau``, that value is the
-   optimum, and arg-min backtracking through the kept states yields a path attaining it.
-2. The optimum within a narrow band around a flow-following guide path is the cost of a real
-   path, an upper bound ``U``; a pass with ``tau >= U`` always succeeds. Passes start from a
-   budget estimated from the guide (usually above ``U``, so one pass with ``tau = U``) and
+1. A forward pass with budgets ``tau_k`` that never increase from frame to frame keeps, at
+   each frame ``k``, exactly the states with ``D_k(q) <= tau_k``, and their values are exact
+   by induction: the best predecessor ``p`` of such a state has ``D_k(p) <= D_{k+1}(q) <=
+   tau_{k+1} <= tau_k`` (costs never decrease along a path), so it was kept, and ``q`` lies
+   in the disc ``||q - g_k(p)||^2 <= tau_k - D_k(p)`` on which every kept ``p`` is
+   evaluated. Every state of an optimal path has ``D <= OPT``; so if every budget is at least
+   the optimum, the pass reaches the end with the optimum, and if it reaches the end with a
+   value ``<= tau`` of its last frame, that value (the cost of a real path, so ``>= OPT``) is
+   the optimum. Arg-min backtracking through the kept states yields a path attaining it.
+2. Upper bounds: any real path's cost ``U`` is ``>= OPT``, so every budget may be cut to
+   ``U``, and a pass whose budgets are all ``>= U`` always succeeds. The first ``U`` is the
+   optimum within a narrow band around a flow-following guide path. During a pass, every few
+   frames, a kept state ``q`` inside the band gives another: its exact ``D_k(q)`` plus the
+   band's least cost from ``q`` to the end (computed backwards once, over the band only),
+   which is tighter wherever the search found a better way into the band. Passes start from
+   a budget estimated from the guide (usually above ``U``, so one pass with ``tau = U``) and
    double it until one succeeds (a failed pass that reached the end lowers ``U`` too), so a
    poor guide costs a few passes, never exactness.
 
 No lower bound on the cost to go is used, deliberately: a pixel whose flow was not read could
 jump anywhere for free, so no exact method may skip a state with ``D_k(q)`` below the optimum.
 The work is the number of those states. Each frame's min-plus step is evaluated either by
-pushing every kept state onto the pixels of its disc (when discs are small) or by an exact
-nearest-neighbour query (when they are large): ``D + ||q - g||^2`` is the squared distance
-from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which a k-d tree answers in logarithmic time.
+pushing every kept state onto the pixels of the square around its disc (when discs are
+small; values above the budget are dropped, so a push beyond the disc changes nothing) or by
+an exact nearest-neighbour query (when they are large): ``D + ||q - g||^2`` is the squared
+distance from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which a k-d tree answers in logarithmic
+time.
 
 The work can still be large when a click lies far from where the flow leads (the kept states
 grow with the square of that distance); ``max_seconds`` caps it, and the caller then gets the
 band's path (2.) instead of the optimum, with an exception that says so.
 
-Flow is read one rectangle per frame (``flow[k, r0:r1, c0:c1]``), so a memory-mapped or chunked
-array (zarr, h5py) is read only where the search goes; an object that supports only
-``flow[k]`` (returning ``[H, W, 2]``) is read one whole frame at a time.
+A numpy array is indexed at the pixels the search needs. Other flow is read one rectangle per
+frame (``flow[k, r0:r1, c0:c1]``), so a memory-mapped or chunked array (zarr, h5py) is read
+only where the search goes; an object that supports only ``flow[k]`` (returning ``[H, W,
+2]``) is read one whole frame at a time.
 """
 
 from __future__ import annotations
@@ -64,7 +74,9 @@ SPARSE_LIMIT = 8.0
 flow), in which case pushes are reduced by sorting their pixel indices instead."""
 
 _RELATIVE_SLACK = 1e-9  # the pruning bound is U * (1 + this) + this, above float rounding
-_CHUNK = 1 << 20  # pushes evaluated in one array
+_CHUNK = 1 << 16  # pushes evaluated in one array (a few hundred kB: they stay in the cache)
+_ONE_GROUP = 1 << 14  # up to this many pushes, push all states as far as the farthest one
+_BAND_EVERY = 4  # frames between two looks for a better bound through the band
 _QUERY_CHUNK = 1 << 13  # k-d tree queries between two looks at the clock
 
 
@@ -100,16 +112,16 @@ def solve(
     start, end, width, height = _check_inputs(flow, start, end)
     frames = _FlowFrames(flow, width, height)
     guide, estimate = _guide(frames, start, end, width, height)
-    band_path, band_cost = _band_path(frames, guide, start[0], width, height)
-    bound = band_cost * (1 + _RELATIVE_SLACK)
+    band = _Band(frames, guide, start, width, height)
+    bound = band.cost * (1 + _RELATIVE_SLACK)
     tau = FIRST_PASS * (estimate + 1.0)
     deadline = math.inf if max_seconds is None else time.perf_counter() + max_seconds
     while True:
-        tau = min(tau, bound + _RELATIVE_SLACK)
         try:
-            layers = _forward(frames, start, end, tau, width, height, deadline)
+            layers, tau, bound = _forward(frames, start, end, tau, bound, band, deadline)
         except _PastDeadline:
-            raise SearchTooLarge(band_path, band_cost, max_seconds or 0.0) from None
+            path, cost = band.path()
+            raise SearchTooLarge(path, cost, max_seconds or 0.0) from None
         if layers is not None:
             path, cost = _backtrack(layers, end)
             if cost <= tau:
@@ -172,16 +184,56 @@ def _point(name: str, value: Any) -> Point:
 
 
 class _FlowFrames:
-    """Reads flow at given pixels of one frame as float64, through one rectangle per call."""
+    """Reads flow at given pixels of one frame as float64: a numpy array by indexing it at
+    those pixels, any other array through one rectangle per call."""
 
     def __init__(self, flow: Any, width: int, height: int) -> None:
         self._flow = flow
+        self.width, self.height = width, height
         self._frame_shape = (height, width, 2)
-        self._rectangles = _reads_rectangles(flow)
+        self._numpy = isinstance(flow, np.ndarray)
+        self._rectangles = self._numpy or _reads_rectangles(flow)
         self._cached: tuple[int, np.ndarray] | None = None
 
     def at(self, k: int, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(dx, dy)`` of ``flow[k]`` at pixels ``(cols, rows)`` (int arrays, in the grid)."""
+        if self._numpy:
+            values = self._flow[k, rows, cols].astype(np.float64)
+        else:
+            values = self._block(k, cols, rows)
+        if not np.isfinite(values).all():
+            bad = rows[~np.isfinite(values).all(axis=1)]
+            raise ValueError(
+                f"flow[{k}] has non-finite values within rows {bad.min()}..{bad.max()}"
+            )
+        return values[:, 0], values[:, 1]
+
+    def pixel(self, k: int, col: int, row: int) -> tuple[float, float]:
+        """``(dx, dy)`` of ``flow[k]`` at one pixel."""
+        if self._numpy:
+            fx, fy = (float(v) for v in self._flow[k, row, col])
+            if math.isfinite(fx) and math.isfinite(fy):
+                return fx, fy
+        fx, fy = self.at(k, np.array([col]), np.array([row]))  # raises if non-finite
+        return float(fx[0]), float(fy[0])
+
+    def many(self, k0: int, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(dx, dy)``, each ``[m, p]``: row ``i`` of ``flow[k0 + i]`` at pixels ``(cols[i],
+        rows[i])``; a numpy array is read in one call."""
+        if not self._numpy:
+            pairs = [self.at(k0 + i, c, r) for i, (c, r) in enumerate(zip(cols, rows, strict=True))]
+            if not pairs:
+                return np.zeros(cols.shape), np.zeros(cols.shape)
+            fx, fy = zip(*pairs, strict=True)
+            return np.array(fx), np.array(fy)
+        frames = np.arange(k0, k0 + len(cols))[:, None]
+        values = self._flow[frames, rows, cols].astype(np.float64)
+        if not np.isfinite(values).all():
+            i = int(np.flatnonzero(~np.isfinite(values).all(axis=(1, 2)))[0])
+            self.at(k0 + i, cols[i], rows[i])  # raises, naming the frame
+        return values[..., 0], values[..., 1]
+
+    def _block(self, k: int, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
         c0, c1, r0, r1 = int(cols.min()), int(cols.max()) + 1, int(rows.min()), int(rows.max()) + 1
         if self._rectangles:
             block = np.asarray(self._flow[k, r0:r1, c0:c1])
@@ -193,10 +245,7 @@ class _FlowFrames:
             c0 = r0 = 0
         if block.shape != expected:
             raise ValueError(f"flow[{k}] gave an array of shape {block.shape}, not {expected}")
-        values = block[rows - r0, cols - c0].astype(np.float64)
-        if not np.isfinite(values).all():
-            raise ValueError(f"flow[{k}] has non-finite values within rows {r0}..{r1 - 1}")
-        return values[:, 0], values[:, 1]
+        return block[rows - r0, cols - c0].astype(np.float64)
 
 
 def _reads_rectangles(flow: Any) -> bool:
@@ -222,7 +271,7 @@ def _guide(
     rounding = 0.0
     for i in range(n):
         col, row = min(max(round(x), 0), width - 1), min(max(round(y), 0), height - 1)
-        fx, fy = (float(v[0]) for v in frames.at(start[0] + i, np.array([col]), np.array([row])))
+        fx, fy = frames.pixel(start[0] + i, col, row)
         rounding += (fx - round(fx)) ** 2 + (fy - round(fy)) ** 2
         x, y = pos[i + 1] = min(max(x + fx, 0), width - 1), min(max(y + fy, 0), height - 1)
     drift = np.array(end[1:]) - pos[n]
@@ -231,38 +280,76 @@ def _guide(
     return guide, rounding + float(drift @ drift) / n
 
 
-def _band_path(
-    frames: _FlowFrames, guide: np.ndarray, t0: int, width: int, height: int
-) -> tuple[np.ndarray, float]:
-    """The least-cost path within ``BAND_RADIUS`` pixels (per axis) of ``guide``, and its cost."""
-    n = len(guide) - 1
-    cols, rows, cost = guide[:1, 0], guide[:1, 1], np.zeros(1)
-    layers = []
-    for i in range(n):
-        fx, fy = frames.at(t0 + i, cols, rows)
-        layers.append(_Layer(cols, rows, cost, fx, fy))
-        col, row = guide[i + 1]
-        radius = BAND_RADIUS if i + 1 < n else 0
-        rect = (
-            max(col - radius, 0),
-            min(col + radius, width - 1),
-            max(row - radius, 0),
-            min(row + radius, height - 1),
+class _Band:
+    """A window of pixels around the guide at each frame but the first and last (``start``
+    and ``end`` only there): ``2 BAND_RADIUS + 1`` wide and high where the grid allows, centred
+    on the guide unless that would leave the grid. With the least cost from each of its pixels
+    to ``end`` through the band, ``cost_to_go(k, cols, rows)``; its value at ``start``,
+    ``cost``, is the cost of the best path within the band, ``path()``."""
+
+    def __init__(
+        self, frames: _FlowFrames, guide: np.ndarray, start: Point, width: int, height: int
+    ) -> None:
+        n = len(guide) - 1
+        self._t0 = start[0]
+        w, h = min(2 * BAND_RADIUS + 1, width), min(2 * BAND_RADIUS + 1, height)
+        self._w = w
+        self._c0 = np.clip(guide[:, 0] - BAND_RADIUS, 0, width - w)
+        self._r0 = np.clip(guide[:, 1] - BAND_RADIUS, 0, height - h)
+        ox, oy = np.arange(w), np.arange(h)
+        cols = (
+            (self._c0[1:n, None, None] + ox[None, None, :]).repeat(h, axis=1).reshape(n - 1, h * w)
         )
-        cols, rows, cost = _exhaustive_step(cost, cols + fx, rows + fy, rect)
-    end = (t0 + n, int(guide[n, 0]), int(guide[n, 1]))
-    return _backtrack(layers, end)
+        rows = (
+            (self._r0[1:n, None, None] + oy[None, :, None]).repeat(w, axis=2).reshape(n - 1, h * w)
+        )
+        fx, fy = frames.many(start[0] + 1, cols, rows)
+        # per frame i: the window's pixels and where their flow leads (frame 0: start only)
+        self._cols = [np.array([start[1]]), *cols]
+        self._rows = [np.array([start[2]]), *rows]
+        f0x, f0y = frames.at(start[0], self._cols[0], self._rows[0])
+        self._gx = [self._cols[0] + f0x, *(cols + fx)]
+        self._gy = [self._rows[0] + f0y, *(rows + fy)]
+        self._cols.append(guide[n:, 0])
+        self._rows.append(guide[n:, 1])
+        to_go = [np.zeros(1)]  # from the end backwards, reversed below
+        for i in range(n - 1, -1, -1):
+            if i == n - 1:  # to the end
+                cost = np.square(guide[n, 0] - self._gx[i]) + np.square(guide[n, 1] - self._gy[i])
+            else:  # to the window of frame i + 1, a row at a time: [h, w, sources]
+                ex = np.square((self._c0[i + 1] + ox)[:, None] - self._gx[i])
+                ey = np.square((self._r0[i + 1] + oy)[:, None] - self._gy[i])
+                along = (ex[None, :, :] + to_go[-1].reshape(h, w, 1)).min(axis=1)
+                cost = (along + ey).min(axis=0)
+            to_go.append(cost)
+        to_go.reverse()
+        self._to_go = to_go
+        self.cost = float(to_go[0][0])
 
+    def cost_to_go(self, k: int, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The band's least cost from pixels ``(cols, rows)`` of frame ``k`` (``start.t < k <
+        end.t``) to ``end``; ``inf`` where a pixel is outside the band."""
+        i = k - self._t0
+        c, r = cols - self._c0[i], rows - self._r0[i]
+        w, h = self._w, self._to_go[i].size // self._w
+        inside = np.flatnonzero((c >= 0) & (c < w) & (r >= 0) & (r < h))
+        out = np.full(cols.size, np.inf)
+        out[inside] = self._to_go[i][r[inside] * w + c[inside]]
+        return out
 
-def _exhaustive_step(
-    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, rect: tuple[int, int, int, int]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The min-plus step from every state to every pixel of the (small) ``rect``."""
-    cols, rows = np.arange(rect[0], rect[1] + 1), np.arange(rect[2], rect[3] + 1)
-    ax = np.square(cols[:, None] - gx)  # [w, n]
-    ay = np.square(rows[:, None] - gy) + cost  # [h, n]
-    value = (ay[:, None, :] + ax[None, :, :]).min(axis=2)  # [h, w]
-    return np.tile(cols, rows.size), np.repeat(rows, cols.size), value.ravel()
+    def path(self) -> tuple[np.ndarray, float]:
+        """The least-cost path within the band (from ``start`` forwards along the cost to go)."""
+        n = len(self._gx)
+        path = np.empty((n + 1, 2), dtype=np.int64)
+        j, total = 0, 0.0
+        for i in range(n):
+            path[i] = self._cols[i][j], self._rows[i][j]
+            step = np.square(self._cols[i + 1] - self._gx[i][j])
+            step += np.square(self._rows[i + 1] - self._gy[i][j])
+            j = int(np.argmin(step + self._to_go[i + 1]))
+            total += float(step[j])
+        path[n] = self._cols[n][0], self._rows[n][0]
+        return path, total
 
 
 def _forward(
@@ -270,25 +357,36 @@ def _forward(
     start: Point,
     end: Point,
     tau: float,
-    width: int,
-    height: int,
+    bound: float,
+    band: _Band,
     deadline: float = math.inf,
-) -> list[_Layer] | None:
-    """Kept states (cost-to-come at most ``tau``) of frames ``start.t .. end.t - 1``, or
-    ``None`` if some frame keeps none; raises ``_PastDeadline`` once ``time.perf_counter()``
-    passes ``deadline`` with work left (it looks between frames and within long steps)."""
+) -> tuple[list[_Layer] | None, float, float]:
+    """Kept states of frames ``start.t .. end.t - 1`` (``None`` if some frame keeps none),
+    with the budget and the upper bound in force at the end: each frame's states that reach
+    the band give a real path (the exact cost to them plus the band's cost to go), which may
+    lower the bound, and the budget never exceeds the bound. Raises ``_PastDeadline`` once
+    ``time.perf_counter()`` passes ``deadline`` with work left (it looks between frames and
+    within long steps)."""
+    width, height = frames.width, frames.height
     cols, rows = np.array([start[1]]), np.array([start[2]])
     cost = np.zeros(1)
     layers = []
     for k in range(start[0], end[0]):
         if cost.size == 0:
-            return None
+            return None, tau, bound
+        if (k - start[0]) % _BAND_EVERY == 0 and k > start[0]:
+            through_band = float((cost + band.cost_to_go(k, cols, rows)).min())
+            bound = min(bound, through_band * (1 + _RELATIVE_SLACK))
+        if bound + _RELATIVE_SLACK < tau:
+            tau = bound + _RELATIVE_SLACK
+            keep = cost <= tau
+            cols, rows, cost = cols[keep], rows[keep], cost[keep]
         fx, fy = frames.at(k, cols, rows)
         layers.append(_Layer(cols, rows, cost, fx, fy))
         if k + 1 < end[0]:
             _on_time(deadline)
             cols, rows, cost = _step(cost, cols + fx, rows + fy, tau, width, height, deadline)
-    return layers
+    return layers, tau, bound
 
 
 def _step(
@@ -303,21 +401,19 @@ def _step(
     """Pixels ``q`` of the next frame with ``min_p cost_p + ||q - g_p||^2 <= tau``, and that
     minimum. State ``p`` only reaches pixels within ``radius = sqrt(tau - cost_p)`` of ``g_p``,
     hence within ``reach = floor(radius + 1/2)`` per axis of ``round(g_p)``."""
-    radius = np.sqrt(np.maximum(tau - cost, 0.0))
-    rx, ry, reach = np.floor(gx + 0.5), np.floor(gy + 0.5), np.floor(radius + 0.5)
-    meets = (rx + reach >= 0) & (rx - reach <= width - 1)
-    meets &= (ry + reach >= 0) & (ry - reach <= height - 1)
-    cost, gx, gy, rx, ry, reach, radius = (a[meets] for a in (cost, gx, gy, rx, ry, reach, radius))
-    if cost.size == 0:  # no state's box meets the grid
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost
-    rect = (
-        max(int(np.ceil((gx - radius).min())), 0),
-        min(int(np.floor((gx + radius).max())), width - 1),
-        max(int(np.ceil((gy - radius).min())), 0),
-        min(int(np.floor((gy + radius).max())), height - 1),
-    )
-    if rect[0] > rect[1] or rect[2] > rect[3]:  # the boxes meet the grid, the discs do not
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
+    reach = np.floor(np.sqrt(np.maximum(tau - cost, 0.0)) + 0.5)
+    rx, ry = np.floor(gx + 0.5), np.floor(gy + 0.5)
+    x0, x1 = float((rx - reach).min()), float((rx + reach).max())
+    y0, y1 = float((ry - reach).min()), float((ry + reach).max())
+    if x0 < 0 or y0 < 0 or x1 > width - 1 or y1 > height - 1:  # some boxes leave the grid
+        meets = (rx + reach >= 0) & (rx - reach <= width - 1)
+        meets &= (ry + reach >= 0) & (ry - reach <= height - 1)
+        if not meets.any():
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
+        cost, gx, gy, rx, ry, reach = (a[meets] for a in (cost, gx, gy, rx, ry, reach))
+        x0, x1 = max(float((rx - reach).min()), 0.0), min(float((rx + reach).max()), width - 1.0)
+        y0, y1 = max(float((ry - reach).min()), 0.0), min(float((ry + reach).max()), height - 1.0)
+    rect = (int(x0), int(x1), int(y0), int(y1))
     area = (rect[1] - rect[0] + 1) * (rect[3] - rect[2] + 1)
     if float(np.square(2.0 * reach + 1.0).sum()) > PUSH_LIMIT * area:
         return _nearest_step(cost, gx, gy, rect, tau, deadline)
@@ -362,16 +458,23 @@ def _push_step(
     deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The min-plus step by pushing each state (``g = round(g) + (dx, dy)``) onto the
-    ``(2 reach + 1)^2`` pixels around ``round(g)``; keeps per-pixel minima ``<= tau``."""
+    ``(2 reach + 1)^2`` pixels around ``round(g)``; keeps per-pixel minima ``<= tau``.
+
+    When that is few pushes in all, every state is pushed as far as the farthest-reaching
+    one, in one array (a push beyond a state's own reach is worth more than ``tau``, so it
+    is dropped with the others above ``tau``)."""
     rx, ry, reach = rx.astype(np.int64), ry.astype(np.int64), reach.astype(np.int64)
+    farthest = int(reach.max())
+    if reach.size * (2 * farthest + 1) ** 2 <= _ONE_GROUP:
+        reach = np.full_like(reach, farthest)
     x0, y0 = int((rx - reach).min()), int((ry - reach).min())
     span_x, span_y = int((rx + reach).max()) - x0 + 1, int((ry + reach).max()) - y0 + 1
-    groups = [np.flatnonzero(reach == m) for m in np.unique(reach)]
     pushes = int(np.square(2 * reach + 1).sum())
     if span_x * span_y > SPARSE_LIMIT * pushes:
         values, pixels = [], []
-        for value, col, row in _pushes(groups, cost, dx, dy, rx, ry, reach):
+        for chunk, o, value in _pushes(cost, dx, dy, reach):
             _on_time(deadline)
+            col, row = rx[chunk] + o, ry[chunk] + o
             inside = ((row >= 0) & (row < height))[:, None, :] & ((col >= 0) & (col < width))
             values.append(value[inside])
             pixels.append((row[:, None, :] * width + col[None, :, :])[inside])
@@ -381,38 +484,39 @@ def _push_step(
         keep = best <= tau
         return unique[keep] % width, unique[keep] // width, best[keep]
     best = np.full(span_y * span_x, np.inf)
-    for value, col, row in _pushes(groups, cost, dx, dy, rx, ry, reach):
+    base = (ry - y0) * span_x + (rx - x0)
+    for chunk, o, value in _pushes(cost, dx, dy, reach):
         _on_time(deadline)
-        index = (row - y0)[:, None, :] * span_x + (col - x0)[None, :, :]
+        index = (o[:, :, None] * span_x + o) + base[chunk]
         np.minimum.at(best, index.ravel(), value.ravel())
-    grid = best.reshape(span_y, span_x)[max(-y0, 0) : height - y0, max(-x0, 0) : width - x0]
-    rows, cols = np.nonzero(grid <= tau)
-    return cols + max(x0, 0), rows + max(y0, 0), grid[rows, cols]
+    kept = np.flatnonzero(best <= tau)
+    cost = best[kept]
+    rows, cols = np.divmod(kept, span_x)
+    rows += y0
+    cols += x0
+    if x0 < 0 or y0 < 0 or x0 + span_x > width or y0 + span_y > height:
+        inside = (cols >= 0) & (cols < width) & (rows >= 0) & (rows < height)
+        cols, rows, cost = cols[inside], rows[inside], cost[inside]
+    return cols, rows, cost
 
 
 def _pushes(
-    groups: list[np.ndarray],
-    cost: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    rx: np.ndarray,
-    ry: np.ndarray,
-    reach: np.ndarray,
-) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Per group of equal reach ``m`` (in chunks of at most ``_CHUNK`` pushes): values
-    ``[2m+1, 2m+1, n]`` indexed (y offset, x offset, state), and the pushed columns
-    ``[2m+1, n]`` and rows ``[2m+1, n]``."""
-    for group in groups:
-        o = np.arange(-reach[group[0]], reach[group[0]] + 1)
+    cost: np.ndarray, dx: np.ndarray, dy: np.ndarray, reach: np.ndarray
+) -> Iterator[tuple[np.ndarray | slice, np.ndarray, np.ndarray]]:
+    """Per group of states of equal reach ``m`` (in chunks of at most ``_CHUNK`` pushes): the
+    states (indices or a slice), the offsets ``o = -m..m`` ``[2m+1, 1]``, and the values
+    ``[2m+1, 2m+1, n]`` (y offset, x offset, state) of pushing them onto
+    ``round(g) + (o_x, o_y)``."""
+    counts = np.bincount(reach)
+    for m in np.flatnonzero(counts).tolist():
+        group = np.flatnonzero(reach == m) if counts[m] < reach.size else None
+        o = np.arange(-m, m + 1)[:, None]
         per_chunk = max(_CHUNK // o.size**2, 1)
-        for chunk in (group[i : i + per_chunk] for i in range(0, group.size, per_chunk)):
-            ex = np.square(o[:, None] - dx[chunk])
-            ey = np.square(o[:, None] - dy[chunk])
-            yield (
-                (cost[chunk] + ey)[:, None, :] + ex[None, :, :],
-                rx[chunk] + o[:, None],
-                ry[chunk] + o[:, None],
-            )
+        for i in range(0, int(counts[m]), per_chunk):
+            chunk = slice(i, i + per_chunk) if group is None else group[i : i + per_chunk]
+            ex = np.square(o - dx[chunk])
+            ey = np.square(o - dy[chunk]) + cost[chunk]
+            yield chunk, o, ey[:, None, :] + ex[None, :, :]
 
 
 def _backtrack(layers: list[_Layer], end: Point) -> tuple[np.ndarray, float]:
