@@ -192,7 +192,7 @@ class _FlowFrames:
         self.width, self.height = width, height
         self._frame_shape = (height, width, 2)
         self._numpy = isinstance(flow, np.ndarray)
-        self._rectangles = self._numpy or _reads_rectangles(flow)
+        self._rectangles: bool | None = None  # known at the first read of a non-numpy array
         self._cached: tuple[int, np.ndarray] | None = None
 
     def at(self, k: int, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -235,6 +235,8 @@ class _FlowFrames:
 
     def _block(self, k: int, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
         c0, c1, r0, r1 = int(cols.min()), int(cols.max()) + 1, int(rows.min()), int(rows.max()) + 1
+        if self._rectangles is None:
+            self._rectangles = _reads_rectangles(self._flow, k)
         if self._rectangles:
             block = np.asarray(self._flow[k, r0:r1, c0:c1])
             expected = (r1 - r0, c1 - c0, 2)
@@ -248,11 +250,10 @@ class _FlowFrames:
         return block[rows - r0, cols - c0].astype(np.float64)
 
 
-def _reads_rectangles(flow: Any) -> bool:
-    if isinstance(flow, np.ndarray):
-        return True
+def _reads_rectangles(flow: Any, k: int) -> bool:
+    """Whether ``flow[k, r0:r1, c0:c1]`` gives a rectangle (tried on one pixel of frame ``k``)."""
     try:
-        probe = np.asarray(flow[0, 0:1, 0:1])
+        probe = np.asarray(flow[k, 0:1, 0:1])
     except (TypeError, IndexError, KeyError, ValueError, NotImplementedError):
         return False
     return probe.shape == (1, 1, 2)

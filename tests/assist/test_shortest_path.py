@@ -21,11 +21,14 @@ from assist.shortest_path import solve
 
 # Thresholds that force one way of evaluating each frame's min-plus step (pushing stays bounded
 # so that the huge discs of far-off-grid flows still go to the k-d tree).
+# Pushes go either in groups of equal reach or all as far as the farthest (``_ONE_GROUP``).
 METHODS = {
     "default": {"PUSH_LIMIT": sp.PUSH_LIMIT},
     "nearest": {"PUSH_LIMIT": -1.0},
-    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 64},
-    "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0},
+    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 64, "_ONE_GROUP": 0},
+    "push-dense-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_ONE_GROUP": 2**62},
+    "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_ONE_GROUP": 0},
+    "push-sparse-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_ONE_GROUP": 2**62},
 }
 
 
@@ -97,18 +100,25 @@ def problems(draw: st.DrawFn) -> tuple[np.ndarray, tuple, tuple]:
     return flow.astype(np.float32), pixel(t0), pixel(t0 + gap)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(
     problem=problems(),
     method=st.sampled_from(sorted(METHODS)),
     band=st.sampled_from([0, 1, sp.BAND_RADIUS]),
+    band_every=st.sampled_from([1, sp._BAND_EVERY]),
     first_pass=st.sampled_from([1e-3, 0.3, sp.FIRST_PASS]),
+    reader=st.sampled_from(["numpy", "rectangles", "frames"]),
 )
-def test_matches_brute_force(problem: tuple, method: str, band: int, first_pass: float) -> None:
-    """Whatever the band (the upper bound) and the first budget (how many passes fail)."""
+def test_matches_brute_force(
+    problem: tuple, method: str, band: int, band_every: int, first_pass: float, reader: str
+) -> None:
+    """Whatever the band (the upper bound), how often the pass looks for a better bound
+    through it, the first budget (how many passes fail) and how the flow is read."""
     flow, start, end = problem
-    with mock.patch.multiple(sp, BAND_RADIUS=band, FIRST_PASS=first_pass, **METHODS[method]):
-        path, cost = solve(flow, start, end)
+    lazy = {"numpy": flow, "rectangles": Rectangles(flow), "frames": FramesOnly(flow)}[reader]
+    patches = {"BAND_RADIUS": band, "_BAND_EVERY": band_every, "FIRST_PASS": first_pass}
+    with mock.patch.multiple(sp, **patches, **METHODS[method]):
+        path, cost = solve(lazy, start, end)
     check(flow, start, end, path, cost)
 
 
@@ -132,6 +142,36 @@ def test_medium_grid_with_drift(method: str, seed: int) -> None:
     rng = np.random.default_rng(100 + seed)
     start = (1, int(rng.integers(32)), int(rng.integers(24)))
     end = (9, int(rng.integers(32)), int(rng.integers(24)))
+    with mock.patch.multiple(sp, **METHODS[method]):
+        path, cost = solve(flow, start, end)
+    check(flow, start, end, path, cost)
+
+
+def two_motions(seed: int, n: int, height: int, width: int) -> np.ndarray:
+    """A panning background and a rectangle moving its own way (both a few pixels per frame,
+    with fractional parts and noise): the states that ride the rectangle for a while and the
+    background for the rest spread into a long streak, not a disc."""
+    rng = np.random.default_rng(seed)
+    flow = np.empty((n, height, width, 2), dtype=np.float32)
+    flow[...] = rng.normal(0.0, 1.5, 2)
+    r0, c0 = int(rng.integers(0, height // 2)), int(rng.integers(0, width // 2))
+    flow[:, r0 : r0 + height // 2, c0 : c0 + width // 2] = rng.normal(0.0, 3.0, 2)
+    return flow + rng.normal(0.0, 0.2, flow.shape).astype(np.float32)
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))
+@pytest.mark.parametrize("seed", range(6))
+def test_two_motions(method: str, seed: int) -> None:
+    """A 28x36 grid over 10 frames with two motions, the end clicked where the flow leads
+    from the start, a few pixels off."""
+    flow = two_motions(seed, 10, 28, 36)
+    rng = np.random.default_rng(200 + seed)
+    start = (0, int(rng.integers(36)), int(rng.integers(28)))
+    x, y = float(start[1]), float(start[2])
+    for k in range(10):
+        col, row = min(max(round(x), 0), 35), min(max(round(y), 0), 27)
+        x, y = x + flow[k, row, col, 0], y + flow[k, row, col, 1]
+    end = (10, min(max(round(x) + int(rng.integers(-3, 4)), 0), 35), min(max(round(y), 0), 27))
     with mock.patch.multiple(sp, **METHODS[method]):
         path, cost = solve(flow, start, end)
     check(flow, start, end, path, cost)
@@ -179,17 +219,32 @@ class FramesOnly:
         return self._flow[i]
 
 
+class Rectangles(FramesOnly):
+    """Flow that supports ``flow[i]`` and ``flow[i, r0:r1, c0:c1]`` only (as a chunked store
+    does), recording which frames are read."""
+
+    def __getitem__(self, key: object) -> np.ndarray:
+        if isinstance(key, tuple):
+            i, rows, cols = key
+            if not (isinstance(i, int) and isinstance(rows, slice) and isinstance(cols, slice)):
+                raise TypeError("a frame and two slices only")
+            self.read.add(i)
+            return self._flow[i, rows, cols]
+        return super().__getitem__(key)
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_lazy_flow_gives_the_same_answer_and_reads_only_the_gap(seed: int) -> None:
     flow = smooth_flow(seed, 12, 20, 25)
     start, end = (3, 4, 5), (9, 20, 14)
     expected_path, expected_cost = solve(flow, start, end)
-    frames_only = FramesOnly(flow)
-    for lazy in (frames_only, zarr.array(flow, chunks=(1, 8, 8, 2))):
+    frames_only, rectangles = FramesOnly(flow), Rectangles(flow)
+    for lazy in (frames_only, rectangles, zarr.array(flow, chunks=(1, 8, 8, 2))):
         path, cost = solve(lazy, start, end)
         assert cost == expected_cost
         assert (path == expected_path).all()
     assert frames_only.read <= set(range(3, 9))
+    assert rectangles.read <= set(range(3, 9))
 
 
 def test_accepts_float64_flow_and_numpy_integers() -> None:
