@@ -7,6 +7,7 @@ side by side.
 from __future__ import annotations
 
 import gc
+import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -15,7 +16,6 @@ from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-import server.jobs.tasks  # noqa: F401 - registers the job kinds
 from assist.flow_store import TILES
 from server.api.deps import AppState
 from server.api.docs import install_docs
@@ -24,8 +24,7 @@ from server.auth import Passwords
 from server.config import Settings
 from server.db.engine import Database
 from server.errors import install_error_handlers
-from server.jobs.queue import JobContext
-from server.jobs.worker import InProcessWorkers
+from server.jobs.worker import Workers
 from server.media import MediaStore
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
@@ -51,12 +50,12 @@ def open_storage(settings: Settings) -> tuple[Database, MediaStore]:
 
 
 def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
+    """The app; its job system dispatches jobs and, with ``run_workers``, runs them too (in
+    the one process of the data folder holding ``jobs.lock``: ``server.jobs.worker``)."""
     db, media = open_storage(settings)
     TILES.max_bytes = settings.flow_tile_cache_mb * 2**20
     passwords = Passwords(settings.argon2_time_cost, settings.argon2_memory_kib)
-    workers = (
-        InProcessWorkers(JobContext(db, media, settings), settings.workers) if run_workers else None
-    )
+    workers = Workers(db, media, settings, consume=run_workers, exclusive=True)
     state = AppState(settings=settings, db=db, media=media, passwords=passwords, workers=workers)
 
     @asynccontextmanager
@@ -66,13 +65,11 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
         # request in flight (the p99 of benchmarks/api_load.py; docs/benchmarks.md).
         gc.collect()
         gc.freeze()
-        if workers is not None:
-            workers.start()
+        workers.start()
         try:
             yield
         finally:
-            if workers is not None:
-                workers.stop()
+            workers.stop()
             db.dispose()
 
     # /docs is Swagger UI from local files (server/api/docs.py); FastAPI's pages load theirs
@@ -95,10 +92,13 @@ def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:
     return app
 
 
+SERVE_NO_WORKERS = "TAPVID_SERVE_NO_WORKERS"  # set by ``serve --no-workers`` for its processes
+
+
 def app_from_env() -> FastAPI:
     """``create_app`` with settings from the environment: the factory that each of
     ``tapvid-annotator serve --processes N`` processes calls."""
-    return create_app(Settings.from_env())
+    return create_app(Settings.from_env(), run_workers=os.environ.get(SERVE_NO_WORKERS) != "1")
 
 
 class BodyLimitAndHeaders:

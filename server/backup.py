@@ -14,7 +14,7 @@ that the database snapshot does not name: the snapshot decides what is copied.
 
 **Why the database first, then the media.** Every file the database calls complete was
 written before the commit that says so: a video's frames before it turns ``ready``
-(``server.jobs.tasks.run_ingest``), a flow store before ``flow_status`` turns ``ready``
+(``server.jobs.media_jobs.run_ingest``), a flow store before ``flow_status`` turns ``ready``
 (and the store itself is marked complete last), an export's file before its job is
 ``done``, an import's frames before its videos exist. Once complete, none of them changes
 again. So a snapshot followed by a copy finds, for everything the snapshot calls complete,

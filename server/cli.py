@@ -1,4 +1,5 @@
-"""The ``tapvid-annotator`` command line: serve, users, projects, videos, the demo, training.
+"""The ``tapvid-annotator`` command line: serve, worker, users, projects, videos, the demo,
+training.
 
 Every command takes ``--data-dir`` (default ``./data``, or ``TAPVID_DATA_DIR``); other
 settings come from ``TAPVID_*`` variables (``tapvid-annotator settings`` lists them).
@@ -28,9 +29,10 @@ def _settings(args: argparse.Namespace) -> Settings:
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from server.app import create_app, open_storage
+    from server.app import SERVE_NO_WORKERS, create_app, open_storage
 
     settings = _settings(args)
+    run_workers = not getattr(args, "no_workers", False)
     processes = getattr(args, "processes", 1)
     if processes < 1:
         raise SystemExit("error: --processes must be at least 1")
@@ -44,17 +46,50 @@ def cmd_serve(args: argparse.Namespace) -> int:
     options = {"host": args.host, "port": args.port, "log_level": "warning"}
     options["timeout_keep_alive"] = 75
     if processes == 1:
-        app = create_app(settings)
+        app = create_app(settings, run_workers=run_workers)
         print(f"tapvid-annotator on http://{args.host}:{args.port}/  (data in {settings.data_dir})")
         uvicorn.run(app, **options)
         return 0
     open_storage(settings)[0].dispose()  # migrate once, before the processes start
     os.environ["TAPVID_DATA_DIR"] = str(settings.data_dir.resolve())  # for the processes
+    if not run_workers:
+        os.environ[SERVE_NO_WORKERS] = "1"
     print(
         f"tapvid-annotator on http://{args.host}:{args.port}/  ({processes} processes, "
         f"data in {settings.data_dir})"
     )
     uvicorn.run("server.app:app_from_env", factory=True, workers=processes, **options)
+    return 0
+
+
+def cmd_worker(args: argparse.Namespace) -> int:
+    """Run jobs of the named queues until SIGTERM or Ctrl-C; a job cut off then goes back
+    to its queue (``server.jobs.worker``)."""
+    import logging
+    import signal
+    import threading
+
+    from server.app import open_storage
+    from server.jobs.outbox import QUEUES
+    from server.jobs.worker import Workers
+
+    settings = _settings(args)
+    queues = tuple(q.strip() for q in args.queues.split(",") if q.strip()) or QUEUES
+    if args.concurrency is not None and args.concurrency < 1:
+        raise SystemExit("error: --concurrency must be at least 1")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    logging.getLogger("huey").setLevel(logging.WARNING)
+    db, media = open_storage(settings)
+    workers = Workers(db, media, settings, queues=queues, concurrency=args.concurrency)
+    stop = threading.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(signum, lambda *_: stop.set())
+    workers.start()
+    where = settings.queue_url or f"{settings.data_dir / 'queue.sqlite3'} (embedded)"
+    print(f"tapvid-annotator worker: queues {', '.join(queues)} on {where}", flush=True)
+    stop.wait()
+    workers.stop()
+    db.dispose()
     return 0
 
 
@@ -269,6 +304,22 @@ def build_parser() -> argparse.ArgumentParser:
             default=1,
             help="serving processes (PostgreSQL only; the job workers run in one of them)",
         )
+        sub.add_argument(
+            "--no-workers",
+            action="store_true",
+            help="serve the API only; jobs run in tapvid-annotator worker processes",
+        )
+    sub = add("worker", cmd_worker, "run jobs (on Redis with TAPVID_QUEUE_URL: on any machine)")
+    sub.add_argument(
+        "--queues",
+        default=",".join(("ingest", "flow", "export", "import", "model")),
+        help="comma-separated queues to take jobs from (default: all of them)",
+    )
+    sub.add_argument(
+        "--concurrency",
+        type=int,
+        help="job threads per queue (default TAPVID_WORKERS; the model queue runs one)",
+    )
 
     user = commands.add_parser("user", help="manage users").add_subparsers(
         dest="action", required=True

@@ -1,7 +1,8 @@
 """The dataset commands of ``tapvid-annotator``: ``export``, ``import`` and ``stats``.
 
 They work on the local data directory with the same code as the API (``server.datasets``;
-imports go through the same service and job), with a progress bar. ``server.cli`` adds them
+imports go through the same service and job, run here by ``server.local.run_here``), with
+a progress bar. ``server.cli`` adds them
 to its parser through ``add_commands``. Pickles are loaded by the restricted unpickler
 (``model.tapvid.safe_pickle``), which runs no code from the file.
 """
@@ -12,7 +13,6 @@ import argparse
 import json
 import shutil
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -94,11 +94,9 @@ def _print_skipped(summary: dict[str, Any]) -> None:
 
 
 def cmd_import(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from server.app import open_storage
-    from server.db.models import Import, Job
-    from server.jobs.queue import JobContext, claim, run_job
+    from server.db.models import Import
+    from server.local import run_here
     from server.services.datasets import create_import
 
     settings = _settings(args)
@@ -127,24 +125,7 @@ def cmd_import(args: argparse.Namespace) -> int:
             user=None,
         )
     assert row.job_id is not None
-    with tqdm(total=1.0, desc=f"import {path.name}", unit="") as bar:
-
-        def show(fraction: float) -> None:
-            bar.n = round(fraction, 3)
-            bar.refresh()
-
-        if claim(db, row.job_id):
-            run_job(JobContext(db, media, settings, listener=show), row.job_id)
-        while True:  # a server on the same data folder may have claimed it
-            with db.read() as session:
-                job = session.get(Job, row.job_id)
-                assert job is not None
-                if job.status in ("done", "failed"):
-                    break
-                show(job.progress)
-            time.sleep(0.5)
-        if job.status == "done":
-            show(1.0)
+    job = run_here(settings, db, media, row.job_id, description=f"import {path.name}")
     with db.read() as session:
         summary = session.get(Import, row.id).summary  # type: ignore[union-attr]
     db.dispose()

@@ -49,7 +49,29 @@ class Settings:
     login_free_failures: int = _setting(5, "Failed logins per user name before slowing down.")
     argon2_time_cost: int = _setting(3, "Argon2id iterations for password hashes.")
     argon2_memory_kib: int = _setting(65536, "Argon2id memory for password hashes, in KiB.")
-    workers: int = _setting(2, "In-process job worker threads (embedded mode).")
+    workers: int = _setting(
+        2,
+        "Job worker threads per queue (ingest, flow, export, import) in serve's in-process "
+        "workers, and the default of worker --concurrency; the model queue runs one job at a "
+        "time per process.",
+    )
+    queue_url: str = _setting(
+        "",
+        "Where jobs wait for workers: empty means embedded (a queue file in DATA_DIR, run by "
+        "serve itself); redis://HOST:PORT/DB puts them on Redis, for worker processes on "
+        "other machines (tapvid-annotator worker).",
+    )
+    queue_name: str = _setting(
+        "tapvid",
+        "Prefix of the queue names (NAME-ingest, NAME-flow, ...): deployments that share one "
+        "Redis database need different names.",
+    )
+    job_lease_s: float = _setting(
+        30.0,
+        "A running job whose worker has shown no sign of life for this long, in seconds, is "
+        "taken for interrupted (its worker died) and runs again (workers report every "
+        "sixth of it).",
+    )
     exports_keep: int = _setting(
         5,
         "Finished exports per project whose files are kept; when one more finishes, the "

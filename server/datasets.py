@@ -68,7 +68,8 @@ from server.db.models import (
     utcnow,
 )
 from server.ingest import IngestError, Limits
-from server.jobs.queue import JobContext, enqueue
+from server.jobs.context import JobContext
+from server.jobs.outbox import enqueue
 from server.media import MediaStore
 
 TrackSelection = Literal["accepted", "all"]

@@ -1,24 +1,63 @@
-"""Work done from the command line on the local data directory: ingesting a file now.
+"""Jobs run from the command line: ``run_here`` runs a committed job in this process with a
+progress bar, and ``add_video_file`` stores and ingests one video that way.
 
-The same services and job functions as the HTTP API, run in this process with a progress bar,
-so a CLI import and an upload store exactly the same thing.
+The same services and job bodies as the HTTP API, so a CLI import and an upload store
+exactly the same thing. Where a worker (a running ``serve`` or ``worker``) claims the job
+first, the bar follows that run instead.
 """
 
 from __future__ import annotations
 
 import shutil
+import time
 import zipfile
 from pathlib import Path
 
 from server.config import Settings
+from server.db.engine import Database
+from server.db.models import Job
+from server.media import MediaStore
+
+POLL_S = 0.5
+
+
+def run_here(
+    settings: Settings,
+    db: Database,
+    media: MediaStore,
+    job_id: int,
+    *,
+    description: str,
+    quiet: bool = False,
+) -> Job:
+    """Run job ``job_id`` now, showing its progress; return its row once done or failed."""
+    from tqdm import tqdm
+
+    from server.jobs.runner import Runner
+
+    with tqdm(total=1.0, desc=description, disable=quiet, unit="") as bar:
+
+        def show(fraction: float) -> None:
+            bar.n = round(fraction, 3)
+            bar.refresh()
+
+        Runner(db, media, settings).run(job_id, listener=show)
+        while True:
+            with db.read() as session:
+                job = session.get(Job, job_id)
+                assert job is not None
+            if job.status in ("done", "failed"):
+                break
+            show(job.progress)
+            time.sleep(POLL_S)
+        if job.status == "done":
+            show(1.0)
+    return job
 
 
 def add_video_file(settings: Settings, project_id: int, path: Path, *, quiet: bool = False) -> int:
     """Store and ingest one video file or folder of images now; return the video id."""
-    from tqdm import tqdm
-
     from server.app import open_storage
-    from server.jobs.queue import JobContext, claim, run_job
     from server.services.videos import add_video, get_video
 
     db, media = open_storage(settings)
@@ -42,15 +81,7 @@ def add_video_file(settings: Settings, project_id: int, path: Path, *, quiet: bo
             filename=path.name,
             user=None,
         )
-    with tqdm(total=1.0, desc=f"ingest {path.name}", disable=quiet, unit="") as bar:
-
-        def show(fraction: float) -> None:
-            bar.n = round(fraction, 3)
-            bar.refresh()
-
-        if claim(db, job.id):
-            run_job(JobContext(db, media, settings, listener=show), job.id)
-        show(1.0)
+    run_here(settings, db, media, job.id, description=f"ingest {path.name}", quiet=quiet)
     with db.read() as session:
         video = get_video(session, video_id=video.id)
     if video.status != "ready":

@@ -45,6 +45,23 @@ def write_video(
     return path
 
 
+def write_long_video(path: Path, n: int = 400) -> Path:
+    """``n`` frames of 640x480 noise moving 3 px per frame, encoded fast: an ingest that
+    takes seconds, long enough to be cut off in the middle."""
+    base = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("libx264", rate=25)
+        stream.width, stream.height, stream.pix_fmt = 640, 480, "yuv420p"
+        stream.options = {"preset": "ultrafast"}
+        for i in range(n):
+            frame = av.VideoFrame.from_ndarray(np.roll(base, 3 * i, axis=1), format="rgb24")
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return path
+
+
 def write_png_zip(frames: np.ndarray, path: Path, pattern: str = "frames/img_{:04d}.png") -> Path:
     with zipfile.ZipFile(path, "w") as archive:
         for t, frame in enumerate(frames):

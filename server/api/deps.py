@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 from fastapi import Depends, Request
 
@@ -22,11 +22,13 @@ from server.db.engine import Database
 from server.db.models import User
 from server.errors import Forbidden, Unauthorized
 from server.ids import Id
-from server.jobs.worker import InProcessWorkers
 from server.media import MediaStore
 from server.services import members
 from server.services.members import Member
 from server.services.users import user_for_token
+
+if TYPE_CHECKING:
+    from server.jobs.worker import Workers
 
 
 @dataclass
@@ -35,7 +37,7 @@ class AppState:
     db: Database
     media: MediaStore
     passwords: Passwords
-    workers: InProcessWorkers | None
+    workers: Workers  # wake() it after committing a job, so it is sent at once
 
 
 def get_state(request: Request) -> AppState:

@@ -1,6 +1,10 @@
-"""Background jobs: persisted state in the ``jobs`` table, run by in-process worker threads.
+"""Background jobs on Huey, with their state in the ``jobs`` table.
 
-``queue`` stores and claims jobs, ``worker`` runs them, ``tasks`` holds what each kind does.
-A job is a plain function of ``(JobContext, payload)``; a queue engine (RQ, Celery) can run
-the same function in a worker process by calling ``queue.run_job(context, job_id)``.
+- ``outbox``: ``enqueue`` adds a job row in the caller's transaction; the kinds and queues.
+- ``registry``: the table of kinds (body, undo on failure, time limit).
+- ``media_jobs``, ``model_jobs``: the bodies (ingest and flow; pre-label and score).
+- ``context``: what a body may use, and its progress report, where it stops when it must.
+- ``runner``: one run of one job (claim, heartbeat, outcome) and the lease on dead workers.
+- ``engine``: Huey's queues on a SQLite file (embedded) or Redis (``TAPVID_QUEUE_URL``).
+- ``worker``: a process's dispatcher (outbox to queues) and consumers (``serve``, ``worker``).
 """

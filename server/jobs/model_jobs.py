@@ -20,7 +20,8 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
 from server.db.models import ReviewRound, Suggestion, Track, TrackScore, Video
-from server.jobs.queue import JobContext
+from server.jobs.context import JobContext
+from server.jobs.media_jobs import read_frame
 from server.services.scores import score_track
 
 if TYPE_CHECKING:
@@ -57,13 +58,8 @@ def _frames(context: JobContext, video: Video, size: int) -> np.ndarray:
     assert video.n_frames is not None
     out = np.empty((video.n_frames, size, size, 3), np.uint8)
     for t in range(video.n_frames):
-        path = context.media.frame_path(video.id, t, video.frame_ext)
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if image is None:
-            raise FileNotFoundError(f"frame {t} of video {video.id} is missing or unreadable")
-        out[t] = cv2.resize(
-            cv2.cvtColor(image, cv2.COLOR_BGR2RGB), (size, size), interpolation=cv2.INTER_AREA
-        )
+        frame = read_frame(context.media, video.id, t, video.frame_ext)
+        out[t] = cv2.resize(frame, (size, size), interpolation=cv2.INTER_AREA)
     return out
 
 
@@ -89,7 +85,8 @@ def _predict(
 
 
 def run_prelabel(context: JobContext, payload: dict[str, Any]) -> None:
-    """Predict every query point of the payload and store one suggestion each."""
+    """Predict every query point of the payload and store one suggestion each, in the
+    transaction that marks the job done (so a re-run never stores them twice)."""
     video = _video(context, int(payload["video_id"]))
     queries = payload["queries"]
     context.progress(0.0, force=True)
@@ -115,11 +112,12 @@ def run_prelabel(context: JobContext, payload: dict[str, Any]) -> None:
                     created_by=payload.get("user_id"),
                 )
             )
+        context.finish(session)
         session.commit()
 
 
 def fail_prelabel(context: JobContext, payload: dict[str, Any], error: str) -> None:
-    """Nothing to undo: suggestions are stored in one transaction at the end."""
+    """Nothing to undo: suggestions are stored with ``done``, in one transaction."""
 
 
 def run_score(context: JobContext, payload: dict[str, Any]) -> None:

@@ -1,11 +1,17 @@
-"""In-process worker threads for the embedded mode.
+"""The job system of one process: the dispatcher, and the consumers that run jobs.
 
-Of the processes serving one data folder (``serve --processes N``), only the one holding the
-folder's ``jobs.lock`` (an exclusive ``flock``) runs jobs: it alone may requeue jobs it finds
-``running``, since their process is gone. The others wait for the lock and take over if its
-holder exits; the operating system releases the lock of a process that dies. Within the
-process, jobs of ``one_at_a_time`` kinds (TAP-Net's, sharing one model) run one at a time and
-the other threads take the other kinds meanwhile.
+Every process that serves or works runs the dispatcher thread: it hands committed job rows
+(the outbox, ``server.jobs.outbox``) to their queues, takes running jobs whose worker died
+for interrupted (``Runner.reap``), and sends again a queued job whose message was lost (its
+queue holds nothing, yet the job still waits, a lease after it was sent). ``wake`` makes it
+dispatch now, after a request committed a job.
+
+Consumers run jobs: ``serve`` has them unless started with ``--no-workers``, and
+``tapvid-annotator worker`` is nothing else. Of the ``serve`` processes of one data folder
+(``--processes N``) only the one holding ``DATA_DIR/jobs.lock`` (an exclusive ``flock``)
+runs consumers, so the model is loaded once; another takes over when it exits (the
+operating system releases the lock of a process that dies). Worker processes take no lock:
+any number of them, on any machine, may share the queues.
 """
 
 from __future__ import annotations
@@ -13,42 +19,104 @@ from __future__ import annotations
 import fcntl
 import logging
 import threading
+import time
+from datetime import timedelta
 from typing import IO
 
-from server.jobs.queue import KINDS, JobContext, claim_next, recover_interrupted, run_job
+from huey.consumer import Consumer
+from sqlalchemy import select, update
+
+from server.config import Settings
+from server.db.engine import Database
+from server.db.models import Job, utcnow
+from server.jobs.engine import Engine
+from server.jobs.outbox import QUEUE_OF, QUEUES
+from server.jobs.runner import Outcome, Runner
+from server.media import MediaStore
 
 log = logging.getLogger(__name__)
+DISPATCH_BATCH = 500
 
 
-def _one_at_a_time() -> frozenset[str]:
-    return frozenset(name for name, kind in KINDS.items() if kind.one_at_a_time)
-
-
-class InProcessWorkers:
-    """``n`` threads that claim and run queued jobs until ``stop``; ``wake`` after enqueueing."""
+class Workers:
+    """Dispatcher always; consumers of ``queues`` (``concurrency`` threads each, default the
+    ``workers`` setting) when ``consume``; ``exclusive``: only while holding jobs.lock."""
 
     LOCK_RETRY_S = 1.0
+    DISPATCH_INTERVAL_S = 1.0
 
-    def __init__(self, context: JobContext, n: int) -> None:
-        self._context = context
-        self._n = n
+    def __init__(
+        self,
+        db: Database,
+        media: MediaStore,
+        settings: Settings,
+        *,
+        queues: tuple[str, ...] = QUEUES,
+        concurrency: int | None = None,
+        consume: bool = True,
+        exclusive: bool = False,
+    ) -> None:
+        unknown = sorted(set(queues) - set(QUEUES))
+        if unknown:
+            raise ValueError(f"unknown queue {unknown[0]!r}; the queues are {', '.join(QUEUES)}")
+        self.db, self.settings = db, settings
+        self.runner = Runner(db, media, settings)
+        self.engine = Engine(settings, self._execute)
+        self._queues, self._consume, self._exclusive = queues, consume, exclusive
+        self._threads = concurrency if concurrency is not None else settings.workers
+        self._consumers: list[Consumer] = []
         self._stop = threading.Event()
         self._wakeup = threading.Event()
-        self._threads: list[threading.Thread] = []
+        self._background: list[threading.Thread] = []
         self._lock_file: IO[bytes] | None = None
-        self._claiming = threading.Lock()
-        self._one_running = False  # a one-at-a-time job (see JobKind) runs in this process
+        self._guard = threading.Lock()
+
+    @property
+    def consuming(self) -> bool:
+        """Whether this process runs jobs now."""
+        return bool(self._consumers)
 
     def start(self) -> None:
-        """Start the workers now if this process gets the job lock, else once it does."""
-        self._lock_file = (self._context.settings.data_dir / "jobs.lock").open("ab")
+        self._spawn(self._dispatch_loop, "job-dispatch")
+        if not self._consume:
+            return
+        if not self._exclusive:
+            self._start_consumers()
+            return
+        self._lock_file = (self.settings.data_dir / "jobs.lock").open("ab")
         if self._try_lock():
-            self._run_workers()
+            self._start_consumers()
             return
         log.info("another process runs the jobs of this data folder; waiting to take over")
-        waiter = threading.Thread(target=self._wait_for_lock, name="job-lock", daemon=True)
-        waiter.start()
-        self._threads.append(waiter)
+        self._spawn(self._wait_for_lock, "job-lock")
+
+    def wake(self) -> None:
+        """Dispatch now (a job was committed)."""
+        self._wakeup.set()
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """Stop dispatching and consuming; jobs running here go back to the outbox at their
+        next progress report (within ``timeout``), to run again elsewhere or after a restart."""
+        self._stop.set()
+        self.runner.stopping.set()
+        self._wakeup.set()
+        with self._guard:
+            consumers, self._consumers = self._consumers, []
+        for consumer in consumers:
+            consumer.shutdown_timeout = timeout
+            consumer.stop(graceful=True)
+        for thread in self._background:
+            thread.join(timeout)
+        self.engine.close()
+        if self._lock_file is not None:
+            self._lock_file.close()  # releases the lock
+
+    # --- consumers ------------------------------------------------------------------------
+
+    def _spawn(self, target: object, name: str) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)  # type: ignore[arg-type]
+        thread.start()
+        self._background.append(thread)
 
     def _try_lock(self) -> bool:
         assert self._lock_file is not None
@@ -61,55 +129,74 @@ class InProcessWorkers:
     def _wait_for_lock(self) -> None:
         while not self._stop.wait(self.LOCK_RETRY_S):
             if self._try_lock():
-                self._run_workers()
+                self._start_consumers()
                 return
 
-    def _run_workers(self) -> None:
-        recovered = recover_interrupted(self._context)
-        if recovered:
-            log.info("picked up %d interrupted job(s)", recovered)
-        for i in range(self._n):
-            thread = threading.Thread(target=self._loop, name=f"job-worker-{i}", daemon=True)
-            thread.start()
-            self._threads.append(thread)
+    def _start_consumers(self) -> None:
+        with self._guard:
+            if self._stop.is_set():
+                return
+            self._consumers = self.engine.consumers(self._queues, self._threads)
+            for consumer in self._consumers:
+                consumer.start()
+        log.info("running jobs of the queues %s", ", ".join(self._queues))
 
-    def wake(self) -> None:
-        self._wakeup.set()
+    def _execute(self, job_id: int, may_retry: bool) -> Outcome:
+        outcome = self.runner.run(job_id, may_retry=may_retry)
+        self.wake()  # the job may have queued others (an ingest queues its flow)
+        return outcome
 
-    def stop(self, timeout: float = 10.0) -> None:
-        self._stop.set()
-        self._wakeup.set()
-        for thread in list(self._threads):
-            thread.join(timeout)
-        if self._lock_file is not None:
-            self._lock_file.close()  # releases the lock
+    # --- the dispatcher -------------------------------------------------------------------
 
-    def _claim(self) -> tuple[int, str] | None:
-        """The next job, skipping one-at-a-time kinds while one of them runs here."""
-        with self._claiming:
-            one_at_a_time = _one_at_a_time()
-            skip = one_at_a_time if self._one_running else frozenset()
-            claimed = claim_next(self._context.db, skip)
-            if claimed is not None and claimed[1] in one_at_a_time:
-                self._one_running = True
-            return claimed
-
-    def _loop(self) -> None:
+    def _dispatch_loop(self) -> None:
+        last_reap = 0.0
         while not self._stop.is_set():
             try:
-                claimed = self._claim()
-            except Exception:  # a database hiccup must not kill the worker
-                log.exception("could not claim a job")
-                claimed = None
-            if claimed is None:
-                self._wakeup.wait(0.5)
-                self._wakeup.clear()
-                continue
-            job_id, kind = claimed
-            context = JobContext(self._context.db, self._context.media, self._context.settings)
-            try:
-                run_job(context, job_id)
-            finally:
-                if kind in _one_at_a_time():
-                    with self._claiming:
-                        self._one_running = False
+                self.dispatch()
+                if time.monotonic() - last_reap >= self.runner.heartbeat_s:
+                    last_reap = time.monotonic()
+                    self.runner.reap()
+                    self.resend_lost()
+            except Exception:  # the database or the queue away for a moment: try again
+                log.exception("could not dispatch jobs")
+            self._wakeup.wait(self.DISPATCH_INTERVAL_S)
+            self._wakeup.clear()
+
+    def dispatch(self) -> int:
+        """Hand the committed, unsent jobs to their queues; return how many."""
+        with self.db.read() as session:
+            rows = session.execute(
+                select(Job.id, Job.kind)
+                .where(Job.status == "queued", Job.sent_at.is_(None))
+                .order_by(Job.id)
+                .limit(DISPATCH_BATCH)
+            ).all()
+        if not rows:
+            return 0
+        for row in rows:  # sent before marked: a crash in between sends it again (harmless)
+            self.engine.send(row.kind, row.id)
+        with self.db.write() as session:
+            session.execute(
+                update(Job)
+                .where(Job.id.in_([row.id for row in rows]), Job.sent_at.is_(None))
+                .values(sent_at=utcnow())
+            )
+            session.commit()
+        return len(rows)
+
+    def resend_lost(self) -> int:
+        """Put back in the outbox the jobs sent a lease ago or more that still wait, where
+        their queue holds nothing (its message was lost: Redis restarted, say)."""
+        cutoff = utcnow() - timedelta(seconds=self.settings.job_lease_s)
+        empty = [queue for queue in QUEUES if self.engine.waiting(queue) == 0]
+        kinds = [kind for kind, queue in QUEUE_OF.items() if queue in empty]
+        lost_now = (Job.status == "queued") & (Job.sent_at < cutoff) & Job.kind.in_(kinds)
+        with self.db.read() as session:
+            if not kinds or session.scalar(select(Job.id).where(lost_now).limit(1)) is None:
+                return 0
+        with self.db.write() as session:
+            lost = session.execute(update(Job).where(lost_now).values(sent_at=None)).rowcount
+            session.commit()
+        if lost:
+            log.warning("%d queued job(s) had lost their message; sending again", lost)
+        return lost

@@ -21,7 +21,7 @@ from model.tapvid.safe_pickle import ForbiddenGlobal, scan_globals
 from server.datasets import TrackSelection, project_stats
 from server.db.models import Export, Import, User, Video
 from server.errors import Conflict, Gone, NotFound, Unprocessable
-from server.jobs.queue import enqueue
+from server.jobs.outbox import enqueue
 from server.media import MediaStore
 from server.schemas import ExportCreate
 from server.services.projects import get_project

@@ -24,7 +24,7 @@ from assist.keyframes import Keyframe
 from assist.track import dense_track
 from server.db.models import Job, Project, Suggestion, User, VideoObject, utcnow
 from server.errors import Conflict, NotFound, Unprocessable
-from server.jobs.queue import enqueue
+from server.jobs.outbox import enqueue
 from server.media import MediaStore
 from server.model_schemas import AcceptIn, PrelabelIn, QueryPoint
 from server.schemas import TrackCreate

@@ -24,7 +24,7 @@ from sqlalchemy.orm import Session
 
 from server.db.models import Job, Project, ReviewRound, Task, Track, TrackScore
 from server.errors import NotFound
-from server.jobs.queue import enqueue
+from server.jobs.outbox import enqueue
 
 DISTANCE_PX_AT_256 = 8.0  # a frame is fully suspicious this far off (TAP-Vid's 8 px at 256)
 SUSPICIOUS_AT = 0.5  # frames at least this suspicious are listed
@@ -33,8 +33,6 @@ MAX_SUSPICIOUS_FRAMES = 10
 
 def enqueue_score(session: Session, *, round_: ReviewRound, user_id: int | None) -> None:
     """Queue the scoring of the round's submitted revision (the caller commits)."""
-    import server.jobs.tasks  # noqa: F401 - registers the job kinds (a cycle at import time)
-
     track_id, revision = round_.track_id, round_.submitted_revision
     scored = session.scalar(
         select(TrackScore.id).where(

@@ -15,7 +15,7 @@ from server.config import Settings
 from server.db.models import CANCELLED, Job, Track, User, Video, VideoObject
 from server.errors import Conflict, NotFound, error_with_status
 from server.ingest import IngestError, Limits, probe
-from server.jobs.queue import enqueue
+from server.jobs.outbox import enqueue
 from server.media import FRAME_MEDIA_TYPES, MediaStore
 from server.services.projects import get_project
 

@@ -8,14 +8,13 @@ import signal
 import time
 from pathlib import Path
 
-import av
 import httpx
-import numpy as np
 from sqlalchemy import select
 
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Job, Video
+from tests.media_samples import write_long_video
 from tests.server.cli_server import (
     CLI,
     add_lead_and_project,
@@ -26,26 +25,11 @@ from tests.server.cli_server import (
 )
 
 
-def _long_video(path: Path, n: int = 400) -> Path:
-    base = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
-    with av.open(str(path), "w") as container:
-        stream = container.add_stream("libx264", rate=25)
-        stream.width, stream.height, stream.pix_fmt = 640, 480, "yuv420p"
-        stream.options = {"preset": "ultrafast"}
-        for i in range(n):
-            frame = av.VideoFrame.from_ndarray(np.roll(base, 3 * i, axis=1), format="rgb24")
-            for packet in stream.encode(frame):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
-    return path
-
-
 def test_sigkill_during_ingest_then_restart(database_url: str, tmp_path: Path) -> None:
     data_dir = tmp_path / "data"
-    env = cli_env(database_url)
+    env = cli_env(database_url, TAPVID_JOB_LEASE_S="3")  # the dead run is seen in 3 s
     add_lead_and_project(env, data_dir)
-    source = _long_video(tmp_path / "long.mp4")
+    source = write_long_video(tmp_path / "long.mp4")
     port = free_port()
     serve = [*CLI, "serve", "--data-dir", str(data_dir), "--port", str(port)]
     server = start_server(serve, env, port)

@@ -10,7 +10,7 @@ from sqlalchemy import func, select
 
 from server.config import Settings
 from server.db.models import Job, Suggestion
-from server.jobs.queue import MAX_ATTEMPTS
+from server.jobs.registry import MAX_ATTEMPTS
 from tests.live import LiveServer
 from tests.media_samples import make_frames, write_png_zip
 

@@ -1,6 +1,6 @@
 """The job workers: of several serving processes on one data folder only the holder of
 ``jobs.lock`` runs jobs and another takes over when it stops; ``serve --processes N`` serves
-the whole API; one-at-a-time kinds (the model's) never take every worker."""
+the whole API."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ from sqlalchemy import select
 from server.app import open_storage
 from server.config import Settings
 from server.db.models import Job
-from server.jobs.queue import JobContext, enqueue
-from server.jobs.worker import InProcessWorkers
+from server.jobs.outbox import enqueue
+from server.jobs.worker import Workers
 from tests.media_samples import make_frames, write_png_zip
 from tests.server.cli_server import (
     CLI,
@@ -40,17 +40,18 @@ def _job_status(settings: Settings, job_id: int) -> str:
 
 def test_one_process_runs_the_jobs_and_another_takes_over(settings: Settings) -> None:
     db, media = open_storage(settings)
-    first = InProcessWorkers(JobContext(db, media, settings), 1)
-    second = InProcessWorkers(JobContext(db, media, settings), 1)
+    first = Workers(db, media, settings, exclusive=True)
+    second = Workers(db, media, settings, exclusive=True)
     second.LOCK_RETRY_S = 0.05
     first.start()
     second.start()  # the lock is taken: it waits
     try:
-        assert [t.name for t in second._threads] == ["job-lock"]  # no workers of its own
+        assert first.consuming and not second.consuming  # no workers of its own
         first.stop()
         with db.write() as session:  # a job for a video that does not exist: it fails fast
             job = enqueue(session, "flow", {"video_id": 12345})
             session.commit()
+        second.wake()
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and _job_status(settings, job.id) == "queued":
             time.sleep(0.05)
@@ -110,22 +111,3 @@ def test_serve_refuses_fewer_than_one_process(processes: str, tmp_path: Path) ->
         timeout=60,
     )
     assert result.returncode != 0 and "at least 1" in result.stderr
-
-
-def test_model_jobs_run_one_at_a_time_and_leave_workers_for_the_rest(
-    settings: Settings,
-) -> None:
-    db, media = open_storage(settings)
-    workers = InProcessWorkers(JobContext(db, media, settings), 2)  # not started: claims only
-    with db.write() as session:
-        jobs = [
-            enqueue(session, kind, {"video_id": 1})
-            for kind in ("prelabel", "prelabel", "flow", "score")
-        ]
-        session.commit()
-    try:
-        assert workers._claim() == (jobs[0].id, "prelabel")
-        assert workers._claim() == (jobs[2].id, "flow")  # not the second model job
-        assert workers._claim() is None
-    finally:
-        db.dispose()

@@ -55,8 +55,7 @@ def create_export(
         export = export_public(
             datasets.create_export(session, project_id=project_id, data=body, user=user)
         )
-    if state.workers is not None:
-        state.workers.wake()
+    state.workers.wake()
     return export
 
 

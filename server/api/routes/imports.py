@@ -65,8 +65,7 @@ def create_import(
                 user=user,
             )
         )
-    if state.workers is not None:
-        state.workers.wake()
+    state.workers.wake()
     return row
 
 

@@ -33,8 +33,7 @@ def request_prelabels(
         job, queries = prelabels.request_prelabels(session, video_id=video_id, data=body, user=user)
         session.commit()
         out = PrelabelOut(job=JobPublic.model_validate(job), queries=queries)
-    if state.workers is not None:
-        state.workers.wake()
+    state.workers.wake()
     return out
 
 

@@ -45,8 +45,7 @@ def upload_video(
             filename=file.filename or "video",
             user=user,
         )
-    if state.workers is not None:
-        state.workers.wake()
+    state.workers.wake()
     return VideoPublic.model_validate(video)
 
 

@@ -1,5 +1,7 @@
-"""What each kind of job does. The only server code that does media work for jobs (the
-TAP-Net kinds, ``prelabel`` and ``score``, live in ``server.jobs.model_jobs``)."""
+"""The media job bodies: ``ingest`` (decode an upload into frames) and ``flow`` (optical flow
+of a ready video), and ``read_frame``, the one reader of stored frames for jobs. The TAP-Net
+kinds, ``prelabel`` and ``score``, live in ``server.jobs.model_jobs``; the table of kinds is
+``server.jobs.registry``."""
 
 from __future__ import annotations
 
@@ -14,11 +16,11 @@ from sqlalchemy import update
 
 from assist.flow import compute_video_flow, get_engine
 from assist.flow_store import FlowStore
-from server.datasets import fail_export, fail_import, run_export, run_import
 from server.db.models import CANCELLED, Video
 from server.ingest import Limits, decode_to_frames
-from server.jobs.model_jobs import fail_prelabel, fail_score, run_prelabel, run_score
-from server.jobs.queue import JobContext, JobKind, enqueue, register
+from server.jobs.context import JobContext
+from server.jobs.outbox import enqueue
+from server.media import MediaStore
 
 FLOW_PROGRESS_INTERVAL = 0.25  # s between stored flow_progress updates
 
@@ -79,7 +81,7 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
         limits=Limits.from_settings(settings),
         on_progress=progress,
     )
-    with context.db.write() as session:  # ready and its flow queued: one transaction
+    with context.db.write() as session:  # ready, its flow queued and done: one transaction
         found = session.execute(
             update(Video)
             .where((Video.id == video_id) & decoding)
@@ -103,6 +105,7 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
             session.rollback()
             raise IngestCancelled(video_id)
         enqueue(session, "flow", {"video_id": video_id})
+        context.finish(session)
         session.commit()
 
 
@@ -120,14 +123,18 @@ def fail_ingest(context: JobContext, payload: dict[str, Any], error: str) -> Non
         session.commit()
 
 
+def read_frame(media: MediaStore, video_id: int, t: int, ext: str) -> np.ndarray:
+    """Stored frame ``t`` of a video as RGB ``[H, W, 3]`` uint8."""
+    image = cv2.imread(str(media.frame_path(video_id, t, ext)), cv2.IMREAD_COLOR)
+    if image is None:
+        raise FileNotFoundError(f"frame {t} of video {video_id} is missing or unreadable")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
 def _frames(context: JobContext, video_id: int, n_frames: int, ext: str) -> Iterator[np.ndarray]:
     """The stored frames of a video as RGB, one at a time."""
     for t in range(n_frames):
-        path = context.media.frame_path(video_id, t, ext)
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if image is None:
-            raise FileNotFoundError(f"frame {t} of video {video_id} is missing or unreadable")
-        yield cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+        yield read_frame(context.media, video_id, t, ext)
 
 
 def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
@@ -176,11 +183,3 @@ def fail_flow(context: JobContext, payload: dict[str, Any], error: str) -> None:
     video_id = int(payload["video_id"])
     shutil.rmtree(context.media.flow_path(video_id), ignore_errors=True)
     _set_video(context, video_id, flow_status="failed", flow_error=error)
-
-
-register("ingest", JobKind(run=run_ingest, on_failed=fail_ingest))
-register("flow", JobKind(run=run_flow, on_failed=fail_flow))
-register("export", JobKind(run=run_export, on_failed=fail_export))
-register("import", JobKind(run=run_import, on_failed=fail_import))
-register("prelabel", JobKind(run=run_prelabel, on_failed=fail_prelabel, one_at_a_time=True))
-register("score", JobKind(run=run_score, on_failed=fail_score, one_at_a_time=True))
