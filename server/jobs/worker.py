@@ -102,11 +102,14 @@ class Workers:
         self._wakeup.set()
         with self._guard:
             consumers, self._consumers = self._consumers, []
+        deadline = time.monotonic() + timeout
+        for consumer in consumers:  # all told first, so that they stop together
+            consumer.stop_flag.set()
         for consumer in consumers:
-            consumer.shutdown_timeout = timeout
+            consumer.shutdown_timeout = max(0.0, deadline - time.monotonic())
             consumer.stop(graceful=True)
         for thread in self._background:
-            thread.join(timeout)
+            thread.join(max(0.0, deadline - time.monotonic()))
         self.engine.close()
         if self._lock_file is not None:
             self._lock_file.close()  # releases the lock
