@@ -75,20 +75,25 @@ flow), in which case pushes are reduced by sorting their pixel indices instead."
 
 _RELATIVE_SLACK = 1e-9  # the pruning bound is U * (1 + this) + this, above float rounding
 _CHUNK = 1 << 16  # pushes evaluated in one array (a few hundred kB: they stay in the cache)
-_ONE_GROUP = 1 << 14  # up to this many pushes, push all states as far as the farthest one
+_GROUP_COST = 5000
+"""Pushes are evaluated in groups of states pushed equally far; one more group costs about
+as much time as this many pushes (some 15 numpy calls of a microsecond or more each, against
+about 3 ns a push), so a group is pushed as far as the next one out when that costs fewer
+extra pushes than this."""
 _BAND_EVERY = 4  # frames between two looks for a better bound through the band
 _QUERY_CHUNK = 1 << 13  # k-d tree queries between two looks at the clock
 
 
 @dataclass(frozen=True)
 class _Layer:
-    """The kept states of one frame: pixels, cost-to-come, and the flow read at them."""
+    """The kept states of one frame: pixels, cost-to-come, and where their flow leads
+    (``g = pixel + flow``)."""
 
     cols: np.ndarray
     rows: np.ndarray
     cost: np.ndarray
-    fx: np.ndarray
-    fy: np.ndarray
+    gx: np.ndarray
+    gy: np.ndarray
 
 
 def solve(
@@ -192,12 +197,16 @@ class _FlowFrames:
         self.width, self.height = width, height
         self._frame_shape = (height, width, 2)
         self._numpy = isinstance(flow, np.ndarray)
+        contiguous = self._numpy and flow.flags.c_contiguous
+        self._pixels = flow.reshape(flow.shape[0], -1, 2) if contiguous else None  # a view
         self._rectangles: bool | None = None  # known at the first read of a non-numpy array
         self._cached: tuple[int, np.ndarray] | None = None
 
     def at(self, k: int, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(dx, dy)`` of ``flow[k]`` at pixels ``(cols, rows)`` (int arrays, in the grid)."""
-        if self._numpy:
+        if self._pixels is not None:  # one row per pixel: a 1-D take is the fastest gather
+            values = self._pixels[k].take(rows * self.width + cols, axis=0).astype(np.float64)
+        elif self._numpy:
             values = self._flow[k, rows, cols].astype(np.float64)
         else:
             values = self._block(k, cols, rows)
@@ -227,7 +236,11 @@ class _FlowFrames:
             fx, fy = zip(*pairs, strict=True)
             return np.array(fx), np.array(fy)
         frames = np.arange(k0, k0 + len(cols))[:, None]
-        values = self._flow[frames, rows, cols].astype(np.float64)
+        if self._pixels is not None:
+            index = (frames * self.height + rows) * self.width + cols
+            values = self._pixels.reshape(-1, 2).take(index, axis=0).astype(np.float64)
+        else:
+            values = self._flow[frames, rows, cols].astype(np.float64)
         if not np.isfinite(values).all():
             i = int(np.flatnonzero(~np.isfinite(values).all(axis=(1, 2)))[0])
             self.at(k0 + i, cols[i], rows[i])  # raises, naming the frame
@@ -383,10 +396,11 @@ def _forward(
             keep = cost <= tau
             cols, rows, cost = cols[keep], rows[keep], cost[keep]
         fx, fy = frames.at(k, cols, rows)
-        layers.append(_Layer(cols, rows, cost, fx, fy))
+        layer = _Layer(cols, rows, cost, cols + fx, rows + fy)
+        layers.append(layer)
         if k + 1 < end[0]:
             _on_time(deadline)
-            cols, rows, cost = _step(cost, cols + fx, rows + fy, tau, width, height, deadline)
+            cols, rows, cost = _step(cost, layer.gx, layer.gy, tau, width, height, deadline)
     return layers, tau, bound
 
 
@@ -461,13 +475,9 @@ def _push_step(
     """The min-plus step by pushing each state (``g = round(g) + (dx, dy)``) onto the
     ``(2 reach + 1)^2`` pixels around ``round(g)``; keeps per-pixel minima ``<= tau``.
 
-    When that is few pushes in all, every state is pushed as far as the farthest-reaching
-    one, in one array (a push beyond a state's own reach is worth more than ``tau``, so it
-    is dropped with the others above ``tau``)."""
-    rx, ry, reach = rx.astype(np.int64), ry.astype(np.int64), reach.astype(np.int64)
-    farthest = int(reach.max())
-    if reach.size * (2 * farthest + 1) ** 2 <= _ONE_GROUP:
-        reach = np.full_like(reach, farthest)
+    States may be pushed farther than their reach (:data:`_GROUP_COST`): such a push is worth
+    more than ``tau``, so it is dropped with the others above ``tau``."""
+    rx, ry, reach = rx.astype(np.int64), ry.astype(np.int64), _grouped(reach.astype(np.int64))
     x0, y0 = int((rx - reach).min()), int((ry - reach).min())
     span_x, span_y = int((rx + reach).max()) - x0 + 1, int((ry + reach).max()) - y0 + 1
     pushes = int(np.square(2 * reach + 1).sum())
@@ -501,6 +511,22 @@ def _push_step(
     return cols, rows, cost
 
 
+def _grouped(reach: np.ndarray) -> np.ndarray:
+    """``reach``, each raised to the next larger reach of a group pushed separately: from the
+    farthest down, a reach joins the group above it while that costs fewer than
+    :data:`_GROUP_COST` extra pushes."""
+    counts = np.bincount(reach)
+    target = np.arange(counts.size)
+    levels = np.flatnonzero(counts)[::-1].tolist()
+    group = levels[0]
+    for m in levels[1:]:
+        if counts[m] * ((2 * group + 1) ** 2 - (2 * m + 1) ** 2) < _GROUP_COST:
+            target[m] = group
+        else:
+            group = m
+    return target[reach] if len(levels) > 1 else reach
+
+
 def _pushes(
     cost: np.ndarray, dx: np.ndarray, dy: np.ndarray, reach: np.ndarray
 ) -> Iterator[tuple[np.ndarray | slice, np.ndarray, np.ndarray]]:
@@ -527,8 +553,8 @@ def _backtrack(layers: list[_Layer], end: Point) -> tuple[np.ndarray, float]:
     total = 0.0
     for i in range(len(layers) - 1, -1, -1):
         layer = layers[i]
-        ex = path[i + 1, 0] - layer.cols - layer.fx
-        ey = path[i + 1, 1] - layer.rows - layer.fy
+        ex = path[i + 1, 0] - layer.gx
+        ey = path[i + 1, 1] - layer.gy
         j = int(np.argmin(layer.cost + ex * ex + ey * ey))
         total += float(ex[j] * ex[j] + ey[j] * ey[j])
         path[i] = layer.cols[j], layer.rows[j]

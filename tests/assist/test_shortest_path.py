@@ -21,14 +21,14 @@ from assist.shortest_path import solve
 
 # Thresholds that force one way of evaluating each frame's min-plus step (pushing stays bounded
 # so that the huge discs of far-off-grid flows still go to the k-d tree).
-# Pushes go either in groups of equal reach or all as far as the farthest (``_ONE_GROUP``).
+# Pushes go either in groups of equal reach or all as far as the farthest (``_GROUP_COST``).
 METHODS = {
     "default": {"PUSH_LIMIT": sp.PUSH_LIMIT},
     "nearest": {"PUSH_LIMIT": -1.0},
-    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 64, "_ONE_GROUP": 0},
-    "push-dense-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_ONE_GROUP": 2**62},
-    "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_ONE_GROUP": 0},
-    "push-sparse-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_ONE_GROUP": 2**62},
+    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 64, "_GROUP_COST": 0},
+    "push-dense-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_GROUP_COST": 2**62},
+    "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_GROUP_COST": 0},
+    "push-sparse-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_GROUP_COST": 2**62},
 }
 
 
@@ -245,6 +245,20 @@ def test_lazy_flow_gives_the_same_answer_and_reads_only_the_gap(seed: int) -> No
         assert (path == expected_path).all()
     assert frames_only.read <= set(range(3, 9))
     assert rectangles.read <= set(range(3, 9))
+
+
+def test_a_strided_numpy_view_gives_the_same_answer() -> None:
+    """Flow that is a view with gaps between its columns is read without copying a frame."""
+    flow = smooth_flow(5, 8, 15, 18)
+    strided = np.zeros((8, 15, 36, 2), dtype=np.float32)[:, :, ::2]
+    strided[...] = flow
+    assert not strided.flags.c_contiguous
+    start, end = (1, 2, 3), (7, 15, 11)
+    path, cost = solve(strided, start, end)
+    expected_path, expected_cost = solve(flow, start, end)
+    assert cost == expected_cost
+    assert (path == expected_path).all()
+    check(flow, start, end, path, cost)
 
 
 def test_accepts_float64_flow_and_numpy_integers() -> None:
