@@ -47,7 +47,7 @@ from typing import Any, Literal
 
 import cv2
 import numpy as np
-from sqlalchemy import func, select, update
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from assist.keyframes import Keyframe, KeyframeError, parse_keyframes
@@ -99,10 +99,16 @@ class SelectedVideo:
 
 
 def _chosen(tracks: TrackSelection) -> list[Any]:
-    """Which tracks a dataset holds: accepted ones (or all), never an independent second
-    annotation (``services.double``: it repeats the first round's points, for agreement)."""
+    """Which tracks a dataset holds: accepted ones (or all) that are not deleted, never an
+    independent second annotation (``services.double``: it repeats the first round's points,
+    for agreement). Of these, a track occluded on every frame is left out too (``_visible``)."""
     second = Track.id.not_in(select(DoubleTrack.second_track_id))
-    return [second, Track.state == "accepted"] if tracks == "accepted" else [second]
+    live = [second, Track.deleted_at.is_(None)]
+    return [*live, Track.state == "accepted"] if tracks == "accepted" else live
+
+
+def _visible(occluded: list[bool]) -> bool:
+    return not all(occluded)
 
 
 def select_videos(
@@ -118,13 +124,14 @@ def select_videos(
         videos = [v for v in videos if v.id in wanted]
         found = {v.id for v in videos}  # an export's videos may be deleted before it runs
         gone = [{"video_id": i, "name": None, "reason": "deleted"} for i in sorted(wanted - found)]
-    counts = dict(
-        session.execute(
-            select(Track.video_id, func.count())
+    counts = Counter(
+        video_id
+        for video_id, occluded in session.execute(
+            select(Track.video_id, Track.occluded)
             .join(Video, Track.video_id == Video.id)
             .where(Video.project_id == project_id, *_chosen(tracks))
-            .group_by(Track.video_id)
-        ).all()
+        )
+        if _visible(occluded)
     )
     chosen, skipped = [], gone
     for video in videos:
@@ -166,11 +173,15 @@ def load_tracks(
     session: Session, video: SelectedVideo, tracks: TrackSelection
 ) -> tuple[list[int], np.ndarray, np.ndarray]:
     """``(track ids, points [N, T, 2] in pixels with NaN where occluded, occluded [N, T])``."""
-    rows = session.execute(
-        select(Track.id, Track.points, Track.occluded)
-        .where(Track.video_id == video.id, *_chosen(tracks))
-        .order_by(Track.id)
-    ).all()
+    rows = [
+        row
+        for row in session.execute(
+            select(Track.id, Track.points, Track.occluded)
+            .where(Track.video_id == video.id, *_chosen(tracks))
+            .order_by(Track.id)
+        )
+        if _visible(row.occluded)
+    ]
     points = np.full((len(rows), video.n_frames, 2), np.nan)
     occluded = np.ones((len(rows), video.n_frames), dtype=bool)
     for n, (track_id, track_points, track_occluded) in enumerate(rows):

@@ -192,6 +192,10 @@ class TrackPublic(BaseModel):
     updated_by: int | None
     created_at: datetime
     updated_at: datetime
+    deleted_at: datetime | None = Field(
+        default=None, description="set while deleted (POST /api/tracks/{id}/restore)"
+    )
+    deleted_by: int | None = None
 
 
 class TrackRevisionPublic(BaseModel):
@@ -242,6 +246,10 @@ class ObjectPublic(BaseModel):
     revision: int
     created_by: int | None
     updated_at: datetime
+    deleted_at: datetime | None = Field(
+        default=None, description="set while deleted (POST /api/objects/{id}/restore)"
+    )
+    deleted_by: int | None = None
 
 
 class JobPublic(BaseModel):

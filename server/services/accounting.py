@@ -39,7 +39,7 @@ from server.db.models import (
     VideoObject,
 )
 from server.services.projects import get_project
-from server.services.tasks import ensure_tasks
+from server.services.tasks import ensure_tasks, of_live_work
 
 STAGES = ("objects", "points", "review")
 DOUBLE = "double"  # the stage of double-annotation tasks (``services.double``)
@@ -137,12 +137,12 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
     videos = list(
         session.scalars(select(Video).where(Video.project_id == project_id).order_by(Video.id))
     )
-    tasks = list(session.scalars(select(Task).where(Task.project_id == project_id)))
-    tracks = list(
+    tasks = list(session.scalars(select(Task).where(Task.project_id == project_id, of_live_work())))
+    tracks = list(  # deleted ones are out of every figure until restored
         session.scalars(
             select(Track)
             .join(Video, Video.id == Track.video_id)
-            .where(Video.project_id == project_id)
+            .where(Video.project_id == project_id, Track.deleted_at.is_(None))
             .order_by(Track.id)
         )
     )
@@ -170,7 +170,7 @@ def dashboard(session: Session, *, project_id: int) -> dict[str, Any]:
             people[video_of[track_id]].add(author)
     for video_id, author in session.execute(
         select(VideoObject.video_id, VideoObject.created_by).where(
-            VideoObject.video_id.in_([v.id for v in videos])
+            VideoObject.video_id.in_([v.id for v in videos]), VideoObject.deleted_at.is_(None)
         )
     ):
         if author is not None:

@@ -64,7 +64,9 @@ def mark(session: Session, *, video_id: int, user: User) -> DoubleAnnotation:
         raise Conflict(f"video {video_id} is marked for double annotation already")
     queries = []
     for track in session.scalars(
-        select(Track).where(Track.video_id == video_id).order_by(Track.id)
+        select(Track)
+        .where(Track.video_id == video_id, Track.deleted_at.is_(None))
+        .order_by(Track.id)
     ):
         enter = first_enter(track.keyframes)
         if enter is not None:

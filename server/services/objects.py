@@ -1,13 +1,19 @@
-"""Stage-1 objects: a label and a box every ``box_interval`` frames, edited with revisions."""
+"""Stage-1 objects: a label and a box every ``box_interval`` frames, edited with revisions.
+
+Deleting an object deletes its tracks with it, at the same moment, and keeps all of them:
+restoring the object brings back exactly the tracks deleted with it.
+"""
 
 from __future__ import annotations
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from server.db.models import Project, User, VideoObject, utcnow
-from server.errors import Conflict, NotFound, Unprocessable
+from server.auth import has_role
+from server.db.models import Project, Track, User, VideoObject, utcnow
+from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.schemas import Box, ObjectCreate, ObjectUpdate
+from server.services.tracks import check_may_delete, check_may_restore
 from server.services.videos import ready_video
 
 
@@ -33,7 +39,14 @@ def create_object(
     video = ready_video(session, video_id=video_id, lock="change")  # an exact count
     project = session.get(Project, video.project_id)
     assert project is not None and video.n_frames and video.width and video.height
-    count = session.scalar(select(func.count()).where(VideoObject.video_id == video_id)) or 0
+    count = (
+        session.scalar(
+            select(func.count()).where(
+                VideoObject.video_id == video_id, VideoObject.deleted_at.is_(None)
+            )
+        )
+        or 0
+    )
     if count >= project.max_objects:
         raise Conflict(
             f"video {video_id} already has the project's maximum of {project.max_objects} objects"
@@ -49,24 +62,85 @@ def create_object(
     return obj
 
 
-def list_objects(session: Session, *, video_id: int) -> list[VideoObject]:
+def list_objects(session: Session, *, video_id: int, deleted: bool = False) -> list[VideoObject]:
+    """The video's objects, or (``deleted``) the ones deleted and not restored."""
     ready_video(session, video_id=video_id)
+    gone = VideoObject.deleted_at.is_not(None) if deleted else VideoObject.deleted_at.is_(None)
     return list(
         session.scalars(
-            select(VideoObject).where(VideoObject.video_id == video_id).order_by(VideoObject.id)
+            select(VideoObject)
+            .where(VideoObject.video_id == video_id, gone)
+            .order_by(VideoObject.id)
         )
     )
+
+
+def _locked(session: Session, object_id: int) -> VideoObject:
+    obj = session.scalars(
+        select(VideoObject).where(VideoObject.id == object_id).with_for_update()
+    ).one_or_none()
+    if obj is None:
+        raise NotFound(f"object {object_id} does not exist")
+    return obj
+
+
+def _check_live(obj: VideoObject) -> None:
+    if obj.deleted_at is not None:
+        raise NotFound(
+            f"object {obj.id} was deleted; a lead (or whoever deleted it) can restore it "
+            f"with POST /api/objects/{obj.id}/restore"
+        )
+
+
+def delete_object(session: Session, *, object_id: int, user: User) -> VideoObject:
+    """Delete an object and its tracks (its author, or a lead; a lead when one of its tracks
+    is in review or accepted). All of it stays restorable."""
+    obj = _locked(session, object_id)
+    _check_live(obj)
+    if obj.created_by != user.id and not has_role(user.role, "lead"):
+        raise Forbidden(f"only its author or a lead may delete object {object_id}")
+    tracks = list(
+        session.scalars(
+            select(Track)
+            .where(Track.object_id == object_id, Track.deleted_at.is_(None))
+            .with_for_update()
+        )
+    )
+    for track in tracks:
+        if track.created_by != user.id and track.state == "draft":
+            continue  # someone else's draft goes with the object they drew it on
+        check_may_delete(track, user)
+    now = utcnow()
+    obj.deleted_at, obj.deleted_by = now, user.id
+    for track in tracks:
+        track.deleted_at, track.deleted_by = now, user.id
+    session.commit()
+    return obj
+
+
+def restore_object(session: Session, *, object_id: int, user: User) -> VideoObject:
+    """Bring back a deleted object with the tracks deleted with it."""
+    obj = _locked(session, object_id)
+    if obj.deleted_at is None:
+        raise Conflict(f"object {object_id} is not deleted")
+    check_may_restore(obj.deleted_by, user, f"object {object_id}")
+    for track in session.scalars(
+        select(Track)
+        .where(Track.object_id == object_id, Track.deleted_at == obj.deleted_at)
+        .with_for_update()
+    ):
+        track.deleted_at, track.deleted_by = None, None
+    obj.deleted_at, obj.deleted_by = None, None
+    session.commit()
+    return obj
 
 
 def update_object(
     session: Session, *, object_id: int, data: ObjectUpdate, user: User
 ) -> VideoObject:
     """Change label or boxes if ``data.base_revision`` is current (row locked); 409 otherwise."""
-    obj = session.scalars(
-        select(VideoObject).where(VideoObject.id == object_id).with_for_update()
-    ).one_or_none()
-    if obj is None:
-        raise NotFound(f"object {object_id} does not exist")
+    obj = _locked(session, object_id)
+    _check_live(obj)
     video = ready_video(session, video_id=obj.video_id)
     assert video.n_frames and video.width and video.height
     if obj.revision != data.base_revision:

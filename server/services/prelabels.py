@@ -45,7 +45,11 @@ def request_prelabels(
         raise Unprocessable("give either points or points_per_object/object_ids, not both")
     objects = {
         o.id: o
-        for o in session.scalars(select(VideoObject).where(VideoObject.video_id == video_id))
+        for o in session.scalars(
+            select(VideoObject).where(
+                VideoObject.video_id == video_id, VideoObject.deleted_at.is_(None)
+            )
+        )
     }
     if data.points is not None:
         queries = data.points

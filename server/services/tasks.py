@@ -100,6 +100,17 @@ def _row(key: str, project_id: int, video_id: int, kind: str, **extra: Any) -> d
     }
 
 
+def of_live_work() -> ColumnElement[bool]:
+    """Tasks whose track and object are not deleted: a deleted one's tasks are out of every
+    queue and list until it is restored, and then go on where they were."""
+    dead_tracks = select(Track.id).where(Track.deleted_at.is_not(None))
+    dead_objects = select(VideoObject.id).where(VideoObject.deleted_at.is_not(None))
+    return and_(
+        or_(Task.track_id.is_(None), Task.track_id.not_in(dead_tracks)),
+        or_(Task.object_id.is_(None), Task.object_id.not_in(dead_objects)),
+    )
+
+
 # --- claiming -----------------------------------------------------------------------------
 def _available(now: datetime) -> ColumnElement[bool]:
     return or_(Task.status == "open", and_(Task.status == "claimed", Task.lease_expires_at <= now))
@@ -128,7 +139,7 @@ def claim_next(
         raise Forbidden(f"{kind} tasks need the {needed} role in a project; you are {held}")
     ensure_tasks(session, project_id=project_id)
     now = utcnow()
-    scope = [Task.kind == kind, Task.project_id.in_(allowed)]
+    scope = [Task.kind == kind, Task.project_id.in_(allowed), of_live_work()]
     held = session.scalars(
         select(Task)
         .where(
@@ -353,7 +364,13 @@ def due_frames(n_frames: int, interval: int) -> list[int]:
 
 def _check_objects(session: Session, *, video: Video, project: Project) -> None:
     assert video.n_frames is not None
-    objects = list(session.scalars(select(VideoObject).where(VideoObject.video_id == video.id)))
+    objects = list(
+        session.scalars(
+            select(VideoObject).where(
+                VideoObject.video_id == video.id, VideoObject.deleted_at.is_(None)
+            )
+        )
+    )
     if not objects:
         raise Conflict(
             f"video {video.id} has no objects yet: add 1 to {project.max_objects} before completing"
@@ -373,7 +390,10 @@ def _submit_points(session: Session, *, task: Task, project: Project, user: User
     assert obj is not None
     tracks = list(
         session.scalars(
-            select(Track).where(Track.object_id == obj.id).order_by(Track.id).with_for_update()
+            select(Track)
+            .where(Track.object_id == obj.id, Track.deleted_at.is_(None))
+            .order_by(Track.id)
+            .with_for_update()
         )
     )
     if len(tracks) < project.points_per_object:
@@ -403,7 +423,9 @@ def list_tasks(session: Session, *, project_id: int) -> list[TaskView]:
         )
     }
     now = utcnow()
-    tasks = session.scalars(select(Task).where(Task.project_id == project_id).order_by(Task.id))
+    tasks = session.scalars(
+        select(Task).where(Task.project_id == project_id, of_live_work()).order_by(Task.id)
+    )
     return [
         describe(t, users=users, roles=roles, round_=rounds.get(t.round_id or 0), now=now)
         for t in tasks

@@ -7,6 +7,7 @@ request: that reads only its metadata (1.5 ms for a 48-frame video), small besid
 Solved gaps are kept in a process-wide :class:`GapCache` keyed by the flow store (its path
 and when it was written), so a save re-solves only the gaps next to the keyframes it changed.
 An edit names the revision it was based on; a stale one is a 409 and changes nothing.
+A delete keeps the row and its revisions (``deleted_at``) so that it can be restored.
 """
 
 from __future__ import annotations
@@ -126,7 +127,7 @@ def create_track(
     get_video(session, video_id=prepared.video_id, lock="keep")  # deleted meanwhile: 404
     if data.object_id is not None:
         obj = session.get(VideoObject, data.object_id)
-        if obj is None or obj.video_id != prepared.video_id:
+        if obj is None or obj.video_id != prepared.video_id or obj.deleted_at is not None:
             raise Unprocessable(
                 f"object {data.object_id} is not an object of video {prepared.video_id}"
             )
@@ -159,20 +160,98 @@ def revision_of(track: Track, user: User) -> TrackRevision:
     )
 
 
+def check_live(track: Track) -> None:
+    """404 for a deleted track, saying how it comes back."""
+    if track.deleted_at is not None:
+        raise NotFound(
+            f"track {track.id} was deleted; a lead (or whoever deleted it) can restore it "
+            f"with POST /api/tracks/{track.id}/restore"
+        )
+
+
+def check_visible_frame(track: Track) -> None:
+    """409 for a track that is occluded on every frame: nothing to review or export."""
+    if all(track.occluded):
+        raise Conflict(
+            f"track {track.id} is not visible on any frame: add an ENTER keyframe or delete it"
+        )
+
+
 def get_track(session: Session, *, track_id: int) -> Track:
     track = session.get(Track, track_id)
+    if track is None:
+        raise NotFound(f"track {track_id} does not exist")
+    check_live(track)
+    return track
+
+
+def list_tracks(session: Session, *, video_id: int, deleted: bool = False) -> list[Track]:
+    """The video's tracks, or (``deleted``) the ones deleted and not restored."""
+    ready_video(session, video_id=video_id)
+    gone = Track.deleted_at.is_not(None) if deleted else Track.deleted_at.is_(None)
+    return list(
+        session.scalars(select(Track).where(Track.video_id == video_id, gone).order_by(Track.id))
+    )
+
+
+def _locked(session: Session, track_id: int) -> Track:
+    track = session.scalars(
+        select(Track).where(Track.id == track_id).with_for_update()
+    ).one_or_none()
     if track is None:
         raise NotFound(f"track {track_id} does not exist")
     return track
 
 
-def list_tracks(session: Session, *, video_id: int) -> list[Track]:
-    ready_video(session, video_id=video_id)
-    return list(session.scalars(select(Track).where(Track.video_id == video_id).order_by(Track.id)))
+def check_may_delete(track: Track, user: User) -> None:
+    """The author deletes a draft; a track in review or accepted needs a lead."""
+    if has_role(user.role, "lead"):
+        return
+    if track.state != "draft":  # a state, as a PUT in review is: 409
+        raise Conflict(
+            f"track {track.id} is {track.state.replace('_', ' ')}; only a lead may delete it now"
+        )
+    if track.created_by != user.id:
+        raise Forbidden(f"only its author or a lead may delete track {track.id}")
+
+
+def delete_track(session: Session, *, track_id: int, user: User) -> Track:
+    """Delete a track, keeping it and its revisions: it leaves every list, task, figure and
+    export until :func:`restore_track`."""
+    track = _locked(session, track_id)
+    check_live(track)
+    check_may_delete(track, user)
+    track.deleted_at, track.deleted_by = utcnow(), user.id
+    session.commit()
+    return track
+
+
+def check_may_restore(deleted_by: int | None, user: User, what: str) -> None:
+    if deleted_by != user.id and not has_role(user.role, "lead"):
+        raise Forbidden(f"only a lead or whoever deleted {what} may restore it")
+
+
+def restore_track(session: Session, *, track_id: int, user: User) -> Track:
+    """Bring a deleted track back as it was (a lead, or whoever deleted it)."""
+    track = _locked(session, track_id)
+    if track.deleted_at is None:
+        raise Conflict(f"track {track_id} is not deleted")
+    check_may_restore(track.deleted_by, user, f"track {track_id}")
+    if track.object_id is not None:
+        obj = session.get(VideoObject, track.object_id)
+        if obj is not None and obj.deleted_at is not None:
+            raise Conflict(
+                f"track {track_id} belongs to deleted object {obj.id}; restore the object "
+                f"(POST /api/objects/{obj.id}/restore)"
+            )
+    track.deleted_at, track.deleted_by = None, None
+    session.commit()
+    return track
 
 
 def list_revisions(session: Session, *, track_id: int) -> list[TrackRevision]:
-    get_track(session, track_id=track_id)
+    if session.get(Track, track_id) is None:  # a deleted track's history stays readable
+        raise NotFound(f"track {track_id} does not exist")
     return list(
         session.scalars(
             select(TrackRevision)
@@ -198,11 +277,8 @@ def update_track(
     only as its reviewer's correction (``reviewing``: ``services.workflow`` checks the review
     task and commits the round with the revision).
     """
-    track = session.scalars(
-        select(Track).where(Track.id == track_id).with_for_update()
-    ).one_or_none()
-    if track is None:
-        raise NotFound(f"track {track_id} does not exist")
+    track = _locked(session, track_id)
+    check_live(track)
     if track.created_by != user.id and not has_role(user.role, "reviewer"):
         raise Forbidden("annotators may edit only their own tracks")
     if track.state == "in_review" and not reviewing:

@@ -79,6 +79,7 @@ def locked_track(session: Session, *, track_id: int) -> Track:
     ).one_or_none()
     if track is None:
         raise NotFound(f"track {track_id} does not exist")
+    track_service.check_live(track)
     return track
 
 
@@ -99,6 +100,7 @@ def submit_locked(session: Session, *, track: Track, user: User) -> ReviewRound:
         )
     if track.created_by != user.id and not has_role(user.role, "reviewer"):
         raise Forbidden("annotators may submit only their own tracks")
+    track_service.check_visible_frame(track)
     previous = last_round(session, track_id=track.id)
     start = 0 if previous is None else previous.result_revision or previous.submitted_revision
     video = session.get(Video, track.video_id)
@@ -291,6 +293,8 @@ def review(
         raise Unprocessable("a correction needs keyframes")
     if verdict == "agree" and correction is not None:
         raise Unprocessable("agree takes no keyframes; send verdict 'correct' to change the track")
+    if verdict == "agree":
+        track_service.check_visible_frame(track)
     video = session.get(Video, track.video_id)
     project = session.get(Project, video.project_id) if video is not None else None
     assert video is not None and project is not None

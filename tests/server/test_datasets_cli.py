@@ -76,7 +76,7 @@ def test_export_import_and_stats_commands(
     assert "exported 0 videos" in out and "no video has accepted tracks" in out
     assert "skipped video 1 'clip.zip': no accepted tracks" in out
     assert main([*args, "--resolution", "native", "--tracks", "all", *data]) == 0
-    assert "exported 1 videos, 3 tracks and 20 frames" in capsys.readouterr().out
+    assert "exported 1 videos, 2 tracks and 20 frames" in capsys.readouterr().out
     [(_, frames, points, occluded)] = read_dataset(davis, "tapvid-davis")
 
     shards = tmp_path / "kinetics"
@@ -87,13 +87,13 @@ def test_export_import_and_stats_commands(
     assert (
         main(["import", "--project", project, "--format", "tapvid-davis", str(davis), *data]) == 0
     )
-    assert "import 1: 1 videos and 3 tracks" in capsys.readouterr().out
+    assert "import 1: 1 videos and 2 tracks" in capsys.readouterr().out
     assert (
         main(["import", "--project", project, "--format", "tapvid-kinetics", str(shards), *data])
         == 0
     )
-    assert "import 2: 1 videos and 3 tracks" in capsys.readouterr().out
-    assert _counts(settings) == (3, 9)
+    assert "import 2: 1 videos and 2 tracks" in capsys.readouterr().out
+    assert _counts(settings) == (3, 7)  # the never-visible track stays home
 
     again = tmp_path / "again.pkl"
     export_again = ["export", "--project", project, "--format", "tapvid-davis", "--videos", "2"]
@@ -105,13 +105,13 @@ def test_export_import_and_stats_commands(
 
     # Imported tracks are accepted: the default statistics see the two imported videos.
     assert main(["stats", "--project", project, "--output", str(tmp_path / "stats"), *data]) == 0
-    assert "2 videos, 6 points (accepted tracks)" in capsys.readouterr().out
+    assert "2 videos, 4 points (accepted tracks)" in capsys.readouterr().out
     stats = json.loads((tmp_path / "stats" / "stats.json").read_text())
     assert [v["video_id"] for v in stats["per_video"]] == [2, 3]
     assert (tmp_path / "stats" / "stats.png").read_bytes().startswith(b"\x89PNG")
     assert main(["stats", "--project", project, "--tracks", "all", *data]) == 0
     every = json.loads(capsys.readouterr().out)
-    assert every["points"] == 9  # three videos named clip.zip: names stay unique
+    assert every["points"] == 6  # three videos named clip.zip: names stay unique
     assert [v["name"] for v in every["per_video"]] == [f"clip.zip (video {i})" for i in (1, 2, 3)]
 
     bad = tmp_path / "bad.pkl"
@@ -122,6 +122,6 @@ def test_export_import_and_stats_commands(
     assert "project 9 does not exist" in capsys.readouterr().err
     assert main([*args, "--videos", "7", *data]) == 2
     assert "videos 7 are not videos of project" in capsys.readouterr().err
-    assert _counts(settings) == (3, 9)
+    assert _counts(settings) == (3, 7)  # the never-visible track stays home
     media = settings.media_root
     assert list((media / "uploads").iterdir()) == [] and list((media / "imports").iterdir()) == []

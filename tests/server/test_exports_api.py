@@ -24,7 +24,7 @@ from tests.live import LiveServer
 from tests.media_samples import decode_jpeg, make_frames, write_png_zip
 
 # Tracks on the 20-frame 64x48 video: always visible (corner to corner), with gaps and a
-# one-frame segment, never visible, and open at the end.
+# one-frame segment, and open at the end; and one never visible, which no export holds.
 TRACKS: list[list[dict[str, Any]]] = [
     [
         {"t": 0, "x": 0, "y": 0, "kind": "ENTER"},
@@ -40,6 +40,7 @@ TRACKS: list[list[dict[str, Any]]] = [
     ],
     [],
 ]
+EXPORTED = 2  # TRACKS but the never-visible one
 
 
 def add_tracks(service: LiveServer, video_id: int) -> list[dict[str, Any]]:
@@ -130,14 +131,14 @@ def test_export_import_export_round_trip(
 ) -> None:
     tracks = add_tracks(service, video["id"])
     frames = stored_frames(service, video)
-    points, occluded = expected_tracks(tracks, video["width"], video["height"])
+    points, occluded = expected_tracks(tracks[:EXPORTED], video["width"], video["height"])
     jpeg = fmt == "tapvid-kinetics"  # frames are JPEG in the format: a small error remains
 
     for resolution in ("native", 256):
         first, path = export(
             service, tmp_path, format=fmt, resolution=resolution, tracks="all", videos=[video["id"]]
         )
-        assert first["summary"]["videos"] == 1 and first["summary"]["tracks"] == 3
+        assert first["summary"]["videos"] == 1 and first["summary"]["tracks"] == EXPORTED
         [(name, got_frames, got_points, got_occluded)] = read_dataset(path, fmt)
         assert name == video["name"]
         np.testing.assert_array_equal(got_points, points)
@@ -156,7 +157,7 @@ def test_export_import_export_round_trip(
         imported = wait_job(service, f"/api/imports/{response.json()['id']}")
         assert imported["status"] == "done", imported
         [video_id] = imported["summary"]["videos"]
-        assert imported["summary"]["tracks"] == 3
+        assert imported["summary"]["tracks"] == EXPORTED
 
         again, path_again = export(
             service, tmp_path, format=fmt, resolution=resolution, tracks="all", videos=[video_id]
@@ -191,7 +192,7 @@ def test_imported_tracks_are_marked_and_kept_as_given(
         "video": video["name"],
     }
     assert frame.headers["content-type"] == "image/png"
-    for index, (old, new) in enumerate(zip(tracks, new_tracks, strict=True)):
+    for index, (old, new) in enumerate(zip(tracks[:EXPORTED], new_tracks, strict=True)):
         assert new["interpolation"] == "imported" and new["note"] is None
         assert new["state"] == "accepted"
         assert new["provenance"]["track"] == index
@@ -262,7 +263,7 @@ def test_only_the_newest_exports_keep_their_files(settings: Settings, tmp_path: 
             assert [e["id"] for e in listed] == [e["id"] for e in reversed(made)]
             oldest = listed[-1]
             assert oldest["removed_at"] is not None and oldest["download"] is None
-            assert oldest["status"] == "done" and oldest["summary"]["tracks"] == 3
+            assert oldest["status"] == "done" and oldest["summary"]["tracks"] == EXPORTED
             gone = client.get(f"/api/exports/{oldest['id']}/download")
             assert gone.status_code == 410
             assert "TAPVID_EXPORTS_KEEP" in gone.json()["detail"]
@@ -318,7 +319,7 @@ def test_a_video_deleted_before_its_export_runs_is_listed_as_skipped(
         shards=1,
         output=tmp_path / "out.pkl",
     )
-    assert (summary["videos"], summary["tracks"]) == (1, 3)
+    assert (summary["videos"], summary["tracks"]) == (1, EXPORTED)
     assert summary["skipped"] == [{"video_id": 999, "name": None, "reason": "deleted"}]
 
 

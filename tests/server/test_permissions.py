@@ -39,10 +39,14 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("POST", "/api/videos/{video_id}/objects"): ANY,
     ("GET", "/api/videos/{video_id}/objects"): ANY,
     ("PUT", "/api/objects/{object_id}"): ANY,
+    ("DELETE", "/api/objects/{object_id}"): ANY,  # its author; a lead once a track is reviewed
+    ("POST", "/api/objects/{object_id}/restore"): ANY,  # whoever deleted it, or a lead
     ("POST", "/api/videos/{video_id}/tracks"): ANY,
     ("GET", "/api/videos/{video_id}/tracks"): ANY,
     ("GET", "/api/tracks/{track_id}"): ANY,
     ("PUT", "/api/tracks/{track_id}"): ANY,
+    ("DELETE", "/api/tracks/{track_id}"): ANY,  # its author while a draft, else a lead
+    ("POST", "/api/tracks/{track_id}/restore"): ANY,  # whoever deleted it, or a lead
     ("GET", "/api/tracks/{track_id}/revisions"): ANY,
     ("POST", "/api/videos/{video_id}/interpolate"): ANY,
     ("POST", "/api/projects/{project_id}/exports"): LEAD,

@@ -18,7 +18,7 @@ C = [  # two segments, 6 frames visible: too few shared with A or B to join thei
     {"t": 10, "x": 10, "y": 10, "kind": "ENTER"},
     {"t": 10, "x": 10, "y": 10, "kind": "EXIT"},
 ]
-D: list[dict] = []  # never visible
+D: list[dict] = []  # never visible: never exported, so not in the statistics either
 
 
 def test_stats_of_hand_made_tracks(service: LiveServer, video: dict) -> None:
@@ -40,23 +40,18 @@ def test_stats_of_hand_made_tracks(service: LiveServer, video: dict) -> None:
     assert "no video has accepted tracks" in accepted["note"]
     assert accepted["points_per_video"]["count"] == 0
 
-    assert (stats["tracks"], stats["videos"], stats["points"], stats["note"]) == ("all", 1, 4, None)
+    assert (stats["tracks"], stats["videos"], stats["points"], stats["note"]) == ("all", 1, 3, None)
     [one] = stats["per_video"]
-    assert one["track_ids"] == ids and one["points"] == 4
+    assert one["track_ids"] == ids[:3] and one["points"] == 3
     c_diameter = math.hypot(22 / W, 14 / H)
-    assert one["diameter"] == [
-        pytest.approx(1.0),
-        pytest.approx(1.0),
-        pytest.approx(c_diameter),
-        None,
-    ]
-    assert one["segments"] == [1, 1, 2, 0]
-    assert one["occluded_fraction"] == [0.0, 0.0, pytest.approx(0.7), 1.0]
-    assert one["cluster"] == [0, 0, 1, 2] and one["clusters"] == 3
-    assert stats["diameter"]["count"] == 3  # the never-visible track has no diameter
+    assert one["diameter"] == [pytest.approx(1.0), pytest.approx(1.0), pytest.approx(c_diameter)]
+    assert one["segments"] == [1, 1, 2]
+    assert one["occluded_fraction"] == [0.0, 0.0, pytest.approx(0.7)]
+    assert one["cluster"] == [0, 0, 1] and one["clusters"] == 2
+    assert stats["diameter"]["count"] == 3
     assert stats["diameter"]["max"] == pytest.approx(1.0)
-    assert stats["segments"]["mean"] == pytest.approx(1.0)
-    assert stats["clusters_per_video"]["median"] == 3
+    assert stats["segments"]["mean"] == pytest.approx(4 / 3)
+    assert stats["clusters_per_video"]["median"] == 2
 
     for response in (plot, empty_plot):
         assert response.status_code == 200 and response.headers["content-type"] == "image/png"

@@ -1,8 +1,12 @@
 """Point tracks and assist previews."""
 
-from fastapi import APIRouter
+from typing import Annotated
+
+from fastapi import APIRouter, Query
 
 from server.api.deps import Db, OnTrack, OnVideo, State
+from server.auth import has_role
+from server.errors import Forbidden
 from server.ids import Id
 from server.schemas import (
     InterpolateIn,
@@ -37,10 +41,19 @@ def create_track(
 
 
 @router.get("/videos/{video_id}/tracks", response_model=list[TrackPublic])
-def list_tracks(video_id: Id, user: OnVideo, db: Db) -> list[TrackPublic]:
+def list_tracks(
+    video_id: Id,
+    user: OnVideo,
+    db: Db,
+    deleted: Annotated[
+        bool, Query(description="the deleted tracks instead, to restore (leads)")
+    ] = False,
+) -> list[TrackPublic]:
     """Every track of a video (that you may see: see ``services.double``)."""
+    if deleted and not has_role(user.role, "lead"):
+        raise Forbidden("only a lead may list the deleted tracks")
     with db.read() as session:
-        found = tracks.list_tracks(session, video_id=video_id)
+        found = tracks.list_tracks(session, video_id=video_id, deleted=deleted)
         hidden = double.hidden_tracks(session, user=user, video_id=video_id)
         return [TrackPublic.model_validate(t) for t in found if t.id not in hidden]
 
@@ -66,6 +79,24 @@ def update_track(
             session, track_id=track_id, data=body, prepared=prepared, user=user
         )
     return TrackPublic.model_validate(track)
+
+
+@router.delete("/tracks/{track_id}", status_code=204)
+def delete_track(track_id: Id, user: OnTrack, db: Db) -> None:
+    """Delete a track (its author while it is a draft, else a lead). It leaves lists, tasks,
+    figures and exports; it and its revisions are kept, to restore."""
+    with db.write() as session:
+        double.check_visible(session, user=user, track_id=track_id, editing=True)
+        tracks.delete_track(session, track_id=track_id, user=user)
+
+
+@router.post("/tracks/{track_id}/restore", response_model=TrackPublic)
+def restore_track(track_id: Id, user: OnTrack, db: Db) -> TrackPublic:
+    """Undo a delete (a lead, or whoever deleted it)."""
+    with db.write() as session:
+        return TrackPublic.model_validate(
+            tracks.restore_track(session, track_id=track_id, user=user)
+        )
 
 
 @router.get("/tracks/{track_id}/revisions", response_model=list[TrackRevisionPublic])
