@@ -51,18 +51,26 @@ export class Api {
   deleteVideo(vid, discard = false) {
     return this.request('DELETE', `/videos/${vid}${discard ? '?discard=true' : ''}`);
   }
-  tracks(vid) { return this.request('GET', `/videos/${vid}/tracks`); }
+  tracks(vid, { deleted = false } = {}) {
+    return this.request('GET', `/videos/${vid}/tracks${deleted ? '?deleted=true' : ''}`);
+  }
   track(tid) { return this.request('GET', `/tracks/${tid}`); }
   revisions(tid) { return this.request('GET', `/tracks/${tid}/revisions`); }
   rounds(tid) { return this.request('GET', `/tracks/${tid}/rounds`); }
   createTrack(vid, body) { return this.request('POST', `/videos/${vid}/tracks`, body); }
   updateTrack(tid, body) { return this.request('PUT', `/tracks/${tid}`, body); }
+  deleteTrack(tid) { return this.request('DELETE', `/tracks/${tid}`); }
+  restoreTrack(tid) { return this.request('POST', `/tracks/${tid}/restore`); }
   interpolate(vid, body, opts) {
     return this.request('POST', `/videos/${vid}/interpolate`, body, opts);
   }
-  objects(vid) { return this.request('GET', `/videos/${vid}/objects`); }
+  objects(vid, { deleted = false } = {}) {
+    return this.request('GET', `/videos/${vid}/objects${deleted ? '?deleted=true' : ''}`);
+  }
   createObject(vid, body) { return this.request('POST', `/videos/${vid}/objects`, body); }
   updateObject(oid, body) { return this.request('PUT', `/objects/${oid}`, body); }
+  deleteObject(oid) { return this.request('DELETE', `/objects/${oid}`); }
+  restoreObject(oid) { return this.request('POST', `/objects/${oid}/restore`); }
   submitTrack(tid) { return this.request('POST', `/tracks/${tid}/submit`); }
   review(tid, body) { return this.request('POST', `/tracks/${tid}/review`, body); }
   comments(tid) { return this.request('GET', `/tracks/${tid}/comments`); }

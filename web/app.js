@@ -69,6 +69,7 @@ store.on('session', (s) => chrome.renderSession(s.session));
 store.on('save', () => chrome.renderSave(store.saveSummary()));
 store.on('notice', (s) => chrome.toast(s.notice));
 store.on('help', (s) => help.render(s.help));
+store.on('history', () => chrome.renderHistory(store.history));
 store.on('review', (s) => chrome.renderReview(s.review));
 const renderTask = (s) => chrome.renderTask(s.task, s.route.name === 'video' ? s.video : null,
   s.docs.object);
@@ -95,6 +96,10 @@ const actions = {
   new: () => (store.state.mode === 'objects' ? $('#object-label').focus() : workspace.newTrack()),
   exit: () => workspace.exit(),
   delete: () => workspace.deleteHere(),
+  'delete-doc': () => (store.state.mode === 'objects' ? workspace.deleteObject()
+    : workspace.deleteTrack()),
+  undo: () => workspace.undo(),
+  redo: () => workspace.redo(),
   linear: () => workspace.toggleLinear(),
   'select-next': () => workspace.selectRelative(1),
   'select-prev': () => workspace.selectRelative(-1),
@@ -119,6 +124,10 @@ chrome.bind('delete', actions.delete);
 chrome.bind('linear', actions.linear);
 chrome.bind('newObject', (label) => workspace.newObject(label));
 chrome.bind('deleteBox', () => workspace.deleteBox());
+chrome.bind('removeTrack', () => workspace.deleteTrack());
+chrome.bind('removeObject', () => workspace.deleteObject());
+chrome.bind('undo', actions.undo);
+chrome.bind('redo', actions.redo);
 chrome.bind('nextDue', () => workspace.nextDueBox());
 chrome.bind('submit', () => workspace.submit());
 chrome.bind('agree', () => workspace.agree());

@@ -3,8 +3,10 @@
 //
 // Tracks and objects are "docs": the local copy, the revision it is based on, and the ops
 // not yet saved (`pending`). Saving and conflict handling live in sync.js; they report back
-// through docSaving / docSaved / docRebased / docFailed.
+// through docSaving / docSaved / docRebased / docFailed. Every edit is also a step of the
+// open video's undo history (`history`, lib/history.js).
 
+import { History } from './lib/history.js';
 import { KINDS, replay } from './lib/ops.js';
 
 let nextKey = 1;
@@ -25,6 +27,7 @@ export class Store {
       selected: { track: null, object: null },
       review: null, task: null,
     };
+    this.history = new History();
   }
 
   // --- events -----------------------------------------------------------------------------
@@ -83,7 +86,9 @@ export class Store {
       mode: 'points' });
     this.state.docs = { track: [], object: [] };
     this.state.selected = { track: null, object: null };
+    this.history.clear();
     this.emit('video');
+    this.emit('history');
     this.emit('review');
   }
 
@@ -172,8 +177,9 @@ export class Store {
     return doc.key;
   }
 
-  /** Apply an edit; false (and a notice) when it does not apply here. */
-  edit(kind, key, op, { quiet = false } = {}) {
+  /** Apply an edit; false (and a notice) when it does not apply here. Unless `record` is
+   * false (undo and redo themselves), it becomes a step of the undo history. */
+  edit(kind, key, op, { quiet = false, record = true } = {}) {
     const doc = this.doc(kind, key);
     if (!doc) return false;
     const next = KINDS[kind].apply(doc, op);
@@ -181,10 +187,40 @@ export class Store {
       if (!quiet) this.notify(describeRefusal(op));
       return false;
     }
+    if (record) this.record({ type: 'edit', kind, key, op: op.type,
+      before: KINDS[kind].fields(doc), after: KINDS[kind].fields(next) });
     this.replaceDoc(kind, key, { ...next, pending: [...doc.pending, op], save: 'pending',
       seq: doc.seq + 1, drag: null });
     this.emit('edit', { kind, key });
     return true;
+  }
+
+  record(step) { this.history.push(step); this.emit('history'); }
+
+  /** Take a deleted doc out of the list; returns it, to put back with `reinsertDoc`. */
+  removeDoc(kind, key) {
+    const list = this.state.docs[kind];
+    const i = list.findIndex((d) => d.key === key);
+    if (i < 0) return null;
+    const [doc] = list.splice(i, 1);
+    if (this.state.selected[kind] === key) {
+      this.state.selected[kind] = list[i]?.key ?? list[i - 1]?.key ?? null;
+    }
+    this.emit('docs', kind);
+    this.emit('selection', kind);
+    this.emit('save');
+    return doc;
+  }
+
+  /** A restored doc back in its list, under its old key (the history names it by key). */
+  reinsertDoc(kind, doc, server) {
+    const fresh = { ...this.fromServer(kind, server, this.state.video?.n_frames ?? 0),
+      key: doc.key, colorIndex: doc.colorIndex };
+    const list = this.state.docs[kind];
+    list.push(fresh);
+    list.sort((a, b) => (a.id ?? Infinity) - (b.id ?? Infinity));
+    this.emit('docs', kind);
+    this.emit('save');
   }
 
   /** A keyframe being dragged: shown (and previewed) but not an op until it is dropped. */
@@ -275,5 +311,6 @@ function describeRefusal(op) {
   if (op.type === 'exit') return `Frame ${op.t} is not in a visible stretch of this track`;
   if (op.type === 'delete') return `No keyframe on frame ${op.t}`;
   if (op.type === 'unbox') return `No box drawn on frame ${op.t}`;
+  if (op.type === 'retime') return 'A keyframe moves only between its neighbouring keyframes';
   return `Cannot ${op.type} here`;
 }

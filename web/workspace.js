@@ -10,12 +10,17 @@ import { SuggestionsPanel } from './views/suggestions.js';
 import { mergeModelFrames, nextFrame, suspiciousFrames } from './lib/suspicious.js';
 
 const HEARTBEAT_MS = 60_000; // while a held task is open and the user is active
+// What an undo or redo notice calls each kind of edit.
+const EDIT_NAMES = { click: 'keyframe', exit: 'EXIT', delete: 'keyframe deletion', tag: 'tag',
+  interpolation: 'interpolation', retime: 'keyframe move', box: 'box', unbox: 'box deletion',
+  label: 'label' };
 
 export class Workspace {
   constructor({ store, api, sync, views }) {
     Object.assign(this, { store, api, sync, views });
     this.frames = null;
     this.image = null;
+    this.deleted = { track: [], object: [] }; // a lead's view of what can be restored
     this.hover = null;
     this.draftBox = null;
     this.playTimer = null;
@@ -50,6 +55,7 @@ export class Workspace {
       this.api.objects(video.id)]);
     this.store.setDocs('track', tracks);
     this.store.setDocs('object', objects);
+    await this.loadDeleted();
     this.suggestions.open(video.id);
     if (reviewTrackId) await this.openReview(reviewTrackId);
     this.onFrame();
@@ -359,6 +365,14 @@ export class Workspace {
     else this.store.setDrag(tr.key, { t, x, y });
   }
 
+  /** A keyframe dragged along the timeline from frame `from` to `to`. */
+  retime({ key, from, to }) {
+    const tr = this.store.doc('track', key);
+    if (!tr || this.readOnly || !this.editable(tr)) return;
+    this.store.select('track', key);
+    if (this.store.edit('track', key, { type: 'retime', from, to })) this.store.seek(to);
+  }
+
   toggleLinear() {
     const tr = this.trackForEdit();
     if (!tr) return;
@@ -378,6 +392,138 @@ export class Workspace {
     if (!docs.length) return;
     const i = docs.findIndex((d) => d.key === this.store.state.selected[kind]);
     this.store.select(kind, docs[(i + delta + docs.length) % docs.length].key);
+  }
+
+  // --- deleting, undo and redo -------------------------------------------------------------
+  /** Delete the selected track (asking again once it has been reviewed); undo restores it. */
+  async deleteTrack() {
+    // Not trackForEdit: a lead may delete a track in review (the server says who may).
+    const tr = this.store.selected('track');
+    if (!tr) { this.store.notify('Select a track to delete'); return; }
+    if (this.readOnly || this.store.state.review) return;
+    if (tr.state !== 'draft' && !window.confirm(`Track ${tr.id} is ${tr.state.replace('_', ' ')}`
+      + ': it has been reviewed. Delete it anyway? (a lead can restore it)')) return;
+    await this.sync.flush('track', tr.key);
+    const doc = this.store.doc('track', tr.key);
+    if (doc.id === null) { this.store.removeDoc('track', doc.key); return; } // never stored
+    try {
+      await this.api.deleteTrack(doc.id);
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+      return;
+    }
+    this.store.removeDoc('track', doc.key);
+    this.store.record({ type: 'delete', kind: 'track', key: doc.key, id: doc.id, doc });
+    this.store.notify(`Track ${doc.id} deleted (Ctrl+Z brings it back)`);
+    await this.loadDeleted();
+  }
+
+  /** Delete the selected object and its tracks (asking again when it has tracks). */
+  async deleteObject() {
+    const obj = this.store.selected('object');
+    if (!obj || this.readOnly) { this.store.notify('Select an object to delete'); return; }
+    const tracks = this.store.docs('track').filter((t) => obj.id !== null && t.objectId === obj.id);
+    const reviewed = tracks.filter((t) => t.state !== 'draft').length;
+    if (tracks.length && !window.confirm(`Delete ${obj.label} and its ${tracks.length} track(s)`
+      + `${reviewed ? `, ${reviewed} of them reviewed` : ''}?`)) return;
+    for (const t of tracks) await this.sync.flush('track', t.key);
+    await this.sync.flush('object', obj.key);
+    try {
+      await this.api.deleteObject(obj.id);
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+      return;
+    }
+    const gone = this.removeObject(obj.key);
+    this.store.record({ type: 'delete', kind: 'object', key: obj.key, id: obj.id, ...gone });
+    this.store.notify(`${obj.label} deleted (Ctrl+Z brings it back)`);
+    await this.loadDeleted();
+  }
+
+  removeObject(key) {
+    const doc = this.store.removeDoc('object', key);
+    const tracks = this.store.docs('track').filter((t) => t.objectId === doc.id)
+      .map((t) => this.store.removeDoc('track', t.key));
+    return { doc, tracks };
+  }
+
+  /** A lead sees the video's deleted tracks and objects, to restore them. */
+  async loadDeleted() {
+    const { video, project } = this.store.state;
+    if (project?.role !== 'lead') { this.deleted = { track: [], object: [] }; return; }
+    const [track, object] = await Promise.all([this.api.tracks(video.id, { deleted: true }),
+      this.api.objects(video.id, { deleted: true })]).catch(() => [[], []]);
+    this.deleted = { track, object };
+    this.renderLists();
+  }
+
+  async restoreDeleted({ kind, id }) {
+    try {
+      if (kind === 'track') this.store.addServerDoc('track', await this.api.restoreTrack(id));
+      else {
+        this.store.addServerDoc('object', await this.api.restoreObject(id));
+        const here = new Set(this.store.docs('track').map((d) => d.id));
+        for (const t of await this.api.tracks(this.store.state.video.id)) {
+          if (!here.has(t.id)) this.store.addServerDoc('track', t); // back with the object
+        }
+      }
+      this.store.notify(`${kind} ${id} is back`);
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+    }
+    await this.loadDeleted();
+  }
+
+  undo() { return this.travel(this.store.history.undo(), 'before'); }
+
+  redo() { return this.travel(this.store.history.redo(), 'after'); }
+
+  /** Take the `side` ('before' to undo, 'after' to redo) of a history step: an edit becomes a
+   * new saved edit; a deletion is restored or made again through the API. */
+  async travel(step, side) {
+    const verb = side === 'before' ? 'Undone' : 'Redone';
+    if (!step) { this.store.notify(`Nothing to ${verb === 'Undone' ? 'undo' : 'redo'}`); return; }
+    const back = () => (side === 'before' ? this.store.history.redo() : this.store.history.undo());
+    let done = false;
+    try {
+      done = step.type === 'edit' ? this.travelEdit(step, side)
+        : await this.travelDelete(step, side === 'before');
+    } catch (err) {
+      this.store.notify(err.detail ?? String(err));
+    }
+    if (!done) back();
+    else if (step.type === 'edit') this.store.notify(`${verb}: ${EDIT_NAMES[step.op] ?? step.op}`);
+    else await this.loadDeleted();
+    this.store.emit('history');
+  }
+
+  travelEdit(step, side) {
+    const doc = this.store.doc(step.kind, step.key);
+    if (!doc) { this.store.notify(`That ${step.kind} is not here any more`); return false; }
+    if (this.readOnly || (step.kind === 'track' && !this.editable(doc))) return false;
+    this.store.select(step.kind, step.key);
+    return this.store.edit(step.kind, step.key, { type: 'set', fields: step[side] },
+      { record: false });
+  }
+
+  async travelDelete(step, restore) {
+    const { kind, id } = step;
+    if (!restore) {
+      await (kind === 'track' ? this.api.deleteTrack(id) : this.api.deleteObject(id));
+      if (kind === 'track') this.store.removeDoc('track', step.key);
+      else Object.assign(step, this.removeObject(step.key));
+      this.store.notify(`Redone: ${kind} ${id} deleted`);
+      return true;
+    }
+    if (kind === 'track') {
+      this.store.reinsertDoc('track', step.doc, await this.api.restoreTrack(id));
+    } else {
+      this.store.reinsertDoc('object', step.doc, await this.api.restoreObject(id));
+      for (const t of step.tracks) this.store.reinsertDoc('track', t, await this.api.track(t.id));
+    }
+    this.store.select(kind, step.key);
+    this.store.notify(`Undone: ${kind} ${id} is back`);
+    return true;
   }
 
   // --- stage 1: objects -------------------------------------------------------------------
@@ -468,7 +614,8 @@ export class Workspace {
     const labels = new Map(objects.map((o) => [o.id, o.label]));
     this.views.list.render({ mode, objects, selectedObject: selected.object,
       tracks: this.store.docs('track').map((tr) => ({ ...tr, objectLabel: labels.get(tr.objectId) })),
-      selectedTrack: selected.track, readOnly: this.readOnly, boxInfo: (o) => this.boxInfo(o) });
+      selectedTrack: selected.track, readOnly: this.readOnly, boxInfo: (o) => this.boxInfo(o),
+      deleted: this.deleted });
     this.views.chrome.renderMode(mode, this.readOnly, this.store.selected('track'), this.store.state);
     this.suggestions.setReadOnly(Boolean(this.store.state.review)); // reviews change one track
   }
@@ -524,8 +671,10 @@ export class Workspace {
       this.store.state.mode === 'objects' ? 'object' : 'track', key));
     list.bind('tag', ({ key, tag }) => this.setTag(key, tag));
     list.bind('label', ({ key, label }) => this.store.edit('object', key, { type: 'label', label }));
+    list.bind('restore', (what) => this.restoreDeleted(what));
     timeline.bind('select', (key) => this.store.select('track', key));
     timeline.bind('seek', (t) => this.store.seek(t));
+    timeline.bind('retime', (move) => this.retime(move));
     info.bind('seek', (t) => this.store.seek(t));
     info.bind('delete', (t) => this.deleteAt(t));
   }

@@ -214,7 +214,7 @@ def test_the_tools_stay_in_view_with_thirty_tracks(
     expect(rows).to_have_count(30)
     rows.last.scroll_into_view_if_needed()
     height = page.viewport_size["height"]
-    for tool in ("track-new", "track-exit", "track-submit"):
+    for tool in ("track-new", "track-exit", "track-submit", "track-remove", "undo", "redo"):
         box = page.get_by_test_id(tool).bounding_box()
         assert box is not None and 0 <= box["y"] and box["y"] + box["height"] <= height, tool
     assert rows.last.bounding_box()["y"] + rows.last.bounding_box()["height"] <= height

@@ -24,6 +24,12 @@ test('key bindings: letters, shifted arrows, punctuation', () => {
   assert.equal(actionFor(ev('?', { shiftKey: true })), 'help');
   assert.equal(actionFor(ev('E')), 'exit', 'caps lock');
   assert.equal(actionFor(ev('e', { ctrlKey: true })), null);
+  assert.equal(actionFor(ev('z', { ctrlKey: true })), 'undo');
+  assert.equal(actionFor(ev('z', { metaKey: true })), 'undo', 'Cmd+Z on a Mac');
+  assert.equal(actionFor(ev('Z', { ctrlKey: true, shiftKey: true })), 'redo');
+  assert.equal(actionFor(ev('y', { ctrlKey: true })), 'redo');
+  assert.equal(actionFor(ev('Delete', { shiftKey: true })), 'delete-doc');
+  assert.equal(actionFor(ev('Delete')), 'delete');
   const bound = SHORTCUTS.flatMap((s) => s.keys);
   assert.equal(new Set(bound).size, bound.length, 'no key is bound twice');
 });

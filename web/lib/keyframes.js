@@ -116,6 +116,20 @@ export function deleteAt(kfs, t) {
   return rest.map((kf) => (kf === next ? { ...kf, kind: 'ENTER' } : kf));
 }
 
+/**
+ * Move the keyframe(s) at frame `from` to frame `to`, same position, as a drag along the
+ * timeline does. It stays between its neighbours (so the segments keep their grammar); null
+ * when there is nothing at `from`, `to` is not strictly between them, or it would not move.
+ */
+export function retime(kfs, from, to) {
+  const sorted = sortKeyframes(kfs);
+  if (from === to || !keyframesAt(sorted, from).length) return null;
+  const before = sorted.filter((kf) => kf.t < from).at(-1);
+  const after = sorted.find((kf) => kf.t > from);
+  if (to < 0 || (before && to <= before.t) || (after && to >= after.t)) return null;
+  return sortKeyframes(sorted.map((kf) => (kf.t === from ? { ...kf, t: to } : kf)));
+}
+
 /** Linear dense track, as the server computes it without flow: {points, occluded}. */
 export function linearDense(kfs, nFrames) {
   const points = new Array(nFrames).fill(null);

@@ -1,9 +1,10 @@
 // Edits as operations. The store applies them to the local copy and keeps the ones not yet
 // saved; after a 409 they are replayed on the server's newer revision, so no click is lost.
 // An operation that no longer applies there (e.g. EXIT on a frame now occluded) is skipped.
+// `set` puts back the editable fields as a whole: what undo and redo send.
 
 import { withBox, withoutBox } from './boxes.js';
-import { click, deleteAt, exitAt, linearDense } from './keyframes.js';
+import { click, deleteAt, exitAt, linearDense, retime } from './keyframes.js';
 
 /** Apply one track op to {keyframes, tag, interpolation}; null when it does not apply. */
 export function applyTrackOp(doc, op) {
@@ -21,6 +22,12 @@ export function applyTrackOp(doc, op) {
       return { ...doc, tag: op.tag };
     case 'interpolation':
       return { ...doc, interpolation: op.interpolation };
+    case 'retime': {
+      const keyframes = retime(doc.keyframes, op.from, op.to);
+      return keyframes ? { ...doc, keyframes } : null;
+    }
+    case 'set': // undo and redo: the fields as they were
+      return { ...doc, ...op.fields };
     default:
       throw new Error(`unknown track op ${op.type}`);
   }
@@ -35,6 +42,8 @@ export function applyObjectOp(doc, op) {
       return doc.boxes[op.t] ? { ...doc, boxes: withoutBox(doc.boxes, op.t) } : null;
     case 'label':
       return { ...doc, label: op.label };
+    case 'set':
+      return { ...doc, ...op.fields };
     default:
       throw new Error(`unknown object op ${op.type}`);
   }
@@ -62,6 +71,7 @@ export const KINDS = {
       points: s.points, occluded: s.occluded, method: s.method, note: s.note,
     }),
     body: (d) => ({ keyframes: d.keyframes, tag: d.tag, interpolation: d.interpolation }),
+    fields: (d) => ({ keyframes: d.keyframes, tag: d.tag, interpolation: d.interpolation }),
     createBody: (d) => ({ keyframes: d.keyframes, tag: d.tag, interpolation: d.interpolation,
       object_id: d.objectId ?? null }),
     derive: (d, nFrames) => ({ ...d, ...linearDense(d.keyframes, nFrames), previewFrom: 'local' }),
@@ -70,6 +80,7 @@ export const KINDS = {
     apply: applyObjectOp,
     fromServer: (s) => ({ id: s.id, revision: s.revision, label: s.label, boxes: s.boxes }),
     body: (d) => ({ label: d.label, boxes: d.boxes }),
+    fields: (d) => ({ label: d.label, boxes: d.boxes }),
     createBody: (d) => ({ label: d.label, boxes: d.boxes }),
     derive: (d) => d,
   },

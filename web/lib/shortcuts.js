@@ -17,6 +17,10 @@ export const SHORTCUTS = [
   { group: 'Tracks', keys: ['e'], action: 'exit', help: 'EXIT: this frame is the last visible' },
   { group: 'Tracks', keys: ['Delete', 'Backspace'], action: 'delete',
     help: 'Delete the keyframe (or box) on this frame' },
+  { group: 'Tracks', keys: ['Shift+Delete'], action: 'delete-doc',
+    help: 'Delete the track (or the object in stage 1); undo brings it back' },
+  { group: 'Tracks', keys: ['Ctrl+z'], action: 'undo', help: 'Undo the last edit or deletion' },
+  { group: 'Tracks', keys: ['Ctrl+Shift+Z', 'Ctrl+y'], action: 'redo', help: 'Redo' },
   { group: 'Tracks', keys: ['l'], action: 'linear', help: 'Toggle linear interpolation' },
   { group: 'Tracks', keys: ['ArrowDown', 'j'], action: 'select-next', help: 'Select next track' },
   { group: 'Tracks', keys: ['ArrowUp', 'k'], action: 'select-prev',
@@ -56,5 +60,6 @@ export function actionFor(event, table = SHORTCUTS) {
 /** Human-readable key names for the help overlay and the README. */
 export function keyLabel(binding) {
   return binding.replace('ArrowRight', '→').replace('ArrowLeft', '←').replace('ArrowUp', '↑')
-    .replace('ArrowDown', '↓').replace(/^ $/, 'Space');
+    .replace('ArrowDown', '↓').replace(/^ $/, 'Space')
+    .replace(/^Ctrl\+([a-z])$/, (_, k) => `Ctrl+${k.toUpperCase()}`);
 }

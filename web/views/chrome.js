@@ -1,6 +1,7 @@
 // Everything around the canvas: top bar (crumbs, save state, user), stage tabs and action
 // buttons, the review bar, the HUD and the toast. Events: logout, help, mode, new, exit,
-// delete, linear, newObject, deleteBox, nextDue, submit, and from the review bar agree,
+// delete, linear, newObject, deleteBox, nextDue, submit, removeTrack, removeObject, undo,
+// redo, and from the review bar agree,
 // correct, send, cancel, nextReview, comment (text), seek (t), and from the task bar
 // completeTask, releaseTask.
 
@@ -16,7 +17,7 @@ export class ChromeView {
       exit: q('#track-exit'), del: q('#track-delete'), submit: q('#track-submit'),
       newTrack: q('#track-new'), linear: q('#track-linear'), label: q('#object-label'),
       newObject: q('#object-new'), review: q('#review-bar'), hud: q('#hud'), toast: q('#toast'),
-      task: q('#task-bar'),
+      task: q('#task-bar'), undo: q('#undo'), redo: q('#redo'), removeTrack: q('#track-remove'),
     };
     this.handlers = {};
     const on = (el, ev, name, detail) => el.addEventListener(ev, () => this.fire(name, detail?.()));
@@ -32,6 +33,10 @@ export class ChromeView {
     on(this.el.newObject, 'click', 'newObject', () => this.takeLabel());
     on(q('#object-delete-box'), 'click', 'deleteBox');
     on(q('#object-next-due'), 'click', 'nextDue');
+    on(this.el.removeTrack, 'click', 'removeTrack');
+    on(q('#object-remove'), 'click', 'removeObject');
+    on(this.el.undo, 'click', 'undo');
+    on(this.el.redo, 'click', 'redo');
     this.el.label.addEventListener('keydown', (e) => {
       e.stopPropagation();
       if (e.key === 'Enter') this.fire('newObject', this.takeLabel());
@@ -77,6 +82,11 @@ export class ChromeView {
     this.el.save.title = summary.doc?.error ?? text;
   }
 
+  renderHistory(history) {
+    this.el.undo.disabled = !history.canUndo();
+    this.el.redo.disabled = !history.canRedo();
+  }
+
   renderMode(mode, readOnly, track, state) {
     this.el.tabObjects.setAttribute('aria-selected', String(mode === 'objects'));
     this.el.tabPoints.setAttribute('aria-selected', String(mode === 'points'));
@@ -85,6 +95,7 @@ export class ChromeView {
     for (const b of [this.el.newTrack, this.el.exit, this.el.del, this.el.linear]) {
       b.disabled = readOnly;
     }
+    this.el.removeTrack.disabled = readOnly || Boolean(state.review) || !track;
     this.el.linear.checked = track?.interpolation === 'linear';
     const double = state.task?.kind === 'double' && state.task.video_id === state.video?.id;
     const submittable = !readOnly && !double && track?.id != null && track.state === 'draft';

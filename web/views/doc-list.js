@@ -1,5 +1,6 @@
-// The label info panel: tracks (tag, state, save state) or objects (label, boxes done).
-// Events: select key, tag {key, tag}, label {key, label}.
+// The label info panel: tracks (tag, state, save state) or objects (label, boxes done), and
+// for a lead the deleted ones of this video. Events: select key, tag {key, tag}, label
+// {key, label}, restore {kind, id}.
 
 import { clear, colorOf, h } from '../lib/dom.js';
 
@@ -13,7 +14,8 @@ export class DocListView {
 
   fire(event, detail) { this.handlers[event]?.(detail); }
 
-  render({ mode, tracks, objects, selectedTrack, selectedObject, readOnly, boxInfo }) {
+  render({ mode, tracks, objects, selectedTrack, selectedObject, readOnly, boxInfo,
+    deleted = { track: [], object: [] } }) {
     const editing = this.list.contains(document.activeElement) ? document.activeElement : null;
     if (editing?.dataset.key) return; // keep the input the annotator is typing in
     clear(this.list);
@@ -21,11 +23,25 @@ export class DocListView {
       this.heading.textContent = `Objects (${objects.length})`;
       for (const o of objects) this.list.append(this.objectRow(o, o.key === selectedObject, boxInfo));
       if (!objects.length) this.list.append(h('li', { class: 'muted' }, 'No objects: NEW object.'));
-      return;
+    } else {
+      this.heading.textContent = `Tracks (${tracks.length})`;
+      for (const tr of tracks) this.list.append(this.trackRow(tr, tr.key === selectedTrack, readOnly));
+      if (!tracks.length) this.list.append(h('li', { class: 'muted' }, 'No tracks: press NEW.'));
     }
-    this.heading.textContent = `Tracks (${tracks.length})`;
-    for (const tr of tracks) this.list.append(this.trackRow(tr, tr.key === selectedTrack, readOnly));
-    if (!tracks.length) this.list.append(h('li', { class: 'muted' }, 'No tracks: press NEW.'));
+    const kind = mode === 'objects' ? 'object' : 'track';
+    if (deleted[kind].length) {
+      this.list.append(h('li', { class: 'muted deleted-heading' }, `Deleted (${deleted[kind].length})`));
+      for (const d of deleted[kind]) this.list.append(this.deletedRow(kind, d));
+    }
+  }
+
+  deletedRow(kind, d) {
+    const name = kind === 'object' ? d.label : d.tag || `track ${d.id}`;
+    const restore = h('button', { type: 'button', dataset: { testid: 'restore' },
+      title: `Bring ${name} back as it was` }, 'Restore');
+    restore.addEventListener('click', () => this.fire('restore', { kind, id: d.id }));
+    return h('li', { class: 'muted deleted', dataset: { testid: 'deleted-row' } },
+      h('span', {}, `${name} · #${d.id}`), restore);
   }
 
   trackRow(tr, selected, readOnly) {

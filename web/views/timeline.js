@@ -1,5 +1,6 @@
 // One strip per track: visible spans, occluded spans, keyframes, the current frame, and on
-// the reviewed track its suspicious frames (orange marks below). Events: select key, seek t.
+// the reviewed track its suspicious frames (orange marks below). A keyframe can be dragged
+// along its strip. Events: select key, seek t, retime {key, from, to}.
 
 import { clear, colorOf, h } from '../lib/dom.js';
 
@@ -21,13 +22,48 @@ export class TimelineView {
         h('span', { class: 'name' }, tr.tag || (tr.id ? `track ${tr.id}` : 'new track')), canvas);
       canvas.addEventListener('pointerdown', (e) => {
         const r = canvas.getBoundingClientRect();
-        this.handlers.select?.(tr.key);
-        this.handlers.seek?.(Math.floor(((e.clientX - r.left) / r.width) * n));
+        const frameAt = (clientX) => Math.max(0, Math.min(n - 1,
+          Math.floor(((clientX - r.left) / r.width) * n)));
+        const from = keyframeNear(tr.keyframes, e.clientX - r.left, r.width, n);
+        if (from === null) {
+          this.handlers.select?.(tr.key);
+          this.handlers.seek?.(frameAt(e.clientX));
+          return;
+        }
+        // On a keyframe: a drag moves it; a click without moving seeks to it. Selecting
+        // redraws the strips, so it waits for the release.
+        canvas.setPointerCapture(e.pointerId);
+        let to = from;
+        const move = (ev) => {
+          to = frameAt(ev.clientX);
+          const moved = tr.keyframes.map((kf) => (kf.t === from ? { ...kf, t: to } : kf));
+          strip(canvas, { ...tr, keyframes: moved }, t, n, marks);
+        };
+        const up = () => {
+          canvas.removeEventListener('pointermove', move);
+          this.handlers.select?.(tr.key);
+          if (to === from) this.handlers.seek?.(from);
+          else this.handlers.retime?.({ key: tr.key, from, to });
+        };
+        canvas.addEventListener('pointermove', move);
+        canvas.addEventListener('pointerup', up, { once: true });
       });
       this.root.append(row);
       requestAnimationFrame(() => strip(canvas, tr, t, n, marks));
     }
   }
+}
+
+const GRAB_PX = 5; // how near (in CSS pixels) a press must be to a keyframe to drag it
+
+/** The frame of the keyframe drawn nearest to `px` on a strip `width` wide, or null. */
+function keyframeNear(keyframes, px, width, n) {
+  let best = null;
+  for (const kf of keyframes) {
+    const d = Math.abs((kf.t / Math.max(1, n)) * width - px);
+    if (d <= GRAB_PX && (best === null || d < best.d)) best = { t: kf.t, d };
+  }
+  return best?.t ?? null;
 }
 
 function strip(canvas, tr, t, n, marks) {
