@@ -47,7 +47,9 @@ def test_an_author_deletes_a_draft_and_restores_it_as_it_was(
     assert stale.status_code == 404
     again = call(service, "annotator", "DELETE", f"/api/tracks/{gone['id']}")
     assert again.status_code == 404
-    assert call(service, "annotator", "GET", tracks_url, params={"deleted": True}).status_code == 403
+    assert (
+        call(service, "annotator", "GET", tracks_url, params={"deleted": True}).status_code == 403
+    )
     [listed] = ok(call(service, "lead", "GET", tracks_url, params={"deleted": True}))
     assert listed["id"] == gone["id"] and listed["deleted_at"] is not None
     history = ok(call(service, "annotator", "GET", f"/api/tracks/{gone['id']}/revisions"))
@@ -148,7 +150,9 @@ def test_deleting_an_object_takes_its_tracks_and_restoring_brings_them_back(
         ),
         201,
     )  # fmt: skip
-    other = ok(call(service, "annotator", "POST", f"/api/videos/{vid}/objects", json={"label": "b"}), 201)
+    other = ok(
+        call(service, "annotator", "POST", f"/api/videos/{vid}/objects", json={"label": "b"}), 201
+    )
     first = new_track(service, "annotator", vid, object_id=obj["id"])
     earlier = new_track(service, "annotator", vid, object_id=obj["id"])
     ok(call(service, "annotator", "DELETE", f"/api/tracks/{earlier['id']}"), 204)
@@ -182,7 +186,9 @@ def test_an_object_with_a_reviewed_track_needs_a_lead_and_its_tasks_leave_the_qu
     service: LiveServer, video: dict
 ) -> None:
     vid = video["id"]
-    obj = ok(call(service, "annotator", "POST", f"/api/videos/{vid}/objects", json={"label": "a"}), 201)
+    obj = ok(
+        call(service, "annotator", "POST", f"/api/videos/{vid}/objects", json={"label": "a"}), 201
+    )
     track = new_track(service, "annotator", vid, object_id=obj["id"])
     ok(call(service, "annotator", "POST", f"/api/tracks/{track['id']}/submit"))
     late = call(service, "annotator", "DELETE", f"/api/objects/{obj['id']}")
