@@ -89,6 +89,9 @@ DEFAULT_BLOCK = 64
 """Side of the square blocks (inner chunks) that a read decodes, px. Decoding one takes about
 70 us against 0.85 ms for a 256-px one; 32 px halves that again but stores 45% more."""
 DEFAULT_TILE_CACHE_BYTES = 256 * 2**20
+MAX_INDEXES = 2048
+"""Shard indexes one reader keeps, so that a pair read again costs one read, not two; past
+that many it starts over, so a reader holds at most 16 MB of them at 1080p (8 KB each)."""
 FORMAT = "tapvid-annotator/flow"
 VERSION = 1
 _NOT_STORED = 2**64 - 1  # a shard index's offset and length of a block that was never stored
@@ -437,6 +440,8 @@ class _Layout:
         for (sr, sc), ks in by_shard.items():
             key = self._key((i, sr, sc, 0))
             if key not in indexes:
+                if len(indexes) >= MAX_INDEXES:
+                    indexes.clear()
                 indexes[key] = self._index(key)
             index = indexes[key]
             spans = []
