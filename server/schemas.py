@@ -221,6 +221,19 @@ class InterpolateOut(BaseModel):
     note: str | None
 
 
+class HintsOut(BaseModel):
+    """Where to click next on a track (``assist.hints``): how much the flow doubts each
+    frame, the frame of most doubt, and the frames where an EXIT is proposed."""
+
+    doubt: list[float | None] = Field(
+        description="per frame, px of forward-backward flow error summed from the nearer "
+        "keyframe; null where occluded"
+    )
+    next_click: int | None = Field(description="the frame to check and click next, if any")
+    exits: list[int] = Field(description="frames where the point probably goes out of view")
+    note: str | None = Field(description="why there are no hints (no flow yet), else null")
+
+
 Box = tuple[float, float, float, float]
 
 

@@ -56,6 +56,7 @@ export class Api {
   }
   track(tid) { return this.request('GET', `/tracks/${tid}`); }
   revisions(tid) { return this.request('GET', `/tracks/${tid}/revisions`); }
+  hints(tid) { return this.request('GET', `/tracks/${tid}/hints`); }
   rounds(tid) { return this.request('GET', `/tracks/${tid}/rounds`); }
   createTrack(vid, body) { return this.request('POST', `/videos/${vid}/tracks`, body); }
   updateTrack(tid, body) { return this.request('PUT', `/tracks/${tid}`, body); }

@@ -99,6 +99,8 @@ const actions = {
   'delete-doc': () => (store.state.mode === 'objects' ? workspace.deleteObject()
     : workspace.deleteTrack()),
   undo: () => workspace.undo(),
+  'next-hint': () => workspace.jumpHint('next'),
+  'exit-hint': () => workspace.jumpHint('exit'),
   redo: () => workspace.redo(),
   linear: () => workspace.toggleLinear(),
   'select-next': () => workspace.selectRelative(1),

@@ -21,6 +21,8 @@ export class Workspace {
     this.frames = null;
     this.image = null;
     this.deleted = { track: [], object: [] }; // a lead's view of what can be restored
+    this.hints = null; // where to click next on the selected track (assist/hints.py)
+    this.hintsOf = null; // "id:revision" the hints are (being) fetched for
     this.hover = null;
     this.draftBox = null;
     this.playTimer = null;
@@ -35,6 +37,42 @@ export class Workspace {
       s.on(topic, () => this.renderAll());
     }
     s.on('playback', () => this.renderPlayer());
+    // Hints follow the selected track as saved (a new revision, or another track selected).
+    s.on('docs', (_, kind) => { if (kind === 'track') this.refreshHints(); });
+    s.on('selection', (_, kind) => { if (kind === 'track') this.refreshHints(); });
+  }
+
+  /** Ask for the selected track's hints when its saved revision is not the one they are of. */
+  refreshHints() {
+    const tr = this.store.selected('track');
+    const want = tr?.id != null && tr.save === 'saved' ? `${tr.id}:${tr.revision}` : null;
+    if (want === this.hintsOf) return;
+    this.hintsOf = want;
+    this.hints = null;
+    if (!want) { this.renderTimeline(); return; }
+    this.api.hints(tr.id).then((hints) => {
+      if (this.hintsOf !== want) return; // another revision or track meanwhile
+      this.hints = { ...hints, key: tr.key };
+      this.renderTimeline();
+      this.renderInfo();
+    }).catch(() => {}); // best effort, as previews are
+  }
+
+  /** Jump to where the hints point: the frame to check next, or the proposed EXIT. */
+  jumpHint(which) {
+    const hints = this.hints;
+    if (!hints || hints.key !== this.store.state.selected.track) {
+      this.store.notify(hints?.note ?? 'No hints yet: they come once the track is saved');
+      return;
+    }
+    const target = which === 'next' ? hints.next_click
+      : hints.exits.find((f) => f >= this.store.state.t) ?? hints.exits[0];
+    if (target == null) {
+      this.store.notify(which === 'next' ? 'The flow agrees with this track on every frame'
+        : 'No EXIT is proposed on this track');
+    } else {
+      this.store.seek(target);
+    }
   }
 
   // --- opening ----------------------------------------------------------------------------
@@ -626,14 +664,16 @@ export class Workspace {
       const reviewed = review?.suspicious ? this.reviewedDoc() : null;
       this.views.timeline.render({ tracks: this.store.docs('track'), selected: selected.track, t,
         n: video.n_frames,
-        suspicious: reviewed ? { key: reviewed.key, frames: review.suspicious } : null });
+        suspicious: reviewed ? { key: reviewed.key, frames: review.suspicious } : null,
+        hints: this.hints });
     }
   }
 
   renderInfo() {
     const { video, t } = this.store.state;
-    this.views.info.render({ video, t, track: this.store.selected('track'),
-      readOnly: this.readOnly });
+    const track = this.store.selected('track');
+    this.views.info.render({ video, t, track, readOnly: this.readOnly,
+      hints: this.hints?.key === track?.key ? this.hints : null });
   }
 
   renderPlayer() {

@@ -15,17 +15,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from assist.flow_store import FlowStore
+from assist.hints import click_hints
 from assist.keyframes import Keyframe, KeyframeError, parse_keyframes
 from assist.track import DenseTrack, GapCache, dense_track
 from server.auth import has_role
 from server.db.models import Track, TrackRevision, User, Video, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.media import MediaStore
-from server.schemas import TrackCreate, TrackUpdate
+from server.schemas import HintsOut, TrackCreate, TrackUpdate
 from server.services.videos import get_video, ready_video
 
 
@@ -247,6 +249,21 @@ def restore_track(session: Session, *, track_id: int, user: User) -> Track:
     track.deleted_at, track.deleted_by = None, None
     session.commit()
     return track
+
+
+def hints(session: Session, *, media: MediaStore, track_id: int) -> HintsOut:
+    """Where to click next on the stored track (``assist.hints``), from the video's flow."""
+    track = get_track(session, track_id=track_id)
+    video = ready_video(session, video_id=track.video_id)
+    flow, _ = video_flow(media, video)
+    if flow is None or track.interpolation == "imported":
+        note = "an imported track has no hints" if flow else "the video's flow is not ready yet"
+        return HintsOut(doubt=[None] * len(track.points), next_click=None, exits=[], note=note)
+    points = np.array([p if p is not None else (np.nan, np.nan) for p in track.points], float)
+    found = click_hints(
+        flow, points, np.array(track.occluded, bool), _checked(video, track.keyframes)
+    )
+    return HintsOut(doubt=found.doubt, next_click=found.next_click, exits=found.exits, note=None)
 
 
 def list_revisions(session: Session, *, track_id: int) -> list[TrackRevision]:

@@ -80,3 +80,42 @@ def test_saved_tracks_follow_the_ground_truth_through_the_flow(
     assert mean["paper"] < 0.5 * mean["linear"], message
     assert mean["assist"] < 0.5 * mean["linear"], message
     assert mean["assist"] < mean["paper"], message  # sub-pixel, where paper rounds to pixels
+
+
+def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
+    service: LiveServer, tmp_path: Path
+) -> None:
+    from assist.flow_store import FlowStore
+    from assist.hints import click_hints
+    from assist.keyframes import parse_keyframes
+
+    video = make_video(3, N_FRAMES, SIZE, SIZE, n_objects=2, exiting_objects=1)
+    write_video(video, tmp_path / "synthetic.mp4")
+    video_id = service.upload(tmp_path / "synthetic.mp4").json()["id"]
+    assert service.wait_video(video_id)["status"] == "ready"
+    assert wait_flow(service, video_id)["flow_status"] == "ready"
+    keyframes = [
+        {"t": 0, "x": 40.0, "y": 50.0, "kind": "ENTER"},
+        {"t": 20, "x": 44.0, "y": 52.0, "kind": "MOVE"},  # open: the flow carries it on
+    ]
+    with service.client("annotator") as client:
+        track = client.post(f"/api/videos/{video_id}/tracks", json={"keyframes": keyframes})
+        hints = client.get(f"/api/tracks/{track.json()['id']}/hints")
+        assert client.get("/api/tracks/999/hints").status_code == 404
+    assert hints.status_code == 200, hints.text
+    got, stored = hints.json(), track.json()
+    assert got["note"] is None and len(got["doubt"]) == N_FRAMES
+    assert got["doubt"][0] == got["doubt"][20] == 0.0  # a click has no doubt
+    flow = FlowStore.open(service.app.state.tapvid.media.flow_path(video_id))
+    points = np.array([p if p else (np.nan, np.nan) for p in stored["points"]], float)
+    expected = click_hints(
+        flow,
+        points,
+        np.array(stored["occluded"]),
+        parse_keyframes(keyframes, N_FRAMES, SIZE, SIZE),
+    )
+    assert (got["doubt"], got["next_click"], got["exits"]) == (
+        expected.doubt,
+        expected.next_click,
+        expected.exits,
+    )

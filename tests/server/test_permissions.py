@@ -48,6 +48,7 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("DELETE", "/api/tracks/{track_id}"): ANY,  # its author while a draft, else a lead
     ("POST", "/api/tracks/{track_id}/restore"): ANY,  # whoever deleted it, or a lead
     ("GET", "/api/tracks/{track_id}/revisions"): ANY,
+    ("GET", "/api/tracks/{track_id}/hints"): ANY,
     ("POST", "/api/videos/{video_id}/interpolate"): ANY,
     ("POST", "/api/projects/{project_id}/exports"): LEAD,
     ("GET", "/api/projects/{project_id}/exports"): LEAD,

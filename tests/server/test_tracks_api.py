@@ -206,3 +206,15 @@ def test_objects_with_boxes(service: LiveServer, video: dict) -> None:
             f"/api/videos/{video['id']}/tracks", json={"keyframes": TRACK, "object_id": 999}
         )
         assert wrong.status_code == 422
+
+
+def test_hints_wait_for_the_flow(service: LiveServer, video: dict) -> None:
+    with service.client("annotator") as client:
+        track = client.post(f"/api/videos/{video['id']}/tracks", json={"keyframes": TRACK})
+        hints = client.get(f"/api/tracks/{track.json()['id']}/hints").json()
+    assert hints == {
+        "doubt": [None] * 20,
+        "next_click": None,
+        "exits": [],
+        "note": "the video's flow is not ready yet",
+    }

@@ -11,7 +11,7 @@ export class InfoView {
 
   bind(event, handler) { this.handlers[event] = handler; }
 
-  render({ video, t, track, readOnly }) {
+  render({ video, t, track, readOnly, hints = null }) {
     clear(this.root);
     if (!video) return;
     const p = track?.points?.[t];
@@ -28,6 +28,14 @@ export class InfoView {
       rows.push(['method', track.method ?? track.interpolation]);
       if (track.note) rows.push(['note', track.note]);
       if (track.error) rows.push(['status', track.error]);
+      if (hints?.next_click != null) {
+        rows.push(['check next', `frame ${hints.next_click}: the flow doubts it most `
+          + `(${hints.doubt[hints.next_click]} px; w jumps there)`]);
+      }
+      if (hints?.exits.length) {
+        rows.push(['EXIT?', `probably out of view after frame ${hints.exits.join(', ')} `
+          + '(Shift+W jumps there)']);
+      }
     }
     const dl = h('dl', {}, ...rows.flatMap(([k, v]) => [h('dt', {}, k), h('dd', {}, v)]));
     this.root.append(h('div', { class: 'info' }, h('h3', {}, 'Information'), dl));

@@ -1,5 +1,6 @@
 // One strip per track: visible spans, occluded spans, keyframes, the current frame, and on
-// the reviewed track its suspicious frames (orange marks below). A keyframe can be dragged
+// the reviewed track its suspicious frames (orange marks below), and on the selected track
+// where to click next (yellow, above) and proposed EXITs (red, below). A keyframe can be dragged
 // along its strip. Events: select key, seek t, retime {key, from, to}.
 
 import { clear, colorOf, h } from '../lib/dom.js';
@@ -12,12 +13,15 @@ export class TimelineView {
 
   bind(event, handler) { this.handlers[event] = handler; }
 
-  render({ tracks, selected, t, n, suspicious = null }) {
+  render({ tracks, selected, t, n, suspicious = null, hints = null }) {
     clear(this.root);
     for (const tr of tracks) {
       const marks = suspicious?.key === tr.key ? suspicious.frames : null;
+      const hinted = hints?.key === tr.key ? hints : null;
       const canvas = h('canvas', { dataset: { testid: 'timeline-strip',
-        ...(marks ? { suspicious: marks.join(',') } : {}) } });
+        ...(marks ? { suspicious: marks.join(',') } : {}),
+        ...(hinted?.next_click != null ? { nextClick: String(hinted.next_click) } : {}),
+        ...(hinted?.exits.length ? { exits: hinted.exits.join(',') } : {}) } });
       const row = h('div', { class: `timeline-row${tr.key === selected ? ' selected' : ''}` },
         h('span', { class: 'name' }, tr.tag || (tr.id ? `track ${tr.id}` : 'new track')), canvas);
       canvas.addEventListener('pointerdown', (e) => {
@@ -37,7 +41,7 @@ export class TimelineView {
         const move = (ev) => {
           to = frameAt(ev.clientX);
           const moved = tr.keyframes.map((kf) => (kf.t === from ? { ...kf, t: to } : kf));
-          strip(canvas, { ...tr, keyframes: moved }, t, n, marks);
+          strip(canvas, { ...tr, keyframes: moved }, t, n, marks, hinted);
         };
         const up = () => {
           canvas.removeEventListener('pointermove', move);
@@ -49,7 +53,7 @@ export class TimelineView {
         canvas.addEventListener('pointerup', up, { once: true });
       });
       this.root.append(row);
-      requestAnimationFrame(() => strip(canvas, tr, t, n, marks));
+      requestAnimationFrame(() => strip(canvas, tr, t, n, marks, hinted));
     }
   }
 }
@@ -66,7 +70,7 @@ function keyframeNear(keyframes, px, width, n) {
   return best?.t ?? null;
 }
 
-function strip(canvas, tr, t, n, marks) {
+function strip(canvas, tr, t, n, marks, hinted) {
   const w = canvas.clientWidth;
   const hgt = canvas.clientHeight;
   if (!w) return;
@@ -97,6 +101,11 @@ function strip(canvas, tr, t, n, marks) {
   }
   ctx.fillStyle = '#ff9f1c';
   for (const f of marks ?? []) ctx.fillRect(x(f), 11, Math.max(2, x(f + 1) - x(f)), 3);
+  // Where to click next (a yellow notch above) and proposed EXITs (red notches below).
+  ctx.fillStyle = '#ffd23f';
+  if (hinted?.next_click != null) ctx.fillRect(x(hinted.next_click) - 2, 0, 5, 3);
+  ctx.fillStyle = '#ff5d73';
+  for (const f of hinted?.exits ?? []) ctx.fillRect(x(f) - 2, 11, 5, 3);
   ctx.fillStyle = '#4cc9f0';
   ctx.fillRect(x(t), 0, 1.5, 14);
 }

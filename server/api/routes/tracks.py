@@ -9,6 +9,7 @@ from server.auth import has_role
 from server.errors import Forbidden
 from server.ids import Id
 from server.schemas import (
+    HintsOut,
     InterpolateIn,
     InterpolateOut,
     TrackCreate,
@@ -108,6 +109,15 @@ def list_revisions(track_id: Id, user: OnTrack, db: Db) -> list[TrackRevisionPub
             TrackRevisionPublic.model_validate(r)
             for r in tracks.list_revisions(session, track_id=track_id)
         ]
+
+
+@router.get("/tracks/{track_id}/hints", response_model=HintsOut)
+def track_hints(track_id: Id, user: OnTrack, db: Db, state: State) -> HintsOut:
+    """Where to click next on the track as saved: the frame the flow doubts most and the
+    frames where an EXIT is proposed."""
+    with db.read() as session:
+        double.check_visible(session, user=user, track_id=track_id)
+        return tracks.hints(session, media=state.media, track_id=track_id)
 
 
 @router.post("/videos/{video_id}/interpolate", response_model=InterpolateOut)
