@@ -26,6 +26,14 @@ def drag(page: Page, a: tuple[float, float], b: tuple[float, float]) -> None:
     page.mouse.up()
 
 
+def new_object(page: Page, label: str) -> None:
+    """Stage 1, and a NEW object with ``label`` (selected)."""
+    page.keyboard.press("1")
+    page.locator("#object-label").fill(label)
+    page.locator("#object-new").click()
+    expect(page.locator(".doc-list li.selected input")).to_have_value(label)
+
+
 def objects(live: LiveServer, video_id: int) -> list[dict[str, Any]]:
     with live.client("annotator") as client:
         return client.get(f"/api/videos/{video_id}/objects").json()
@@ -36,10 +44,7 @@ def test_objects_boxes_every_interval_then_a_track_on_the_object(
 ) -> None:
     sign_in(page, live)
     open_video(page, video)
-    page.keyboard.press("1")
-    page.locator("#object-label").fill("cup")
-    page.locator("#object-new").click()
-    expect(page.locator(".doc-list li.selected input")).to_have_value("cup")
+    new_object(page, "cup")
     drag(page, (0.1, 0.2), (0.4, 0.6))
     page.locator("#object-next-due").click()
     expect(page.get_by_test_id("frame-index")).to_have_text("30")

@@ -10,12 +10,24 @@ from playwright.sync_api import Page, expect
 
 from tests.browser.conftest import HEIGHT, WIDTH, screenshot
 from tests.browser.helpers import canvas_point, click_at, open_video, sign_in, tracks, wait_saved
-from tests.browser.test_objects_review import drag, objects
+from tests.browser.test_objects_review import drag, new_object, objects
 from tests.live import LiveServer
 
 
 def near(kf: dict[str, Any], x: float, y: float) -> bool:
     return abs(kf["x"] - x) <= 0.5 and abs(kf["y"] - y) <= 0.5
+
+
+def _track_then(live: LiveServer, video: dict, action: str) -> int:
+    """A one-keyframe track made through the API, then submitted or deleted; its id."""
+    keyframes = [{"t": 0, "x": 30.0, "y": 30.0, "kind": "ENTER"}]
+    with live.client("annotator") as client:
+        made = client.post(f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes})
+        tid = made.json()["id"]
+        done = client.post(f"/api/tracks/{tid}/submit") if action == "submit" else None
+        done = done or client.delete(f"/api/tracks/{tid}")
+        assert done.status_code in (200, 204), done.text
+    return tid
 
 
 def _one_keyframe(live: LiveServer, video_id: int) -> dict[str, Any]:
@@ -94,10 +106,7 @@ def test_delete_a_track_then_undo_and_redo_the_delete(
 def test_a_reviewed_track_asks_before_it_is_deleted(
     page: Page, live: LiveServer, video: dict
 ) -> None:
-    keyframes = [{"t": 0, "x": 30.0, "y": 30.0, "kind": "ENTER"}]
-    with live.client("annotator") as client:
-        made = client.post(f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes})
-        assert client.post(f"/api/tracks/{made.json()['id']}/submit").status_code == 200
+    _track_then(live, video, "submit")
     sign_in(page, live, "lead")
     open_video(page, video)
     questions: list[str] = []
@@ -120,10 +129,7 @@ def test_undo_and_redo_a_box_edit_and_an_object_delete(
 ) -> None:
     sign_in(page, live)
     open_video(page, video)
-    page.keyboard.press("1")
-    page.locator("#object-label").fill("cup")
-    page.locator("#object-new").click()
-    expect(page.locator(".doc-list li.selected input")).to_have_value("cup")
+    new_object(page, "cup")
     drag(page, (0.1, 0.2), (0.4, 0.6))
     wait_saved(page)
     drag(page, (0.5, 0.5), (0.9, 0.9))  # the box on frame 0 drawn again
@@ -207,15 +213,12 @@ def test_a_keyframe_dragged_on_the_timeline_moves_to_that_frame(
 def test_a_lead_restores_a_deleted_track_from_the_list(
     page: Page, live: LiveServer, video: dict
 ) -> None:
-    keyframes = [{"t": 0, "x": 30.0, "y": 30.0, "kind": "ENTER"}]
-    with live.client("annotator") as client:
-        made = client.post(f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes})
-        assert client.delete(f"/api/tracks/{made.json()['id']}").status_code == 204
+    tid = _track_then(live, video, "delete")
     sign_in(page, live, "lead")
     open_video(page, video)
     row = page.get_by_test_id("deleted-row")
-    expect(row).to_contain_text(f"#{made.json()['id']}")
+    expect(row).to_contain_text(f"#{tid}")
     row.get_by_test_id("restore").click()
     expect(page.get_by_test_id("deleted-row")).to_have_count(0)
     expect(page.get_by_test_id("track-row")).to_have_count(1)
-    assert [t["id"] for t in tracks(live, video["id"])] == [made.json()["id"]]
+    assert [t["id"] for t in tracks(live, video["id"])] == [tid]
