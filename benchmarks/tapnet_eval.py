@@ -14,10 +14,11 @@ seen in training. Queries follow TAP-Vid: ``first`` (each track's first visible 
 The baseline is the paper's RAFT baseline with DIS flow (``assist.flow`` default engine):
 from the query point, step frame by frame along forward flow (and backward flow for frames
 before the query), the flow sampled bilinearly at the current point (nearest pixel outside
-the frame); a point is occluded exactly when it lies outside the frame (``dis-chain``). The
-headroom rows take chaining apart: ``chain+fb`` also marks occluded every frame where the
-step into it fails the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``,
-Sundaram et al. 2010, ``w'`` the reverse flow at the step's end); ``chain+true-vis``
+the frame; ``model.flow_init.chain_flow``, the flow stage of the two-stage tracker); a point
+is occluded exactly when it lies outside the frame (``dis-chain``). The headroom rows take
+chaining apart: ``chain+fb`` also marks occluded every frame where the step into it fails
+the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``, Sundaram et al.
+2010, ``w'`` the reverse flow at the step's end); ``chain+true-vis``
 chaining's positions with the true occlusion (what perfect visibility would give);
 ``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
 without and with the check (what perfect positions would give).
@@ -39,6 +40,7 @@ import torch
 from assist.flow import get_engine
 from assist.synthetic import make_video
 from model.checkpoint import DEFAULT_CHECKPOINT
+from model.flow_init import chain_flow
 from model.tapnet import TapNetPredictor
 from model.tapvid import (
     THRESHOLDS,
@@ -54,68 +56,6 @@ from scenes.hard import make_video as make_hard
 SIZE = 256
 MODES = {"first": sample_queries_first, "strided": sample_queries_strided}
 METHODS = ("tapnet", "dis-chain", "chain+fb", "chain+true-vis", "true+chain-vis", "true+fb-vis")
-
-
-def sample_flow(flow: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Bilinear ``flow`` ``[H, W, 2]`` at image points ``xy`` ``[N, 2]`` as ``(x, y)``
-    (pixel centres at ``+0.5``), clamped to the nearest pixel outside the frame."""
-    h, w = flow.shape[:2]
-    u = np.clip(xy[:, 0] - 0.5, 0, w - 1)
-    v = np.clip(xy[:, 1] - 0.5, 0, h - 1)
-    c0 = np.minimum(np.floor(u).astype(int), w - 2)
-    r0 = np.minimum(np.floor(v).astype(int), h - 2)
-    fu, fv = (u - c0)[:, None], (v - r0)[:, None]
-    return (
-        flow[r0, c0] * (1 - fu) * (1 - fv)
-        + flow[r0, c0 + 1] * fu * (1 - fv)
-        + flow[r0 + 1, c0] * (1 - fu) * fv
-        + flow[r0 + 1, c0 + 1] * fu * fv
-    )
-
-
-def _inconsistent(step: np.ndarray, back: np.ndarray) -> np.ndarray:
-    """The forward-backward check failing for flow ``step`` ``[N, 2]`` and the reverse flow
-    ``back`` at its end (Sundaram, Brox and Keutzer 2010)."""
-    total = ((step + back) ** 2).sum(axis=1)
-    return total > 0.01 * ((step**2).sum(axis=1) + (back**2).sum(axis=1)) + 0.5
-
-
-def chain_flow(
-    forward: np.ndarray, backward: np.ndarray, queries: np.ndarray, size: tuple[int, int]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Flow-chained tracks.
-
-    Args:
-        forward: ``[T-1, H, W, 2]`` flow from frame ``i`` to ``i + 1``.
-        backward: ``[T-1, H, W, 2]``, ``backward[i]`` from frame ``i + 1`` to ``i``.
-        queries: ``[N, 3]`` as ``(t, x, y)``.
-        size: ``(H, W)``.
-
-    Returns:
-        points ``[N, T, 2]`` as ``(x, y)``, outside ``[N, T]`` (the frame) and inconsistent
-        ``[N, T]`` (the step into that frame fails the forward-backward check; never at the
-        query frame).
-    """
-    n_frames = len(forward) + 1
-    t_query = np.round(queries[:, 0]).astype(int)
-    points = np.zeros((len(queries), n_frames, 2))
-    points[np.arange(len(queries)), t_query] = queries[:, 1:]
-    inconsistent = np.zeros((len(queries), n_frames), bool)
-    for t in range(n_frames - 1):  # forward from each query frame
-        go = t_query <= t
-        step = sample_flow(forward[t], points[go, t])
-        points[go, t + 1] = points[go, t] + step
-        inconsistent[go, t + 1] = _inconsistent(step, sample_flow(backward[t], points[go, t + 1]))
-    for t in range(n_frames - 1, 0, -1):  # backward
-        go = t_query >= t
-        step = sample_flow(backward[t - 1], points[go, t])
-        points[go, t - 1] = points[go, t] + step
-        back = sample_flow(forward[t - 1], points[go, t - 1])
-        inconsistent[go, t - 1] = _inconsistent(step, back)
-    height, width = size
-    outside = (points[..., 0] < 0) | (points[..., 0] >= width)
-    outside |= (points[..., 1] < 0) | (points[..., 1] >= height)
-    return points, outside, inconsistent
 
 
 def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
@@ -148,7 +88,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             predicted = predictor.predict(frames, txy)[:2]
             seconds["tapnet"] += time.perf_counter() - start
             start = time.perf_counter()
-            points, outside, inconsistent = chain_flow(forward, backward, txy, (SIZE, SIZE))
+            chained = chain_flow(forward, backward, txy)
+            points, outside, inconsistent = chained.points, chained.outside, chained.inconsistent
             seconds["dis-chain"] += time.perf_counter() - start
             true_points, true_occluded = q["target_points"][0], q["occluded"][0]
             checked = outside | inconsistent

@@ -1,0 +1,132 @@
+"""The flow stage of two-stage tracking: each query chained along the video's stored flow.
+
+From its query frame a point steps frame by frame along the forward flow to the last frame
+and along the backward flow to frame 0, all queries at once (the paper's RAFT baseline).
+Flow is sampled bilinearly between pixel centres, ``(col + 0.5, row + 0.5)`` in the
+project's ``(x, y)`` pixel coordinates, and taken from the nearest pixel outside the image.
+
+Every step is checked against the reverse flow at its end (Sundaram, Brox and Keutzer,
+ECCV 2010): with ``w`` the step and ``w'`` the reverse flow where it lands, the flow has lost
+the point when ``|w + w'|^2 > FB_RELATIVE (|w|^2 + |w'|^2) + FB_ABSOLUTE_PX2``. A point is
+initially occluded on a frame where it lies outside the image or the step into that frame
+fails the check; ``error`` is ``|w + w'|`` in pixels (0 on the query frame).
+
+A chain can also be re-found: given ``anchors`` (positions from elsewhere, such as TAP-Net's
+global match) and where to trust them, a point that the flow lost (a failed check or outside
+the image, at this frame or earlier in the chain) jumps to the anchor on the first frame that
+trusts one and is chained on from there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+FB_RELATIVE = 0.01
+"""Squared forward-backward error allowed per squared motion: a step may come back off by
+about 14 % of its length (``sqrt(2 * 0.01)``), since flow errors grow with the motion."""
+FB_ABSOLUTE_PX2 = 0.5
+"""Squared error allowed at any motion, px^2: about 0.7 px, the flow's own noise where
+nothing moves (Sundaram et al.'s constants; ``benchmarks/tapnet_eval.py``'s ``chain+fb``)."""
+
+
+@dataclass(frozen=True)
+class FlowTracks:
+    """Chained tracks: ``points`` ``[N, T, 2]`` float64 as ``(x, y)``; ``outside``,
+    ``inconsistent`` (the step into the frame failed the check) and ``anchored`` (the point
+    jumped to an anchor there) ``[N, T]`` bool; ``error`` ``[N, T]`` px, ``|w + w'|`` of
+    the step into the frame (0 on the query frame)."""
+
+    points: np.ndarray
+    outside: np.ndarray
+    inconsistent: np.ndarray
+    anchored: np.ndarray
+    error: np.ndarray
+
+    @property
+    def occluded(self) -> np.ndarray:
+        """``[N, T]``: outside the image or lost by the flow on that frame."""
+        return self.outside | self.inconsistent
+
+
+def sample_flow(field: Any, t: int, xy: np.ndarray) -> np.ndarray:
+    """Bilinear flow ``field[t]`` (``field`` ``[n_pairs, H, W, 2]``, numpy basic indexing) at
+    points ``xy`` ``[N, 2]`` as ``(x, y)``, clamped to the nearest pixel outside the image.
+    Reads one window, the rows and columns around all the points, so a stored field decodes
+    only the blocks the points need."""
+    if len(xy) == 0:
+        return np.zeros((0, 2))
+    h, w = field.shape[1], field.shape[2]
+    u = np.clip(xy[:, 0] - 0.5, 0, w - 1)
+    v = np.clip(xy[:, 1] - 0.5, 0, h - 1)
+    c0 = np.minimum(np.floor(u).astype(int), w - 2)
+    r0 = np.minimum(np.floor(v).astype(int), h - 2)
+    top, left = r0.min(), c0.min()
+    window = np.asarray(field[t, top : r0.max() + 2, left : c0.max() + 2], np.float64)
+    fu, fv = (u - c0)[:, None], (v - r0)[:, None]
+    r, c = r0 - top, c0 - left
+    return (
+        window[r, c] * (1 - fu) * (1 - fv)
+        + window[r, c + 1] * fu * (1 - fv)
+        + window[r + 1, c] * (1 - fu) * fv
+        + window[r + 1, c + 1] * fu * fv
+    )
+
+
+def _check(step: np.ndarray, back: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(|w + w'|, failed)`` of steps ``w`` ``[N, 2]`` and reverse flows ``w'`` at their ends."""
+    squared = ((step + back) ** 2).sum(axis=1)
+    allowed = FB_RELATIVE * ((step**2).sum(axis=1) + (back**2).sum(axis=1)) + FB_ABSOLUTE_PX2
+    return np.sqrt(squared), squared > allowed
+
+
+def chain_flow(
+    forward: Any,
+    backward: Any,
+    queries: np.ndarray,
+    anchors: np.ndarray | None = None,
+    trusted: np.ndarray | None = None,
+) -> FlowTracks:
+    """Chain every query along the flow both ways from its query frame.
+
+    Args:
+        forward: ``[T-1, H, W, 2]``, ``forward[i]`` the flow from frame ``i`` to ``i + 1``.
+        backward: ``[T-1, H, W, 2]``, ``backward[i]`` from frame ``i + 1`` to ``i``.
+        queries: ``[N, 3]`` as ``(t, x, y)``, ``t`` a frame index (rounded).
+        anchors: optional ``[N, T, 2]`` positions to re-find a lost point at.
+        trusted: ``[N, T]`` bool, where an anchor may be used (with ``anchors``).
+
+    Returns:
+        the :class:`FlowTracks`.
+    """
+    n_frames = len(forward) + 1
+    height, width = forward.shape[1], forward.shape[2]
+    n = len(queries)
+    t_query = np.clip(np.round(queries[:, 0]).astype(int), 0, n_frames - 1)
+    points = np.zeros((n, n_frames, 2))
+    points[np.arange(n), t_query] = queries[:, 1:]
+    inconsistent = np.zeros((n, n_frames), bool)
+    anchored = np.zeros((n, n_frames), bool)
+    error = np.zeros((n, n_frames))
+    for ahead, behind, delta in ((forward, backward, 1), (backward, forward, -1)):
+        lost = np.zeros(n, bool)
+        for t in range(1, n_frames) if delta == 1 else range(n_frames - 2, -1, -1):
+            previous = t - delta
+            go = np.flatnonzero((t_query - previous) * delta <= 0)  # chained through previous
+            pair = min(t, previous)  # ahead[pair] maps previous to t, behind[pair] back
+            step = sample_flow(ahead, pair, points[go, previous])
+            points[go, t] = points[go, previous] + step
+            back = sample_flow(behind, pair, points[go, t])
+            error[go, t], inconsistent[go, t] = _check(step, back)
+            if anchors is None:
+                continue
+            x, y = points[go, t, 0], points[go, t, 1]
+            lost[go] |= inconsistent[go, t] | (x < 0) | (x >= width) | (y < 0) | (y >= height)
+            jump = go[lost[go] & trusted[go, t]]
+            points[jump, t] = anchors[jump, t]
+            anchored[jump, t], inconsistent[jump, t], lost[jump] = True, False, False
+    outside = (points[..., 0] < 0) | (points[..., 0] >= width)
+    outside |= (points[..., 1] < 0) | (points[..., 1] >= height)
+    return FlowTracks(points, outside, inconsistent, anchored, error)

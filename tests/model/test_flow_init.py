@@ -1,0 +1,77 @@
+"""The flow stage (``model.flow_init``) on hand-made flow: a constant translation is
+followed exactly both ways, a point that leaves the image is occluded there, a stretch where
+the backward flow disagrees is flagged, and a lost point is re-found at a trusted anchor."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model.flow_init import chain_flow, sample_flow
+
+T, H, W = 10, 32, 48
+SHIFT = np.array([1.5, -0.5])  # px per frame, (dx, dy)
+
+
+def _translation() -> tuple[np.ndarray, np.ndarray]:
+    """``forward`` / ``backward`` ``[T-1, H, W, 2]`` of a scene moving by ``SHIFT``."""
+    forward = np.broadcast_to(SHIFT, (T - 1, H, W, 2)).copy()
+    return forward, -forward
+
+
+def test_sample_flow_is_bilinear_between_pixel_centres() -> None:
+    field = np.zeros((1, 4, 5, 2))
+    field[0, :, :, 0] = np.arange(5)[None, :]  # dx = column index
+    field[0, :, :, 1] = 10 * np.arange(4)[:, None]  # dy = 10 * row index
+    xy = np.array([[0.5, 0.5], [2.25, 1.75], [4.5, 3.5], [-3.0, 9.0]])
+    expected = np.array([[0, 0], [1.75, 12.5], [4, 30], [0, 30]])  # the last: nearest pixel
+    assert np.allclose(sample_flow(field, 0, xy), expected)
+
+
+def test_constant_translation_is_exact_both_ways() -> None:
+    forward, backward = _translation()
+    queries = np.array([[0, 3.0, 20.0], [4, 20.25, 10.5], [9, 30.0, 12.0]])
+    tracks = chain_flow(forward, backward, queries)
+    t = np.arange(T)
+    for (t0, x, y), points in zip(queries, tracks.points, strict=True):
+        expected = np.array([x, y]) + (t - t0)[:, None] * SHIFT
+        assert np.allclose(points, expected, atol=1e-9)
+    assert not tracks.occluded.any() and not tracks.anchored.any()
+    assert np.allclose(tracks.error, 0)
+
+
+def test_a_point_leaving_the_image_is_occluded_there() -> None:
+    forward, backward = _translation()
+    tracks = chain_flow(forward, backward, np.array([[2, 44.0, 16.0]]))  # x = 44 + 1.5 (t - 2)
+    x = tracks.points[0, :, 0]
+    assert np.array_equal(tracks.occluded[0], x >= W)
+    assert tracks.occluded[0].tolist() == [False] * 5 + [True] * 5  # 48.5 at t = 5
+
+
+def test_an_inconsistent_stretch_is_flagged() -> None:
+    forward, backward = _translation()
+    backward[5:7] = 0  # frames 6 and 7 do not lead back: the point was lost entering them
+    tracks = chain_flow(forward, backward, np.array([[0, 10.0, 16.0], [9, 30.0, 16.0]]))
+    flagged = [False] * 6 + [True] * 2 + [False] * 2
+    assert tracks.inconsistent[0].tolist() == flagged  # forward: the step into 6 and into 7
+    assert np.allclose(tracks.error[0, 6:8], np.hypot(*SHIFT))
+    # Backward from frame 9 the steps into 6 and 5 use the zero backward flow (the point
+    # stands still over 7 -> 6 -> 5) and the forward flow does not undo them: 6, 5 flagged.
+    assert tracks.inconsistent[1].tolist() == [False] * 5 + [True] * 2 + [False] * 3
+    assert np.allclose(tracks.points[1, 5], tracks.points[1, 7])
+
+
+def test_a_lost_point_jumps_to_the_first_trusted_anchor() -> None:
+    forward, backward = _translation()
+    backward[3] = 0  # the step into frame 4 fails
+    queries = np.array([[0, 10.0, 16.0]])
+    anchors = np.full((1, T, 2), 5.0)
+    anchors[0, :, 0] = np.arange(T) + 0.5  # somewhere else, known exactly
+    trusted = np.zeros((1, T), bool)
+    trusted[0, [2, 6]] = True  # frame 2: not lost yet, so ignored
+    tracks = chain_flow(forward, backward, queries, anchors, trusted)
+    assert tracks.anchored[0].tolist() == [i == 6 for i in range(T)]
+    plain = chain_flow(forward, backward, queries)
+    assert np.array_equal(tracks.points[0, :6], plain.points[0, :6])
+    t = np.arange(6, T)
+    assert np.allclose(tracks.points[0, 6:], anchors[0, 6] + (t - 6)[:, None] * SHIFT)
+    assert tracks.inconsistent[0].tolist() == [i == 4 for i in range(T)]
