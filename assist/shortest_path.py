@@ -28,14 +28,17 @@ Why the answer is exact. Let ``D_k(q)`` be the least cost of reaching pixel ``q`
    double it until one succeeds (a failed pass that reached the end lowers ``U`` too), so a
    poor guide costs a few passes, never exactness.
 
-No lower bound on the cost to go is used, deliberately: a pixel whose flow was not read could
-jump anywhere for free, so no exact method may skip a state with ``D_k(q)`` below the optimum.
-The work is the number of those states. Each frame's min-plus step is evaluated either by
-pushing every kept state onto the pixels of the square around its disc (when discs are
-small; values above the budget are dropped, so a push beyond the disc changes nothing) or by
-an exact nearest-neighbour query (when they are large): ``D + ||q - g||^2`` is the squared
-distance from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which a k-d tree answers in logarithmic
-time.
+No lower bound on the cost to go is used, deliberately: no exact method may skip a state with
+``D_k(q)`` below the optimum. Were its flow never read, it could as well land exactly on a
+pixel of frame ``k + 1`` whose flow was not read either, and so on to the end, each step free:
+a path cheaper than the optimum that the method cannot have ruled out. (A bound that holds
+for every unread pixel would need every pixel of the frames read: 2M per 1080p frame, far
+more than the search reads.) The work is the number of those states. Each frame's min-plus
+step is evaluated either by pushing every kept state onto the pixels of the square around its
+disc (when discs are small; values above the budget are dropped, so a push beyond the disc
+changes nothing) or by an exact nearest-neighbour query (when they are large):
+``D + ||q - g||^2`` is the squared distance from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which
+a k-d tree answers in logarithmic time.
 
 The work can still be large when a click lies far from where the flow leads (the kept states
 grow with the square of that distance); ``max_seconds`` caps it, and the caller then gets the
@@ -63,7 +66,8 @@ Point = tuple[int, int, int]
 """``(t, col, row)``: a frame index and a pixel's array indices."""
 
 BAND_RADIUS = 4
-"""Half-size, per axis, of the band around the guide path whose optimum is the upper bound."""
+"""Half-size, per axis, of the window around the guide path at each frame (moved inside the
+grid near its edges): the band whose optimum is the first upper bound."""
 FIRST_PASS = 2.0
 """The first pass's budget, as a multiple of the guide's estimate of the optimum (plus 1)."""
 PUSH_LIMIT = 48.0
@@ -321,7 +325,7 @@ class _Band:
         # per frame i: the window's pixels and where their flow leads (frame 0: start only)
         self._cols = [np.array([start[1]]), *cols]
         self._rows = [np.array([start[2]]), *rows]
-        f0x, f0y = frames.at(start[0], self._cols[0], self._rows[0])
+        f0x, f0y = frames.pixel(*start)
         self._gx = [self._cols[0] + f0x, *(cols + fx)]
         self._gy = [self._rows[0] + f0y, *(rows + fy)]
         self._cols.append(guide[n:, 0])

@@ -20,9 +20,11 @@ import argparse
 import heapq
 import time
 from collections.abc import Callable
+from unittest import mock
 
 import numpy as np
 
+from assist import shortest_path
 from assist.shortest_path import SearchTooLarge, solve
 from assist.track import MAX_SOLVE_SECONDS
 
@@ -151,11 +153,12 @@ def solver_section(quick: bool) -> None:
         flow = synthetic_flow(3, 101, 1080, 1920, noise=noise)
         problems = cases(flow, 8 if quick else 30, gap=100, click_error=click_error, seed=4)
         solve(flow, *problems[0])  # warm
-        wall, cpu, capped_wall, capped_cpu, cut = [], [], [], [], 0
+        wall, cpu, capped_wall, capped_cpu, cut, states = [], [], [], [], 0, []
         for start, end in problems:
             _, w, c = timed(solve, flow, start, end)
             wall.append(w)
             cpu.append(c)
+            states.append(kept_states(flow, start, end))
             was_cut, w, c = timed(capped, flow, start, end)
             capped_wall.append(w)
             capped_cpu.append(c)
@@ -163,6 +166,30 @@ def solver_section(quick: bool) -> None:
         summary(f"noise {noise} px, click error {click_error:.0f} px", wall, cpu)
         label = f"  the same, cut off at {MAX_SOLVE_SECONDS:g} s ({cut} cut)"
         summary(label, capped_wall, capped_cpu)
+        per_state = np.array(cpu) / np.array(states) * 1e9
+        print(
+            f"    states kept by the search: p50 {np.median(states):,.0f}  p95 "
+            f"{np.percentile(states, 95):,.0f}  max {max(states):,}; cpu per state p50 "
+            f"{np.median(per_state):.0f} ns"
+        )
+
+
+def kept_states(flow: np.ndarray, start: tuple, end: tuple) -> int:
+    """How many (frame, pixel) states the exact search kept, over all its passes: every one
+    of them had its flow read once, and all with a cost-to-come below the optimum must be
+    (the module docstring says why), so this is the work no exact search can skip. Counted
+    by wrapping the reader the forward passes call once per frame with the kept pixels."""
+    count = 0
+    read = shortest_path._FlowFrames.at
+
+    def counting(frames: object, k: int, cols: np.ndarray, rows: np.ndarray) -> object:
+        nonlocal count
+        count += cols.size
+        return read(frames, k, cols, rows)
+
+    with mock.patch.object(shortest_path._FlowFrames, "at", counting):
+        solve(flow, start, end)
+    return count
 
 
 def capped(flow: np.ndarray, start: tuple, end: tuple) -> bool:
