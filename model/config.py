@@ -1,10 +1,12 @@
-"""TAP-Net configuration: one frozen dataclass, the only home of the model's numbers.
+"""Model configuration: frozen dataclasses, the only home of the model's numbers.
 
-Defaults are the published model (paper, "TAP-Net" and its implementation appendix): a
-TSM-ResNet-18 at 256x256 with output stride 8 and 256-channel features, temporal shift in
-the first two residual units, a soft argmax within 5 grid cells, a Huber threshold of 4 px
-at 256x256. ``width`` scales every backbone channel count (the 256-channel output too) so a
-model small enough to train on a CPU exists; ``width=1.0`` is the published size.
+:class:`TapNetConfig` is TAP-Net; its defaults are the published model (paper, "TAP-Net" and
+its implementation appendix): a TSM-ResNet-18 at 256x256 with output stride 8 and
+256-channel features, temporal shift in the first two residual units, a soft argmax within
+5 grid cells, a Huber threshold of 4 px at 256x256. ``width`` scales every backbone channel
+count (the 256-channel output too) so a model small enough to train on a CPU exists;
+``width=1.0`` is the published size. :class:`RefinerConfig` is the refiner of two-stage
+tracking (``model.refiner``), whose ``width`` is the same kind of knob.
 """
 
 from __future__ import annotations
@@ -64,3 +66,31 @@ class TapNetConfig:
     def from_dict(cls, values: dict[str, Any]) -> TapNetConfig:
         """Inverse of :meth:`to_dict` (lists from JSON become tuples)."""
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
+
+@dataclass(frozen=True)
+class RefinerConfig:
+    """Hyper-parameters of the TAPIR-style refiner (``model.refiner``, Doersch et al.,
+    ICCV 2023). Positions are pixels of the features' ``resolution x resolution`` frames,
+    windows are measured in feature cells (``stride`` px each)."""
+
+    feature_channels: int = 128  # of the features it reads (the shipped TAP-Net's width 0.5)
+    stride: int = 8  # pixels per feature cell at the model's resolution
+    radius: int = 3  # a window of (2 radius + 1)^2 cells around the estimate and the query
+    width: int = 64  # channels of the temporal mixer; the knob for a CPU-sized model
+    blocks: int = 2  # residual blocks of depthwise temporal conv + pointwise MLP
+    temporal_kernel: int = 3  # frames each depthwise 1-D conv mixes (odd, centred)
+    iterations: int = 4  # refinement steps, one shared network (TAPIR uses 4)
+    position_weight: float = 100.0  # on the Huber term, as TapNetConfig (model.losses)
+    huber_delta_px: float = 4.0  # Huber threshold at ``resolution``, as TapNetConfig
+    resolution: int = 256  # frame side of the positions (for the loss's [-1, 1] scaling)
+    uncertain_px: float = 6.0  # off by more: the uncertainty target (TAPIR's threshold)
+
+    @property
+    def window(self) -> int:
+        """Cells in a correlation window: ``(2 radius + 1)^2``."""
+        return (2 * self.radius + 1) ** 2
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python form for checkpoints."""
+        return asdict(self)
