@@ -418,25 +418,26 @@ def _step(
     deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixels ``q`` of the next frame with ``min_p cost_p + ||q - g_p||^2 <= tau``, and that
-    minimum. State ``p`` only reaches pixels within ``radius = sqrt(tau - cost_p)`` of ``g_p``,
-    hence within ``reach = floor(radius + 1/2)`` per axis of ``round(g_p)``."""
-    reach = np.floor(np.sqrt(np.maximum(tau - cost, 0.0)) + 0.5)
-    rx, ry = np.floor(gx + 0.5), np.floor(gy + 0.5)
-    x0, x1 = float((rx - reach).min()), float((rx + reach).max())
-    y0, y1 = float((ry - reach).min()), float((ry + reach).max())
-    if x0 < 0 or y0 < 0 or x1 > width - 1 or y1 > height - 1:  # some boxes leave the grid
-        meets = (rx + reach >= 0) & (rx - reach <= width - 1)
-        meets &= (ry + reach >= 0) & (ry - reach <= height - 1)
+    minimum. State ``p`` only reaches pixels within ``radius = sqrt(tau - cost_p)`` of
+    ``g_p``: columns ``ceil(gx - radius) .. floor(gx + radius)``, rows likewise; its square is
+    the ``side x side`` pixels from the first of each, ``side`` the larger of the two counts."""
+    radius = np.sqrt(np.maximum(tau - cost, 0.0))
+    sx, sy = np.ceil(gx - radius), np.ceil(gy - radius)
+    side = np.maximum(np.floor(gx + radius) - sx, np.floor(gy + radius) - sy) + 1.0
+    x0, x1 = float(sx.min()), float((sx + side).max()) - 1.0
+    y0, y1 = float(sy.min()), float((sy + side).max()) - 1.0
+    if x0 < 0 or y0 < 0 or x1 > width - 1 or y1 > height - 1:  # some squares leave the grid
+        meets = (sx + side > 0) & (sx <= width - 1) & (sy + side > 0) & (sy <= height - 1)
         if not meets.any():
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
-        cost, gx, gy, rx, ry, reach = (a[meets] for a in (cost, gx, gy, rx, ry, reach))
-        x0, x1 = max(float((rx - reach).min()), 0.0), min(float((rx + reach).max()), width - 1.0)
-        y0, y1 = max(float((ry - reach).min()), 0.0), min(float((ry + reach).max()), height - 1.0)
+        cost, gx, gy, sx, sy, side = (a[meets] for a in (cost, gx, gy, sx, sy, side))
+        x0, x1 = max(float(sx.min()), 0.0), min(float((sx + side).max()) - 1.0, width - 1.0)
+        y0, y1 = max(float(sy.min()), 0.0), min(float((sy + side).max()) - 1.0, height - 1.0)
     rect = (int(x0), int(x1), int(y0), int(y1))
     area = (rect[1] - rect[0] + 1) * (rect[3] - rect[2] + 1)
-    if float(np.square(2.0 * reach + 1.0).sum()) > PUSH_LIMIT * area:
+    if float(np.square(side).sum()) > PUSH_LIMIT * area:
         return _nearest_step(cost, gx, gy, rect, tau, deadline)
-    return _push_step(cost, gx - rx, gy - ry, rx, ry, reach, tau, width, height, deadline)
+    return _push_step(cost, gx - sx, gy - sy, sx, sy, side, tau, width, height, deadline)
 
 
 def _nearest_step(
@@ -468,28 +469,28 @@ def _push_step(
     cost: np.ndarray,
     dx: np.ndarray,
     dy: np.ndarray,
-    rx: np.ndarray,
-    ry: np.ndarray,
-    reach: np.ndarray,
+    sx: np.ndarray,
+    sy: np.ndarray,
+    side: np.ndarray,
     tau: float,
     width: int,
     height: int,
     deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The min-plus step by pushing each state (``g = round(g) + (dx, dy)``) onto the
-    ``(2 reach + 1)^2`` pixels around ``round(g)``; keeps per-pixel minima ``<= tau``.
+    """The min-plus step by pushing each state (``g = (sx, sy) + (dx, dy)``) onto the
+    ``side x side`` pixels from ``(sx, sy)``; keeps per-pixel minima ``<= tau``.
 
-    States may be pushed farther than their reach (:data:`_GROUP_COST`): such a push is worth
-    more than ``tau``, so it is dropped with the others above ``tau``."""
-    rx, ry, reach = rx.astype(np.int64), ry.astype(np.int64), _grouped(reach.astype(np.int64))
-    x0, y0 = int((rx - reach).min()), int((ry - reach).min())
-    span_x, span_y = int((rx + reach).max()) - x0 + 1, int((ry + reach).max()) - y0 + 1
-    pushes = int(np.square(2 * reach + 1).sum())
+    States may be pushed onto larger squares (:data:`_GROUP_COST`): pixels outside a state's
+    disc get values above ``tau``, so they are dropped with the others above ``tau``."""
+    sx, sy, side = sx.astype(np.int64), sy.astype(np.int64), _grouped(side.astype(np.int64))
+    x0, y0 = int(sx.min()), int(sy.min())
+    span_x, span_y = int((sx + side).max()) - x0, int((sy + side).max()) - y0
+    pushes = int(np.square(side).sum())
     if span_x * span_y > SPARSE_LIMIT * pushes:
         values, pixels = [], []
-        for chunk, o, value in _pushes(cost, dx, dy, reach):
+        for chunk, o, value in _pushes(cost, dx, dy, side):
             _on_time(deadline)
-            col, row = rx[chunk] + o, ry[chunk] + o
+            col, row = sx[chunk] + o, sy[chunk] + o
             inside = ((row >= 0) & (row < height))[:, None, :] & ((col >= 0) & (col < width))
             values.append(value[inside])
             pixels.append((row[:, None, :] * width + col[None, :, :])[inside])
@@ -499,8 +500,8 @@ def _push_step(
         keep = best <= tau
         return unique[keep] % width, unique[keep] // width, best[keep]
     best = np.full(span_y * span_x, np.inf)
-    base = (ry - y0) * span_x + (rx - x0)
-    for chunk, o, value in _pushes(cost, dx, dy, reach):
+    base = (sy - y0) * span_x + (sx - x0)
+    for chunk, o, value in _pushes(cost, dx, dy, side):
         _on_time(deadline)
         index = (o[:, :, None] * span_x + o) + base[chunk]
         np.minimum.at(best, index.ravel(), value.ravel())
@@ -515,35 +516,34 @@ def _push_step(
     return cols, rows, cost
 
 
-def _grouped(reach: np.ndarray) -> np.ndarray:
-    """``reach``, each raised to the next larger reach of a group pushed separately: from the
-    farthest down, a reach joins the group above it while that costs fewer than
+def _grouped(side: np.ndarray) -> np.ndarray:
+    """``side``, each raised to the next larger side of a group pushed separately: from the
+    largest down, a side joins the group above it while that costs fewer than
     :data:`_GROUP_COST` extra pushes."""
-    counts = np.bincount(reach)
+    counts = np.bincount(side)
     target = np.arange(counts.size)
     levels = np.flatnonzero(counts)[::-1].tolist()
     group = levels[0]
-    for m in levels[1:]:
-        if counts[m] * ((2 * group + 1) ** 2 - (2 * m + 1) ** 2) < _GROUP_COST:
-            target[m] = group
+    for w in levels[1:]:
+        if counts[w] * (group**2 - w**2) < _GROUP_COST:
+            target[w] = group
         else:
-            group = m
-    return target[reach] if len(levels) > 1 else reach
+            group = w
+    return target[side] if len(levels) > 1 else side
 
 
 def _pushes(
-    cost: np.ndarray, dx: np.ndarray, dy: np.ndarray, reach: np.ndarray
+    cost: np.ndarray, dx: np.ndarray, dy: np.ndarray, side: np.ndarray
 ) -> Iterator[tuple[np.ndarray | slice, np.ndarray, np.ndarray]]:
-    """Per group of states of equal reach ``m`` (in chunks of at most ``_CHUNK`` pushes): the
-    states (indices or a slice), the offsets ``o = -m..m`` ``[2m+1, 1]``, and the values
-    ``[2m+1, 2m+1, n]`` (y offset, x offset, state) of pushing them onto
-    ``round(g) + (o_x, o_y)``."""
-    counts = np.bincount(reach)
-    for m in np.flatnonzero(counts).tolist():
-        group = np.flatnonzero(reach == m) if counts[m] < reach.size else None
-        o = np.arange(-m, m + 1)[:, None]
-        per_chunk = max(_CHUNK // o.size**2, 1)
-        for i in range(0, int(counts[m]), per_chunk):
+    """Per group of states of equal side ``w`` (in chunks of at most ``_CHUNK`` pushes): the
+    states (indices or a slice), the offsets ``o = 0..w-1`` ``[w, 1]``, and the values
+    ``[w, w, n]`` (y offset, x offset, state) of pushing them onto ``(sx, sy) + (o_x, o_y)``."""
+    counts = np.bincount(side)
+    for w in np.flatnonzero(counts).tolist():
+        group = np.flatnonzero(side == w) if counts[w] < side.size else None
+        o = np.arange(w)[:, None]
+        per_chunk = max(_CHUNK // max(w * w, 1), 1)
+        for i in range(0, int(counts[w]), per_chunk):
             chunk = slice(i, i + per_chunk) if group is None else group[i : i + per_chunk]
             ex = np.square(o - dx[chunk])
             ey = np.square(o - dy[chunk]) + cost[chunk]
