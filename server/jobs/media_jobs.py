@@ -61,6 +61,7 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
     )
     if not started:
         raise IngestCancelled(video_id)
+    context.progress(0.0, force=True)  # the first check-in: stops here if it must
     source = context.media.source_path(video_id)
     if source is None:
         raise FileNotFoundError("the uploaded file is missing from the media store")
