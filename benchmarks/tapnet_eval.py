@@ -21,7 +21,10 @@ the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``, Sundar
 2010, ``w'`` the reverse flow at the step's end); ``chain+true-vis``
 chaining's positions with the true occlusion (what perfect visibility would give);
 ``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
-without and with the check (what perfect positions would give).
+without and with the check (what perfect positions would give). ``two-stage`` is
+``model.two_stage.TwoStagePredictor`` on the same flow with the same TAP-Net and an
+untrained refiner: the chain with the check, re-found at TAP-Net's match where the flow lost
+the point (the refiner, untrained, returns that exactly).
 
     .venv/bin/python benchmarks/tapnet_eval.py                  # a few minutes on two cores
     .venv/bin/python benchmarks/tapnet_eval.py --scenes hard
@@ -39,6 +42,7 @@ import torch
 
 from assist.flow import get_engine
 from assist.synthetic import make_video
+from assist.track import ArrayFlow
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.flow_init import chain_flow
 from model.tapnet import TapNetPredictor
@@ -50,23 +54,33 @@ from model.tapvid import (
     sample_queries_strided,
 )
 from model.training import EVAL_SEED_BASE
+from model.two_stage import TwoStagePredictor
 from scenes.hard import EVAL_SEEDS
 from scenes.hard import make_video as make_hard
 
 SIZE = 256
 MODES = {"first": sample_queries_first, "strided": sample_queries_strided}
-METHODS = ("tapnet", "dis-chain", "chain+fb", "chain+true-vis", "true+chain-vis", "true+fb-vis")
+METHODS = (
+    "tapnet",
+    "two-stage",
+    "dis-chain",
+    "chain+fb",
+    "chain+true-vis",
+    "true+chain-vis",
+    "true+fb-vis",
+)
 
 
 def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
     """Per method, subset and mode, the list of per-video metric dicts."""
     torch.set_num_threads(args.threads)
     predictor = TapNetPredictor(args.checkpoint, device=args.device)
+    two_stage = TwoStagePredictor(predictor)  # untrained refiner: flow, then the global match
     engine = get_engine("dis")
     results: dict[str, dict[str, dict[str, list]]] = {
         m: {s: {q: [] for q in MODES} for s in ("24", "100")} for m in METHODS
     }
-    seconds = {"tapnet": 0.0, "dis-chain": 0.0}
+    seconds = {"tapnet": 0.0, "two-stage": 0.0, "dis-chain": 0.0}
     plan = [("24", 24)] * args.n24 + [("100", 100)] * args.n100
     for i, (subset, n_frames) in enumerate(plan):
         if args.scenes == "hard":
@@ -88,6 +102,9 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             predicted = predictor.predict(frames, txy)[:2]
             seconds["tapnet"] += time.perf_counter() - start
             start = time.perf_counter()
+            staged = two_stage.predict(frames, txy, ArrayFlow(forward, backward))[:2]
+            seconds["two-stage"] += time.perf_counter() - start
+            start = time.perf_counter()
             chained = chain_flow(forward, backward, txy)
             points, outside, inconsistent = chained.points, chained.outside, chained.inconsistent
             seconds["dis-chain"] += time.perf_counter() - start
@@ -95,6 +112,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             checked = outside | inconsistent
             predictions = {
                 "tapnet": predicted,
+                "two-stage": staged,
                 "dis-chain": (points, outside),
                 "chain+fb": (points, checked),
                 "chain+true-vis": (points, true_occluded),

@@ -12,9 +12,10 @@ initially occluded on a frame where it lies outside the image or the step into t
 fails the check; ``error`` is ``|w + w'|`` in pixels (0 on the query frame).
 
 A chain can also be re-found: given ``anchors`` (positions from elsewhere, such as TAP-Net's
-global match) and where to trust them, a point that the flow lost (a failed check or outside
-the image, at this frame or earlier in the chain) jumps to the anchor on the first frame that
-trusts one and is chained on from there.
+global match) and where to trust them, a point that the flow lost (a failed check, at this
+frame or earlier in the chain) jumps to the anchor on the first frame that trusts one and is
+chained on from there. Leaving the image does not count as lost: the flow is consistent
+there, and such a point is occluded until the chain brings it back.
 """
 
 from __future__ import annotations
@@ -122,8 +123,7 @@ def chain_flow(
             error[go, t], inconsistent[go, t] = _check(step, back)
             if anchors is None:
                 continue
-            x, y = points[go, t, 0], points[go, t, 1]
-            lost[go] |= inconsistent[go, t] | (x < 0) | (x >= width) | (y < 0) | (y >= height)
+            lost[go] |= inconsistent[go, t]
             jump = go[lost[go] & trusted[go, t]]
             points[jump, t] = anchors[jump, t]
             anchored[jump, t], inconsistent[jump, t], lost[jump] = True, False, False

@@ -1,0 +1,162 @@
+"""Two-stage tracking (issue 13, item 3): the flow for where a point goes, TAP-Net's global
+match to re-find it once the flow has lost it, a learned refiner against the query's look.
+
+1. **Flow stage** (``model.flow_init``): each query chained along the video's flow both
+   ways from its query frame, every step checked forward-backward.
+2. **Global match**: TAP-Net as published (``model.network.TapNet``: cost volume of the
+   query's feature against every frame, per-frame position and occlusion heads) gives an
+   independent position per frame. The chain jumps to it only where the flow lost the point
+   (a failed check since the last re-find), the lost chain is still inside the image, and
+   TAP-Net says the point is visible and its match resembles the query more than where the
+   flow went, by :data:`REFIND_MARGIN`. The chain is then run again with those anchors.
+3. **Refiner** (``model.refiner``) on TAP-Net's features at the model's resolution, started
+   from the chain: the flow stage's occlusion as a logit of ``+-PRIOR_LOGIT`` and an
+   uncertainty logit of ``-PRIOR_LOGIT``. Untrained, it returns that start exactly.
+
+:class:`TwoStagePredictor` has :class:`model.tapnet.TapNetPredictor`'s contract, plus the
+video's flow (any ``assist.track.VideoFlow``, such as the stored ``FlowStore``); without it,
+the flow is computed here with ``assist.flow``'s engine (held in memory: fine for clips,
+pass the stored flow for long videos).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from assist.flow import DEFAULT_ENGINE, get_engine
+from assist.track import ArrayFlow, VideoFlow
+from model.config import RefinerConfig
+from model.cost_volume import sample_query_features
+from model.flow_init import chain_flow
+from model.refiner import Refiner, query_windows, sample_windows
+from model.tapnet import TapNetPredictor
+
+REFIND_MARGIN = 0.1
+"""Cosine similarity (features are unit vectors) by which TAP-Net's match must resemble the
+query more than the chain's lost position does before the chain jumps there: a starting value
+that keeps a weak global match from pulling good chains away, to be measured once trained."""
+PRIOR_LOGIT = 2.0
+"""The flow stage's occlusion verdict as a logit for the refiner: sigmoid(2) = 88 %, sure
+but not certain; the uncertainty starts at ``-PRIOR_LOGIT`` (88 % within ``uncertain_px``)."""
+
+
+class TwoStagePredictor:
+    """Track query points with the flow, TAP-Net's global match and the refiner.
+
+    Args:
+        tapnet: the global stage (features and heads); default the shipped checkpoint.
+        refiner: default an untrained one (which returns the first two stages exactly).
+        flow_engine: ``assist.flow`` engine for videos given without flow.
+    """
+
+    def __init__(
+        self,
+        tapnet: TapNetPredictor | None = None,
+        refiner: Refiner | None = None,
+        flow_engine: str = DEFAULT_ENGINE,
+    ) -> None:
+        self.tapnet = tapnet or TapNetPredictor()
+        net = self.tapnet.model.config
+        if refiner is None:
+            config = RefinerConfig(net.feature_channels, net.stride, resolution=net.resolution)
+            refiner = Refiner(config)
+        c = refiner.config
+        if (c.feature_channels, c.stride, c.resolution) != (
+            net.feature_channels,
+            net.stride,
+            net.resolution,
+        ):
+            raise ValueError(f"the refiner ({c}) does not read this TAP-Net's features ({net})")
+        self.refiner = refiner.to(self.tapnet.device).eval()
+        self.flow_engine = flow_engine
+        self.name = f"two-stage:{self.tapnet.name}"
+
+    def flow(self, frames: np.ndarray) -> ArrayFlow:
+        """Forward and backward flow of every consecutive pair, in memory."""
+        engine = get_engine(self.flow_engine)
+        prepared = [engine.prepare(frames[t]) for t in range(len(frames))]
+        pairs = list(zip(prepared[:-1], prepared[1:], strict=True))
+        forward = np.stack([engine.compute_prepared(a, b) for a, b in pairs])
+        backward = np.stack([engine.compute_prepared(b, a) for a, b in pairs])
+        return ArrayFlow(forward, backward)
+
+    @torch.no_grad()
+    def predict(
+        self, frames: np.ndarray, queries: np.ndarray, flow: VideoFlow | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Track each query through every frame.
+
+        Args:
+            frames: ``[T, H, W, 3]`` uint8 RGB (or an object with that ``shape`` whose slices
+                are such arrays), as ``TapNetPredictor.predict``.
+            queries: ``[N, 3]`` as ``(t, x, y)``: frame index (rounded) and image pixels.
+            flow: the video's flow at ``H x W`` (``forward`` / ``backward`` ``[T-1, H, W,
+                2]``); computed with ``flow_engine`` when ``None``.
+
+        Returns:
+            points ``[N, T, 2]`` float32 ``(x, y)`` image pixels, occluded ``[N, T]`` bool and
+            confidence ``[N, T]`` float32: P(visible) times P(within ``uncertain_px``);
+            ``occluded`` is ``confidence < 0.5``.
+        """
+        if not hasattr(frames, "shape"):
+            frames = np.asarray(frames)
+        n_frames, height, width = frames.shape[:3]
+        queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3).copy()
+        queries[:, 0] = np.clip(np.round(queries[:, 0]), 0, n_frames - 1)
+        flow = flow if flow is not None else self.flow(frames)
+        scale = np.array([self.tapnet.size / width, self.tapnet.size / height])
+        device = self.tapnet.device
+
+        # The global stage: features of every frame and TAP-Net's match in each.
+        step = self.tapnet.chunk_frames
+        features = torch.cat(
+            [
+                self.tapnet._features(frames, a, min(n_frames, a + step))
+                for a in range(0, n_frames, step)
+            ],
+            dim=1,
+        )  # [1, T, D, h, w]
+        local = torch.as_tensor(queries * [1, *scale], dtype=torch.float32, device=device)[None]
+        query_features = sample_query_features(features, local, (self.tapnet.size,) * 2)
+        tracked = [
+            self.tapnet.model.track(features[:, a : a + step], query_features)
+            for a in range(0, n_frames, step)
+        ]
+        matched = torch.cat([p for p, _ in tracked], dim=2)  # [1, N, T, 2] model pixels
+        seen = torch.cat([o for _, o in tracked], dim=2) < 0  # [1, N, T] TAP-Net: visible
+
+        # The flow stage, then again with the global match where the flow lost the point.
+        chained = chain_flow(flow.forward, flow.backward, queries)
+        lost_at = torch.as_tensor(chained.points * scale, dtype=torch.float32, device=device)
+        similar = self._similarity(features, query_features, matched)
+        better = similar > self._similarity(features, query_features, lost_at[None]) + REFIND_MARGIN
+        trusted = (seen & better)[0].cpu().numpy() & ~chained.outside
+        anchors = matched[0].cpu().numpy().astype(np.float64) / scale
+        chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted)
+
+        # The refiner, from the chain.
+        positions = torch.as_tensor(chained.points * scale, dtype=torch.float32, device=device)
+        occluded = torch.as_tensor(chained.occluded, device=device)
+        start = (
+            positions[None],
+            (occluded.float() * 2 - 1)[None] * PRIOR_LOGIT,
+            torch.full_like(occluded, -PRIOR_LOGIT, dtype=torch.float32)[None],
+        )
+        windows = query_windows(features, local, self.refiner.config)
+        positions, occlusion, uncertainty = self.refiner(features, windows, start)[-1]
+        confidence = torch.sigmoid(-occlusion[0]) * torch.sigmoid(-uncertainty[0])
+        points = positions[0].cpu().numpy() / scale
+        confidence = confidence.cpu().numpy()
+        return points.astype(np.float32), confidence < 0.5, confidence.astype(np.float32)
+
+    def _similarity(
+        self, features: torch.Tensor, query_features: torch.Tensor, positions: torch.Tensor
+    ) -> torch.Tensor:
+        """Cosine similarity ``[1, N, T]`` of each query's feature ``[1, N, D]`` with the
+        features ``[1, T, D, h, w]`` sampled at ``positions`` ``[1, N, T, 2]`` model px."""
+        point = dataclasses.replace(self.refiner.config, radius=0)
+        sampled = sample_windows(features, positions, point)[..., 0, :]  # [1, N, T, D]
+        return torch.einsum("bntd,bnd->bnt", sampled, query_features)
