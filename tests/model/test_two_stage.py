@@ -12,12 +12,15 @@ import pytest
 import torch
 
 from assist.synthetic import make_video
-from model.config import RefinerConfig
+from assist.track import ArrayFlow
+from model.config import RefinerConfig, TapNetConfig
 from model.flow_init import chain_flow
+from model.network import TapNet
 from model.refiner import Refiner
 from model.tapnet import TapNetPredictor
 from model.two_stage import TwoStagePredictor
 from scenes.hard import make_video as make_hard
+from tests.model.test_tapnet import OneHotCells
 
 SIZE, FRAMES, TRACKS = 128, 16, 20
 CAP_PX = 16  # errors are capped here, so a few lost points do not decide the comparison
@@ -60,6 +63,27 @@ def test_the_contract_and_the_flow_computed_when_not_given(predictor: TwoStagePr
 def test_a_refiner_for_other_features_is_refused() -> None:
     with pytest.raises(ValueError, match="does not read"):
         TwoStagePredictor(TapNetPredictor(device="cpu"), Refiner(RefinerConfig(stride=4)))
+
+
+def test_the_global_match_re_finds_a_point_the_flow_lost() -> None:
+    # TAP-Net whose features are one-hot per 8-px cell of a 64x64 frame, so its match is
+    # the query's own cell centre in every frame, seen as visible.
+    network = TapNet(TapNetConfig(resolution=64, width=0.25))
+    network.backbone = OneHotCells()
+    network.heads.pick_cost_peak(60.0)
+    torch.nn.init.constant_(network.heads.occlusion_out.bias, -10.0)
+    tracker = TwoStagePredictor(TapNetPredictor(device="cpu", model=network))
+    # The point stands still, but the flow throws it 12 px right entering frame 4 and the
+    # backward flow does not bring it back: lost there, where the query's cell is matched.
+    forward = np.zeros((7, 64, 64, 2))
+    forward[3, ..., 0] = 12.0
+    backward = np.zeros_like(forward)
+    query = np.array([[0, 20.0, 28.0]])  # the centre of cell (row 3, col 2)
+    flow = ArrayFlow(forward, backward)
+    points, occluded, _ = tracker.predict(np.zeros((8, 64, 64, 3), np.uint8), query, flow)
+    assert chain_flow(forward, backward, query).points[0, 4:, 0].tolist() == [32.0] * 4
+    assert np.allclose(points[0], [20.0, 28.0], atol=1e-4)  # back on it from frame 4 on
+    assert not occluded.any()
 
 
 def test_untrained_it_is_the_chain_until_the_flow_loses_the_point_and_no_worse_overall(
