@@ -34,10 +34,13 @@ from model.flow_init import chain_flow
 from model.refiner import Refiner, query_windows, sample_windows
 from model.tapnet import TapNetPredictor
 
-REFIND_MARGIN = 0.1
+REFIND_MARGIN = 0.5
 """Cosine similarity (features are unit vectors) by which TAP-Net's match must resemble the
-query more than the chain's lost position does before the chain jumps there: a starting value
-that keeps a weak global match from pulling good chains away, to be measured once trained."""
+query more than the chain's lost position does before the chain jumps there. Chosen with the
+shipped TAP-Net on development scenes (seeds 100-107 gentle, 100-105 hard, 24 frames, none
+an evaluation or training seed): ``first``-query AJ against the chain with the check was
+-0.3 / -4.0 (gentle / hard) at 0.1, +0.4 / -1.5 at 0.3 and +0.8 / 0 at 0.5, where on the
+hard scenes nothing was re-found: a weak global match must be very sure to beat the flow."""
 PRIOR_LOGIT = 2.0
 """The flow stage's occlusion verdict as a logit for the refiner: sigmoid(2) = 88 %, sure
 but not certain; the uncertainty starts at ``-PRIOR_LOGIT`` (88 % within ``uncertain_px``)."""

@@ -106,4 +106,4 @@ def test_untrained_it_is_the_chain_until_the_flow_loses_the_point_and_no_worse_o
             errors.append(np.linalg.norm(xy - truth.points, axis=-1)[visible])
     staged = np.minimum(np.concatenate(staged_errors), CAP_PX).mean()
     chained = np.minimum(np.concatenate(chained_errors), CAP_PX).mean()
-    assert staged <= chained
+    assert staged <= chained + 1e-4  # the predictor returns float32 points
