@@ -23,6 +23,7 @@ from server.jobs.outbox import enqueue
 from server.media import MediaStore
 
 FLOW_PROGRESS_INTERVAL = 0.25  # s between stored flow_progress updates
+FLOW_OFF = "optical flow is switched off (TAPVID_FLOW_ENGINE=off)"
 
 
 def _set_video(context: JobContext, video_id: int, *, only: Any = None, **values: Any) -> bool:
@@ -82,6 +83,7 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
         limits=Limits.from_settings(settings),
         on_progress=progress,
     )
+    flow_off = settings.flow_engine == "off"
     with context.db.write() as session:  # ready, its flow queued and done: one transaction
         found = session.execute(
             update(Video)
@@ -97,15 +99,16 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
                 source_height=result.source_height,
                 warning=result.warning,
                 stated_fps=result.stated_fps,
-                flow_status="pending",
+                flow_status="failed" if flow_off else "pending",
                 flow_progress=0.0,
-                flow_error=None,
+                flow_error=FLOW_OFF if flow_off else None,
             )
         )
         if found.rowcount != 1:  # cancelled while its last frames were written
             session.rollback()
             raise IngestCancelled(video_id)
-        enqueue(session, "flow", {"video_id": video_id})
+        if not flow_off:
+            enqueue(session, "flow", {"video_id": video_id})
         context.finish(session)
         session.commit()
 
@@ -143,16 +146,12 @@ def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
 
     Always starts over: whatever an interrupted attempt left is replaced, and the store is
     marked complete only after its last pair, so a crash never leaves a store that opens.
-    With the ``flow_engine`` setting ``off`` the video's flow ends ``failed``, saying so.
+    With the ``flow_engine`` setting ``off`` the video's flow ends ``failed``, saying so (as
+    an ingest does at once then, queueing no flow job).
     """
     video_id = int(payload["video_id"])
     if context.settings.flow_engine == "off":
-        _set_video(
-            context,
-            video_id,
-            flow_status="failed",
-            flow_error="optical flow is switched off (TAPVID_FLOW_ENGINE=off)",
-        )
+        _set_video(context, video_id, flow_status="failed", flow_error=FLOW_OFF)
         return
     engine = get_engine(context.settings.flow_engine)
     with context.db.read() as session:

@@ -20,6 +20,7 @@ import fcntl
 import logging
 import threading
 import time
+from collections.abc import Callable
 from datetime import timedelta
 from typing import IO
 
@@ -116,8 +117,8 @@ class Workers:
 
     # --- consumers ------------------------------------------------------------------------
 
-    def _spawn(self, target: object, name: str) -> None:
-        thread = threading.Thread(target=target, name=name, daemon=True)  # type: ignore[arg-type]
+    def _spawn(self, target: Callable[[], None], name: str) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)
         thread.start()
         self._background.append(thread)
 

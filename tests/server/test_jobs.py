@@ -155,7 +155,6 @@ def test_a_committed_job_is_sent_and_run_when_a_dispatcher_comes(
         with db.read() as session:
             video = session.scalars(select(Video)).one()
             assert (video.status, video.n_frames) == ("ready", 6)
-            assert session.scalar(select(Job.kind).where(Job.id != job_id)) == "flow"
     finally:
         workers.stop()
         db.dispose()
