@@ -15,9 +15,11 @@ exact search runs into its time cut-off (``assist.track.MAX_SOLVE_SECONDS``) on 
 
 Each round starts the server afresh (its caches empty): with the flow tile cache switched
 off (``TAPVID_FLOW_TILE_CACHE_MB=0``: every save reads and decodes its flow again), then with
-the default cache. ``--baseline REV`` runs the same rounds first on the server of git
-revision ``REV`` (exported with ``git archive``, on its own data folder and flow store, so in
-the flow layout of that revision), for a before/after in one run.
+the default cache; a last round makes the same saves with ``interpolation: linear`` (no flow
+read: what the API, the database and the JSON cost alone). ``--baseline REV`` runs the
+flow rounds first on the server of git revision ``REV`` (exported with ``git archive``, on
+its own data folder and flow store, so in the flow layout of that revision), for a
+before/after in one run.
 
     .venv/bin/python benchmarks/save_latency.py [--saves 40] [--synthetic] [--far]
         [--baseline REV]
@@ -150,16 +152,17 @@ def carried(server: Server, video_id: int) -> tuple[float, float]:
 
 
 def saves(
-    server: Server, video_id: int, move: tuple[float, float], n: int
+    server: Server, video_id: int, move: tuple[float, float], n: int, interpolation: str
 ) -> tuple[float, list[float], str | None]:
     """Seconds to create one open track whose MOVE is at ``move`` (pixel centres; the
     server's first save, its caches empty) and per save of ``n`` edits nudging the MOVE
     around it; and the note of the last save."""
     x0, y0 = int(move[0]) + 0.5, int(move[1]) + 0.5
     keyframe = {"t": MOVE_T, "x": x0, "y": y0, "kind": "MOVE"}
+    body = {"keyframes": [ENTER, keyframe], "interpolation": interpolation}
     with httpx.Client(base_url=server.url, headers=server.headers, timeout=120) as client:
         start = time.perf_counter()
-        track = client.post(f"/api/videos/{video_id}/tracks", json={"keyframes": [ENTER, keyframe]})
+        track = client.post(f"/api/videos/{video_id}/tracks", json=body)
         create = time.perf_counter() - start
         track.raise_for_status()
         revision, tid = track.json()["revision"], track.json()["id"]
@@ -210,19 +213,27 @@ def main() -> None:
             f"{MOVE_T} nudged by up to 3 px around ({move[0]:.1f}, {move[1]:.1f}), "
             + ("a fixed spot far from the motion" if args.far else "where the track had it")
         )
-        results = {}
-        for label, root, data in trees:
-            for cache, cache_mb in (("tile cache off", "0"), ("tile cache on", None)):
-                round_env = {**env, "TAPVID_FLOW_TILE_CACHE_MB": cache_mb} if cache_mb else env
-                with Server(root, data, round_env) as server:
-                    create, times, note = saves(server, videos[label], move, args.saves)
-                p50 = statistics.median(times) * 1e3
-                p95 = statistics.quantiles(times, n=20)[18] * 1e3
-                results[label, cache] = p50, p95
-                print(f"  {label + ', ' + cache:32s} {len(times)} saves: p50 {p50:7.1f} ms"
-                      f"  p95 {p95:7.1f} ms  max {max(times) * 1e3:7.1f} ms"
-                      f"  (create {create * 1e3:6.1f} ms)")  # fmt: skip
-        print(f"  note of the last save: {note}")
+        rounds = [
+            (*tree, cache, "assist")
+            for tree in trees
+            for cache in ("tile cache off", "tile cache on")
+        ]
+        rounds.append((*trees[-1], "linear (no flow)", "linear"))  # the API, database, JSON alone
+        results, notes = {}, set()
+        for label, root, data, cache, interpolation in rounds:
+            off = cache == "tile cache off"
+            with Server(
+                root, data, {**env, "TAPVID_FLOW_TILE_CACHE_MB": "0"} if off else env
+            ) as server:
+                create, times, note = saves(server, videos[label], move, args.saves, interpolation)
+            notes.add(note)
+            p50 = statistics.median(times) * 1e3
+            p95 = statistics.quantiles(times, n=20)[18] * 1e3
+            results[label, cache] = p50, p95
+            print(f"  {label + ', ' + cache:32s} {len(times)} saves: p50 {p50:7.1f} ms"
+                  f"  p95 {p95:7.1f} ms  max {max(times) * 1e3:7.1f} ms"
+                  f"  (create {create * 1e3:6.1f} ms)")  # fmt: skip
+        print(f"  notes of the last saves: {sorted(notes, key=str)}")
         p50, p95 = results["this tree", "tile cache on"]
         summary = f"  p95 with the cache {p95:.0f} ms (target <= 250 ms)"
         if args.baseline:
