@@ -64,6 +64,7 @@ TRAIN_SEED_BASE = 10**9
 _STREAM = 0x4A52_4453  # mixed into every seed: the hard set's own random stream
 _MAX_PAN = 10.0  # px per frame at 256x256, the fastest pan
 _MAX_TRIES = 12  # scene redraws towards the occlusion range
+_MAX_SHUTTER = (SUB // 2 - 1) * 2 / SUB  # 0.75: the widest exposure the steps can sample
 
 
 def split(seed: int) -> str:
@@ -89,7 +90,7 @@ class HardOptions:
     shake: float = 1.0  # camera jitter, ~1.5 px at 256x256
     object_speed: float = 1.0  # sprite translation, rotation and scaling
     nonrigid: bool = True  # every other sprite stretches and warps smoothly
-    shutter: float = 0.5  # exposure over frame interval: motion blur; 0 = none
+    shutter: float = 0.5  # exposure over frame interval, 0-0.75: motion blur; 0 = none
     lighting: float = 1.0  # gain, exposure step, white balance, gradient, vignetting
     noise: float = 1.0  # sensor noise, relative to a per-video 2-5 grey levels
     codec: str | None = None  # round trip through this codec (a key of scenes.codecs.CODECS)
@@ -441,8 +442,9 @@ def make_video(
         raise ValueError("a hard scene needs at least two frames of at least 16x16 pixels")
     if opt.codec is not None and opt.codec not in CODECS:
         raise ValueError(f"unknown codec {opt.codec!r}: expected one of {sorted(CODECS)}")
-    if not 0 <= opt.shutter <= 1:
-        raise ValueError("shutter must be between 0 and 1 (a fraction of the frame interval)")
+    if not 0 <= opt.shutter <= _MAX_SHUTTER:
+        # The exposure's motion steps must lie within the frame's own interval.
+        raise ValueError(f"shutter must be between 0 and {_MAX_SHUTTER} of the frame interval")
     best: tuple[float, HardVideo] | None = None
     for attempt in range(_MAX_TRIES if opt.occlusion else 1):
         video = _draw(seed, attempt, n_frames, height, width, opt)

@@ -178,3 +178,20 @@ def test_codecs_round_trip_close_to_the_source(codec: str) -> None:
     assert decoded.shape == frames.shape
     mse = np.mean((decoded.astype(float) - frames) ** 2)
     assert 0 < mse and 10 * np.log10(255**2 / mse) > 25
+
+
+def test_motion_blur_smears_the_frames_and_keeps_the_truth_at_mid_exposure() -> None:
+    options = dict(n_frames=6, height=96, width=96, lighting=0.0, noise=0.0, occlusion=None)
+    sharp = make_video(8, shutter=0.0, **options)
+    blurred = make_video(8, shutter=0.75, **options)
+    queries = np.array([[3, 20.5, 30.5], [2, 70.25, 50.75], [5, 48.0, 12.0]])
+    for a, b in zip(sharp.tracks(queries), blurred.tracks(queries), strict=True):
+        assert np.array_equal(a, b)
+
+    def detail(frames: np.ndarray) -> float:
+        grey = frames.astype(np.float32).mean(axis=3)
+        return float(np.mean([cv2.Laplacian(g, cv2.CV_32F).var() for g in grey]))
+
+    assert detail(blurred.frames) < 0.8 * detail(sharp.frames)
+    with pytest.raises(ValueError):
+        make_video(8, shutter=1.0, **options)
