@@ -312,8 +312,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = add("worker", cmd_worker, "run jobs (on Redis with TAPVID_QUEUE_URL: on any machine)")
     sub.add_argument(
         "--queues",
-        default=",".join(("ingest", "flow", "export", "import", "model")),
-        help="comma-separated queues to take jobs from (default: all of them)",
+        default="",
+        help="comma-separated queues to take jobs from, of ingest, flow, export, import and "
+        "model (default: all of them)",
     )
     sub.add_argument(
         "--concurrency",
