@@ -129,7 +129,9 @@ class Service:
             self.close()
             raise RuntimeError("the server did not start")
         login = httpx.post(f"{url}/api/auth/login", json={"username": "lead", "password": PASSWORD})
-        login.raise_for_status()
+        if login.status_code != 200:
+            self.close()
+            raise RuntimeError(f"login failed: {login.status_code} {login.text}")
         headers = {"Authorization": f"Bearer {login.json()['token']}"}
         self.client = httpx.Client(base_url=url, headers=headers, timeout=600)
 
