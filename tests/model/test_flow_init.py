@@ -1,11 +1,16 @@
 """The flow stage (``model.flow_init``) on hand-made flow: a constant translation is
 followed exactly both ways, a point that leaves the image is occluded there, a stretch where
-the backward flow disagrees is flagged, and a lost point is re-found at a trusted anchor."""
+the backward flow disagrees is flagged, a lost point is re-found at a trusted anchor, and a
+stored flow (``FlowStore``, read in windows) gives what its arrays give."""
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+from assist.flow_store import FlowStore
 from model.flow_init import chain_flow, sample_flow
 
 T, H, W = 10, 32, 48
@@ -75,3 +80,20 @@ def test_a_lost_point_jumps_to_the_first_trusted_anchor() -> None:
     t = np.arange(6, T)
     assert np.allclose(tracks.points[0, 6:], anchors[0, 6] + (t - 6)[:, None] * SHIFT)
     assert tracks.inconsistent[0].tolist() == [i == 4 for i in range(T)]
+
+
+def test_a_stored_flow_chains_as_its_arrays(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    forward = gaussian_filter(rng.normal(0, 20, (T - 1, H, W, 2)), (0, 4, 4, 0))
+    backward = -forward + rng.normal(0, 0.3, forward.shape)
+    store = FlowStore.create(tmp_path / "flow", T - 1, H, W, block=16)
+    for i in range(T - 1):
+        store.write("forward", i, forward[i])
+        store.write("backward", i, backward[i])
+    store.mark_complete()
+    queries = np.stack([rng.integers(0, T, 12), rng.uniform(0, W, 12), rng.uniform(0, H, 12)], 1)
+    stored = chain_flow(store.forward, store.backward, queries)
+    arrays = chain_flow(store.forward[0 : T - 1], store.backward[0 : T - 1], queries)
+    assert np.array_equal(stored.points, arrays.points)
+    assert np.array_equal(stored.inconsistent, arrays.inconsistent)
+    assert 0 < stored.inconsistent.mean() < 1  # the noise fails some checks, not all
