@@ -77,7 +77,7 @@ class TwoStagePredictor:
         self.flow_engine = flow_engine
         self.name = f"two-stage:{self.tapnet.name}"
 
-    def flow(self, frames: np.ndarray) -> ArrayFlow:
+    def compute_flow(self, frames: np.ndarray) -> ArrayFlow:
         """Forward and backward flow of every consecutive pair, in memory."""
         engine = get_engine(self.flow_engine)
         prepared = [engine.prepare(frames[t]) for t in range(len(frames))]
@@ -97,7 +97,7 @@ class TwoStagePredictor:
                 are such arrays), as ``TapNetPredictor.predict``.
             queries: ``[N, 3]`` as ``(t, x, y)``: frame index (rounded) and image pixels.
             flow: the video's flow at ``H x W`` (``forward`` / ``backward`` ``[T-1, H, W,
-                2]``); computed with ``flow_engine`` when ``None``.
+                2]``); :meth:`compute_flow` when ``None``.
 
         Returns:
             points ``[N, T, 2]`` float32 ``(x, y)`` image pixels, occluded ``[N, T]`` bool and
@@ -109,44 +109,25 @@ class TwoStagePredictor:
         n_frames, height, width = frames.shape[:3]
         queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3).copy()
         queries[:, 0] = np.clip(np.round(queries[:, 0]), 0, n_frames - 1)
-        flow = flow if flow is not None else self.flow(frames)
+        flow = flow if flow is not None else self.compute_flow(frames)
         scale = np.array([self.tapnet.size / width, self.tapnet.size / height])
-        device = self.tapnet.device
+        local = self._tensor(queries * [1, *scale])[None]  # [1, N, 3], (x, y) model px
 
-        # The global stage: features of every frame and TAP-Net's match in each.
-        step = self.tapnet.chunk_frames
-        features = torch.cat(
-            [
-                self.tapnet._features(frames, a, min(n_frames, a + step))
-                for a in range(0, n_frames, step)
-            ],
-            dim=1,
-        )  # [1, T, D, h, w]
-        local = torch.as_tensor(queries * [1, *scale], dtype=torch.float32, device=device)[None]
-        query_features = sample_query_features(features, local, (self.tapnet.size,) * 2)
-        tracked = [
-            self.tapnet.model.track(features[:, a : a + step], query_features)
-            for a in range(0, n_frames, step)
-        ]
-        matched = torch.cat([p for p, _ in tracked], dim=2)  # [1, N, T, 2] model pixels
-        seen = torch.cat([o for _, o in tracked], dim=2) < 0  # [1, N, T] TAP-Net: visible
-
-        # The flow stage, then again with the global match where the flow lost the point.
+        # 1. The flow stage and the global match; 2. re-found where the flow lost the point.
+        features, query_features, matched, seen = self._global_match(frames, local)
         chained = chain_flow(flow.forward, flow.backward, queries)
-        lost_at = torch.as_tensor(chained.points * scale, dtype=torch.float32, device=device)
-        similar = self._similarity(features, query_features, matched)
-        better = similar > self._similarity(features, query_features, lost_at[None]) + REFIND_MARGIN
-        trusted = (seen & better)[0].cpu().numpy() & ~chained.outside
+        better = self._refinds(features, query_features, matched, chained.points * scale)
+        trusted = seen[0].cpu().numpy() & better & ~chained.outside
         anchors = matched[0].cpu().numpy().astype(np.float64) / scale
         chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted)
 
-        # The refiner, from the chain.
-        positions = torch.as_tensor(chained.points * scale, dtype=torch.float32, device=device)
-        occluded = torch.as_tensor(chained.occluded, device=device)
+        # 3. The refiner, from the chain.
+        positions = self._tensor(chained.points * scale)[None]  # [1, N, T, 2] model px
+        occluded = self._tensor(chained.occluded.astype(np.float32))[None]  # [1, N, T]
         start = (
-            positions[None],
-            (occluded.float() * 2 - 1)[None] * PRIOR_LOGIT,
-            torch.full_like(occluded, -PRIOR_LOGIT, dtype=torch.float32)[None],
+            positions,
+            (2 * occluded - 1) * PRIOR_LOGIT,
+            torch.full_like(occluded, -PRIOR_LOGIT),
         )
         windows = query_windows(features, local, self.refiner.config)
         positions, occlusion, uncertainty = self.refiner(features, windows, start)[-1]
@@ -154,6 +135,39 @@ class TwoStagePredictor:
         points = positions[0].cpu().numpy() / scale
         confidence = confidence.cpu().numpy()
         return points.astype(np.float32), confidence < 0.5, confidence.astype(np.float32)
+
+    def _tensor(self, values: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(values, dtype=torch.float32, device=self.tapnet.device)
+
+    def _global_match(
+        self, frames: np.ndarray, local: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """TAP-Net on every frame for queries ``local`` ``[1, N, 3]`` (model px): features
+        ``[1, T, D, h, w]``, query features ``[1, N, D]``, its match ``[1, N, T, 2]`` (model
+        px) and where it says visible ``[1, N, T]`` bool. Features come chunk by chunk with
+        their temporal context, as ``TapNetPredictor`` computes them."""
+        n_frames, step = len(frames), self.tapnet.chunk_frames
+        starts = range(0, n_frames, step)
+        chunks = [self.tapnet._features(frames, a, min(n_frames, a + step)) for a in starts]
+        features = torch.cat(chunks, dim=1)
+        query_features = sample_query_features(features, local, (self.tapnet.size,) * 2)
+        tracked = [self.tapnet.model.track(chunk, query_features) for chunk in chunks]
+        matched = torch.cat([p for p, _ in tracked], dim=2)
+        seen = torch.cat([o for _, o in tracked], dim=2) < 0
+        return features, query_features, matched, seen
+
+    def _refinds(
+        self,
+        features: torch.Tensor,
+        query_features: torch.Tensor,
+        matched: torch.Tensor,
+        lost_at: np.ndarray,
+    ) -> np.ndarray:
+        """``[N, T]`` bool: TAP-Net's match resembles the query by :data:`REFIND_MARGIN`
+        more than the chain's position ``lost_at`` ``[N, T, 2]`` (model px) does."""
+        similar = self._similarity(features, query_features, matched)
+        chain = self._similarity(features, query_features, self._tensor(lost_at)[None])
+        return (similar > chain + REFIND_MARGIN)[0].cpu().numpy()
 
     def _similarity(
         self, features: torch.Tensor, query_features: torch.Tensor, positions: torch.Tensor

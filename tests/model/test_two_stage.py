@@ -55,7 +55,7 @@ def test_the_contract_and_the_flow_computed_when_not_given(predictor: TwoStagePr
     assert points.shape == (5, 8, 2) and occluded.shape == confidence.shape == (5, 8)
     assert points.dtype == confidence.dtype == np.float32 and occluded.dtype == np.bool_
     assert np.array_equal(occluded, confidence < 0.5)
-    given = predictor.predict(video.frames, queries, predictor.flow(video.frames))
+    given = predictor.predict(video.frames, queries, predictor.compute_flow(video.frames))
     for a, b in zip(given, (points, occluded, confidence), strict=True):
         assert np.array_equal(a, b)
 
@@ -91,7 +91,7 @@ def test_untrained_it_is_the_chain_until_the_flow_loses_the_point_and_no_worse_o
 ) -> None:
     staged_errors, chained_errors = [], []
     for frames, truth in _videos():
-        flow = predictor.flow(frames)
+        flow = predictor.compute_flow(frames)
         points, occluded, _ = predictor.predict(frames, truth.queries, flow)
         chained = chain_flow(flow.forward, flow.backward, truth.queries)
         for i, t0 in enumerate(truth.queries[:, 0].astype(int)):
