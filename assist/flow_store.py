@@ -44,7 +44,7 @@ import asyncio
 import math
 import threading
 from collections import OrderedDict
-from collections.abc import Hashable, Iterable
+from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
@@ -175,8 +175,8 @@ def dequantize(codes: np.ndarray) -> np.ndarray:
 
 
 class TileCache:
-    """Decoded blocks (one frame pair by one block, int16 codes) of every open store in the
-    process, least recently used dropped beyond ``max_bytes``. Thread-safe.
+    """Decoded blocks (one frame pair by one block, int16 codes) and shard indexes of every
+    open store in the process, least recently used dropped beyond ``max_bytes``. Thread-safe.
 
     A save reads the same blocks again and again (the frames around the keyframes it changed,
     the propagation after the last one), so keeping them decoded spares the reads and the
@@ -281,18 +281,36 @@ class FlowArray:
         :data:`TILES` where they are kept, the others read (and kept)."""
         assert self._layout is not None
         if self._name is None or TILES.max_bytes <= 0:
-            return self._layout.read(i, wanted, self._indexes)
+            return self._layout.read(i, wanted, self._index)
         keys = [(self._name, i, *b) for b in wanted]
         found = [TILES.get(key) for key in keys]
         missing = [b for b, block in zip(wanted, found, strict=True) if block is None]
         if missing:
-            read = dict(zip(missing, self._layout.read(i, missing, self._indexes), strict=True))
+            read = dict(zip(missing, self._layout.read(i, missing, self._index), strict=True))
             for k, b in enumerate(wanted):
                 if found[k] is None:
                     block = found[k] = read[b]
                     block.flags.writeable = False  # shared by every reader
                     TILES.put(keys[k], block)
         return found  # type: ignore[return-value]
+
+    def _index(self, key: str) -> np.ndarray | None:
+        """The index of shard ``key`` (see :meth:`_Layout.index`): read once by this reader,
+        and kept in :data:`TILES` for the next (a save that meets a block it has not decoded
+        yet then costs one read, not two)."""
+        if key in self._indexes:
+            return self._indexes[key]
+        kept = self._name is not None and TILES.max_bytes > 0
+        index = TILES.get((self._name, key)) if kept else None
+        if index is None:
+            assert self._layout is not None
+            index = self._layout.index(key)
+            if kept and index is not None:
+                TILES.put((self._name, key), index)
+        if len(self._indexes) >= MAX_INDEXES:
+            self._indexes.clear()
+        self._indexes[key] = index
+        return index
 
 
 def _window(key: Any, shape: tuple[int, ...]) -> tuple[range, tuple, tuple, bool] | None:
@@ -424,11 +442,12 @@ class _Layout:
         return np.full((*self.block, 2), MISSING, np.int16)
 
     def read(
-        self, i: int, wanted: list[Block], indexes: dict[str, np.ndarray | None]
+        self, i: int, wanted: list[Block], index_of: Callable[[str], np.ndarray | None]
     ) -> list[np.ndarray]:
         """The int16 codes ``[bh, bw, 2]`` of blocks ``wanted`` of pair ``i`` (``MISSING``
-        where a block was never written). Shard indexes are read once into ``indexes`` (by
-        shard key), and the blocks of one shard come in one byte-range read."""
+        where a block was never written), the index of a shard from ``index_of`` (its key;
+        :meth:`index` or a cache of it); the blocks of one shard come in one byte-range
+        read."""
         if self.per_shard is None:
             chunks = [self._get(self._key((i, br, bc, 0))) for br, bc in wanted]
             return [self._unwritten() if c is None else self._decode(c) for c in chunks]
@@ -439,11 +458,7 @@ class _Layout:
         out: list[np.ndarray | None] = [None] * len(wanted)
         for (sr, sc), ks in by_shard.items():
             key = self._key((i, sr, sc, 0))
-            if key not in indexes:
-                if len(indexes) >= MAX_INDEXES:
-                    indexes.clear()
-                indexes[key] = self._index(key)
-            index = indexes[key]
+            index = index_of(key)
             spans = []
             for k in ks:
                 br, bc = wanted[k]
@@ -463,7 +478,7 @@ class _Layout:
                 out[k] = self._decode(data[start - lo : start - lo + length])
         return out  # type: ignore[return-value]
 
-    def _index(self, key: str) -> np.ndarray | None:
+    def index(self, key: str) -> np.ndarray | None:
         """The ``[rows, cols, 2]`` offsets and lengths of the blocks of shard ``key`` (None if
         the shard was never written), checked against its crc32c."""
         nr, nc = self.per_shard  # type: ignore[misc]
@@ -474,7 +489,9 @@ class _Layout:
         body = data[:-4]
         if len(data) != size or google_crc32c.value(body) != int.from_bytes(data[-4:], "little"):
             raise ValueError(f"the index of flow shard {key} is damaged")
-        return np.frombuffer(body, "<u8").reshape(nr, nc, 2)
+        index = np.frombuffer(body, "<u8").reshape(nr, nc, 2)
+        index.flags.writeable = False  # kept in TILES, shared by every reader
+        return index
 
     def write(self, i: int, codes: np.ndarray) -> None:
         """Store pair ``i`` (int16 ``[H, W, 2]``) as its shards, as zarr's sharding codec
