@@ -20,6 +20,13 @@ and corrections, visible frames per click, final accuracy (``<1px``, ``<2px`` an
 ``<delta^x_avg`` at 256 scale) and the ratios against issue 15's targets (>= 4x fewer clicks
 than linear, >= 1.5x fewer than paper, >= 20 frames per click).
 
+``--hints`` adds a row, ``hint``: the same annotator on ``assist`` tracks, but it clicks
+where the tool points (``assist.hints``, issue 15 item 3: the frame the flow doubts most, which
+the tool computes without the truth) whenever that frame is off by more than the tolerance,
+and looks for the worst frame itself only when the hinted one is fine or there is none. Both
+policies stop when every visible frame is within tolerance; the row says how many of its
+corrections were at the hinted frame.
+
 ``--prelabels`` adds a row, ``prelabel``: the annotator starts from a TAP-Net pre-label
 instead of from scratch (issue 7, item 5). The model (``--checkpoint``, default the shipped
 one) predicts each track from its first visible point on the server's frames; the
@@ -35,6 +42,7 @@ annotator made, none of the suggestion's own keyframes.
     .venv/bin/python benchmarks/simulated_annotator.py --scenes hard      # 3 x 100, 640x360
     .venv/bin/python benchmarks/simulated_annotator.py --scenes hard --codec vp9
     .venv/bin/python benchmarks/simulated_annotator.py --prelabels        # + TAP-Net pre-labels
+    .venv/bin/python benchmarks/simulated_annotator.py --hints            # + where to click
 """
 
 from __future__ import annotations
@@ -56,6 +64,7 @@ import numpy as np
 
 from assist.flow import DEFAULT_ENGINE
 from assist.flow_store import FlowStore
+from assist.hints import click_hints
 from assist.keyframes import Keyframe
 from assist.synthetic import make_video as make_gentle
 from assist.track import MAX_SOLVE_SECONDS, ArrayFlow, Interpolation, VideoFlow
@@ -65,6 +74,7 @@ from scenes.hard import make_video as make_hard
 
 METHODS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
 PRELABEL = "prelabel"  # assist, starting from an accepted TAP-Net suggestion
+HINT = "hint"  # assist, correcting where the tool's hint points
 THRESHOLDS = (1, 2, 4, 8, 16)
 CLI = [sys.executable, "-m", "server.cli"]
 PASSWORD = "bench-password"
@@ -82,6 +92,7 @@ class Tally:
     segments: int = 0
     clicks: int = 0
     entries: int = 0  # of the clicks, those placing ENTER/EXIT (or deleting a keyframe)
+    hinted: int = 0  # of the corrections, those at the frame the hint pointed to
     visible: int = 0
     unfinished: int = 0
     cut: int = 0  # gaps of the final tracks whose exact search hit MAX_SOLVE_SECONDS
@@ -193,11 +204,14 @@ def annotate_segment(
     tolerance: float,
     budget: int,
     given: dict[int, Keyframe] | None = None,
-) -> tuple[list[Keyframe], int, int]:
+    hint_flow: VideoFlow | None = None,
+) -> tuple[list[Keyframe], int, int, int]:
     """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``),
-    the clicks it took and how many of them placed ``ENTER``/``EXIT`` (or fixed a wrong
-    occlusion), starting from the ``given`` keyframes of a suggestion (frames in
-    ``start..end``) when there are any. ``scale`` ``(sx, sy)`` takes pixels to 256x256."""
+    the clicks it took, how many of them placed ``ENTER``/``EXIT`` (or fixed a wrong
+    occlusion) and how many were at a hinted frame, starting from the ``given`` keyframes of
+    a suggestion (frames in ``start..end``) when there are any. With ``hint_flow`` (the
+    video's stored flow) it corrects where :func:`assist.hints.click_hints` points when that
+    frame is off. ``scale`` ``(sx, sy)`` takes pixels to 256x256."""
 
     def click(t: int, kind: str) -> Keyframe:
         return Keyframe(t, float(truth[t, 0]), float(truth[t, 1]), kind)  # type: ignore[arg-type]
@@ -211,7 +225,7 @@ def annotate_segment(
     given = given or {}
     if start == end:
         clicks = 0 if close(given.get(start), "ENTER") else 1  # ENTER and EXIT: one click
-        return [click(start, "ENTER"), click(end, "EXIT")], clicks, clicks
+        return [click(start, "ENTER"), click(end, "EXIT")], clicks, clicks, 0
     keys = {t: Keyframe(k.t, k.x, k.y, "MOVE") for t, k in given.items() if start < t < end}
     # A suggested ENTER or EXIT inside the true segment is a wrong occlusion: a click each.
     clicks = sum(k.kind != "MOVE" for t, k in given.items() if start < t < end)
@@ -221,16 +235,22 @@ def annotate_segment(
         else:
             keys[t] = click(t, kind)
             clicks += 1
-    entries = clicks
+    entries, hinted = clicks, 0
     while True:
         frames = sorted(keys)
-        points, _, _ = service.interpolate(video_id, [keys[t] for t in frames], method)
+        points, occluded, _ = service.interpolate(video_id, [keys[t] for t in frames], method)
         error = np.hypot(*((points[start : end + 1] - truth[start : end + 1]) * scale).T)
         error = np.nan_to_num(error, nan=np.inf)  # marked occluded inside the segment
         worst = int(np.argmax(error))
         if error[worst] <= tolerance or clicks >= budget:
-            return [keys[t] for t in frames], clicks, entries
-        keys[start + worst] = click(start + worst, "MOVE")
+            return [keys[t] for t in frames], clicks, entries, hinted
+        target = start + worst
+        if hint_flow is not None:
+            pointed = click_hints(hint_flow, points, occluded, [keys[t] for t in frames])
+            at = pointed.next_click
+            if at is not None and start <= at <= end and error[at - start] > tolerance:
+                target, hinted = at, hinted + 1
+        keys[target] = click(target, "MOVE")
         clicks += 1
 
 
@@ -256,6 +276,7 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=60, help="clicks per segment at most")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--prelabels", action="store_true", help="add TAP-Net pre-labels")
+    parser.add_argument("--hints", action="store_true", help="add the where-to-click policy")
     parser.add_argument("--checkpoint", default=None, help="TAP-Net weights (default shipped)")
     args = parser.parse_args()
     n_videos, n_frames, width, height = (
@@ -264,7 +285,11 @@ def main() -> None:
             (args.videos, args.frames, args.width, args.height), DEFAULTS[args.scenes], strict=True
         )
     )
-    methods: list[str] = [*METHODS, PRELABEL] if args.prelabels else list(METHODS)
+    methods: list[str] = [
+        *METHODS,
+        *([HINT] if args.hints else []),
+        *([PRELABEL] if args.prelabels else []),
+    ]
     predictor = None
     if args.prelabels:
         from model.tapnet import TapNetPredictor
@@ -300,15 +325,15 @@ def main() -> None:
                     flush=True,
                 )
                 suggested = None
+                flow = service.flow(stored["id"]) if predictor is not None or args.hints else None
                 if predictor is not None:
                     frames = service.frames(stored)
-                    flow = service.flow(stored["id"])
                     suggested = prelabel_keyframes(predictor, frames, truth, flow)
                 for n in range(args.tracks):
                     simulate_track(
                         service, stored["id"], truth.points[n], truth.occluded[n],
                         suggested[n] if suggested is not None else None, methods, tallies,
-                        scale, args,
+                        scale, args, flow,
                     )  # fmt: skip
         finally:
             service.close()
@@ -325,12 +350,15 @@ def simulate_track(
     tallies: dict[str, Tally],
     scale: np.ndarray,
     args: argparse.Namespace,
+    flow: VideoFlow | None = None,
 ) -> None:
     """Annotate one ground-truth track with every method and add it to the tallies."""
     runs = visible_runs(occluded)
     for method in methods:
         tally = tallies[method]
-        interpolation: Interpolation = "assist" if method == PRELABEL else method  # type: ignore[assignment]
+        interpolation: Interpolation = (
+            "assist" if method in (PRELABEL, HINT) else method  # type: ignore[assignment]
+        )
         began = time.perf_counter()
         keyframes: list[Keyframe] = []
         given: dict[int, Keyframe] = {}
@@ -341,7 +369,7 @@ def simulate_track(
             tally.clicks += deleted
             tally.entries += deleted
         for start, end in runs:
-            keys, clicks, entries = annotate_segment(
+            keys, clicks, entries, hinted = annotate_segment(
                 service,
                 video_id,
                 points,
@@ -352,10 +380,12 @@ def simulate_track(
                 args.tolerance,
                 args.budget,
                 {t: k for t, k in given.items() if start <= t <= end},
+                flow if method == HINT else None,
             )
             keyframes += keys
             tally.clicks += clicks
             tally.entries += entries
+            tally.hinted += hinted
         dense, dense_occluded, note = service.interpolate(video_id, keyframes, interpolation)
         tally.seconds += time.perf_counter() - began
         tally.cut += (note or "").count("cut off")
@@ -413,6 +443,13 @@ def report(tallies: dict[str, Tally], tolerance: float) -> None:
             f"{t.seconds:7.1f}"
         )
     assist, paper, linear = (tallies[m].clicks for m in METHODS)
+    if HINT in tallies:
+        hint = tallies[HINT]
+        print(
+            f"\nclicking where the tool points: {hint.clicks / assist:.2f}x the clicks of "
+            f"clicking the worst frame (target <= 1.25); {hint.hinted} of its "
+            f"{hint.clicks - hint.entries} corrections at the hinted frame"
+        )
     if PRELABEL in tallies:
         print(
             f"\nclicks from TAP-Net pre-labels / from scratch (assist): "
