@@ -207,9 +207,9 @@ def test_a_transient_failure_runs_again_after_a_back_off(
         )
         assert "LockNotAvailable" in job.error and job.attempts == 1
         holder.rollback()
-        _wait(lambda: _job(db, job_id).status == "done", "the second run")
-        job = _job(db, job_id)
-        assert (job.attempts, job.error) == (2, None)
+        _wait(lambda: _job(db, job_id).status == "done", "a run after the lock")
+        job = _job(db, job_id)  # the second run, or the third where the second ran too soon
+        assert job.error is None and job.attempts >= 2
     finally:
         holder.close()
         holder.engine.dispose()

@@ -91,7 +91,7 @@ def test_the_api_and_workers_on_postgresql_and_redis(
         )
         assert (video["status"], video["n_frames"], video["flow_status"]) == ("ready", 6, "ready")
 
-        long = _upload(url, headers, write_long_video(tmp_path / "long.mp4", n=150))
+        long = _upload(url, headers, write_long_video(tmp_path / "long.mp4"))
         _until(
             lambda: (
                 (v := _video(url, headers, long))["status"] == "processing" and v["progress"] > 0
@@ -105,7 +105,7 @@ def test_the_api_and_workers_on_postgresql_and_redis(
             lambda: (v := _video(url, headers, long))["status"] in ("ready", "failed") and v,
             "the long video's ingest, on the second worker",
         )
-        assert (video["status"], video["n_frames"]) == ("ready", 150)
+        assert (video["status"], video["n_frames"]) == ("ready", 400)
         with db.read() as session:
             jobs = session.scalars(select(Job).order_by(Job.id)).all()
             ingests = [j for j in jobs if j.kind == "ingest" and j.payload["video_id"] == long]
@@ -114,7 +114,7 @@ def test_the_api_and_workers_on_postgresql_and_redis(
             assert flows == [small, long]  # one each: the killed run queued none
             assert session.scalar(select(func.count()).select_from(Video)) == 2
         frames = data_dir / "media" / "videos" / str(long) / "frames"
-        assert len(list(frames.glob("*.jpg"))) == 150
+        assert len(list(frames.glob("*.jpg"))) == 400
     finally:
         for process in [api, *workers]:
             if process.poll() is None:
