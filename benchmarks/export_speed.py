@@ -43,7 +43,7 @@ def build(data_dir: Path, n_videos: int, n_frames: int, n_tracks: int, distinct:
     from server.config import Settings
     from server.datasets import imported_track_fields
     from server.db.models import Track, Video
-    from server.schemas import ProjectCreate
+    from server.schemas.projects import ProjectCreate
     from server.services.projects import create_project
 
     height, width = 480, 854

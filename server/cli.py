@@ -98,7 +98,7 @@ def cmd_user_add(args: argparse.Namespace) -> int:
 
     from server.app import open_storage
     from server.auth import Passwords
-    from server.schemas import UserCreate
+    from server.schemas.users import UserCreate
     from server.services.users import create_user
 
     settings = _settings(args)
@@ -160,7 +160,7 @@ def cmd_project_create(args: argparse.Namespace) -> int:
 
     from server.app import open_storage
     from server.db.models import User
-    from server.schemas import ProjectCreate
+    from server.schemas.projects import ProjectCreate
     from server.services.projects import create_project
 
     db, _ = open_storage(_settings(args))

@@ -17,7 +17,7 @@ from server.auth import Passwords
 from server.config import Settings
 from server.db.models import Project, User, Video
 from server.local import add_video_file
-from server.schemas import ProjectCreate
+from server.schemas.projects import ProjectCreate
 from server.services.members import add_member, role_in
 from server.services.projects import create_project
 from server.services.users import create_user

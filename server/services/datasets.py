@@ -23,7 +23,7 @@ from server.db.models import Export, Import, User, Video
 from server.errors import Conflict, Gone, NotFound, Unprocessable
 from server.jobs.outbox import enqueue
 from server.media import MediaStore
-from server.schemas import ExportCreate
+from server.schemas.exports import ExportCreate
 from server.services.projects import get_project
 
 

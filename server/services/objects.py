@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 from server.auth import has_role
 from server.db.models import Project, Track, User, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
-from server.schemas import Box, ObjectCreate, ObjectUpdate
+from server.schemas.objects import Box, ObjectCreate, ObjectUpdate
 from server.services.tracks import check_may_delete, check_may_restore
 from server.services.videos import ready_video
 

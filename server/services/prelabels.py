@@ -26,8 +26,8 @@ from server.db.models import Job, Project, Suggestion, User, VideoObject, utcnow
 from server.errors import Conflict, NotFound, Unprocessable
 from server.jobs.outbox import enqueue
 from server.media import MediaStore
-from server.model_schemas import AcceptIn, PrelabelIn, QueryPoint
-from server.schemas import TrackCreate
+from server.schemas.model import AcceptIn, PrelabelIn, QueryPoint
+from server.schemas.tracks import TrackCreate
 from server.services import tracks as track_service
 from server.services.videos import get_video, ready_video
 

@@ -7,7 +7,7 @@ from sqlalchemy.orm import Session
 
 from server.db.models import Project, ProjectMember, User
 from server.errors import Conflict, NotFound
-from server.schemas import ProjectCreate, ProjectUpdate
+from server.schemas.projects import ProjectCreate, ProjectUpdate
 
 
 def create_project(

@@ -27,7 +27,7 @@ from server.auth import has_role
 from server.db.models import Track, TrackRevision, User, Video, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.media import MediaStore
-from server.schemas import HintsOut, TrackCreate, TrackUpdate
+from server.schemas.tracks import HintsOut, TrackCreate, TrackUpdate
 from server.services.videos import get_video, ready_video
 
 

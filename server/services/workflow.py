@@ -40,7 +40,7 @@ from server.db.models import (
 )
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.media import MediaStore
-from server.schemas import TrackUpdate
+from server.schemas.tracks import TrackUpdate
 from server.services import tracks as track_service
 from server.services.scores import enqueue_score
 

@@ -17,7 +17,8 @@ from server.cli import main
 from server.config import Settings
 from server.db.models import Track, Video
 from server.local import add_video_file
-from server.schemas import ProjectCreate, TrackCreate
+from server.schemas.projects import ProjectCreate
+from server.schemas.tracks import TrackCreate
 from server.services.projects import create_project
 from server.services.tracks import create_track, prepare
 from server.services.users import create_user

@@ -67,7 +67,7 @@ def _add_video(db: Database, media: MediaStore, settings: Settings, tmp_path: Pa
 
 
 def _project(db: Database) -> int:
-    from server.schemas import ProjectCreate
+    from server.schemas.projects import ProjectCreate
     from server.services.projects import create_project
 
     with db.write() as session:

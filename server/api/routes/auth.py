@@ -4,7 +4,8 @@ from fastapi import APIRouter, Request, Response
 
 from server.api.deps import CurrentUser, State, Token
 from server.errors import Unauthorized
-from server.schemas import LoginIn, LoginOut, UserPublic
+from server.schemas.auth import LoginIn, LoginOut
+from server.schemas.users import UserPublic
 from server.services import users
 
 router = APIRouter(tags=["auth"])

@@ -15,7 +15,7 @@ from server.api.deps import (
 from server.db.models import Export, User
 from server.errors import Unauthorized, error_responses
 from server.ids import Id
-from server.schemas import DownloadLink, ExportCreate, ExportPublic
+from server.schemas.exports import DownloadLink, ExportCreate, ExportPublic
 from server.services import datasets, double, members, users
 
 LINK_SECONDS = 60  # a download link works this long (the download itself may take longer)

@@ -9,7 +9,8 @@ from server.api.deps import Db, LeadOfProject, LeadOnImport, State
 from server.api.uploads import receive_upload
 from server.db.models import Import
 from server.ids import Id
-from server.schemas import DatasetFormat, ImportPublic
+from server.schemas.exports import DatasetFormat
+from server.schemas.imports import ImportPublic
 from server.services import datasets
 
 router = APIRouter(tags=["imports"])

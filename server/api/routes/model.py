@@ -9,14 +9,15 @@ from server.auth import has_role
 from server.db.models import Job
 from server.errors import Forbidden, NotFound
 from server.ids import Id
-from server.model_schemas import (
+from server.schemas.jobs import JobPublic
+from server.schemas.model import (
     AcceptIn,
     PrelabelIn,
     PrelabelOut,
     SuggestionPublic,
     TrackScorePublic,
 )
-from server.schemas import JobPublic, TrackPublic
+from server.schemas.tracks import TrackPublic
 from server.services import double, prelabels, scores
 
 router = APIRouter(tags=["model"])

@@ -8,7 +8,7 @@ from server.api.deps import Db, OnObject, OnVideo
 from server.auth import has_role
 from server.errors import Forbidden
 from server.ids import Id
-from server.schemas import ObjectCreate, ObjectPublic, ObjectUpdate
+from server.schemas.objects import ObjectCreate, ObjectPublic, ObjectUpdate
 from server.services import objects
 
 router = APIRouter(tags=["objects"])

@@ -5,14 +5,8 @@ from fastapi import APIRouter, Response
 from server.api.deps import CurrentUser, Db, InProject, Lead, LeadOfProject
 from server.db.models import ProjectMember
 from server.ids import Id
-from server.schemas import (
-    MemberCreate,
-    MemberPublic,
-    MemberUpdate,
-    ProjectCreate,
-    ProjectPublic,
-    ProjectUpdate,
-)
+from server.schemas.members import MemberCreate, MemberPublic, MemberUpdate
+from server.schemas.projects import ProjectCreate, ProjectPublic, ProjectUpdate
 from server.services import members, projects
 
 router = APIRouter(tags=["projects"])

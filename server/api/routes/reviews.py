@@ -5,9 +5,10 @@ from fastapi import APIRouter
 from server.api.deps import Db, OnTrack, ReviewerOnTrack, State
 from server.errors import Conflict
 from server.ids import Id
-from server.schemas import TrackPublic
+from server.schemas.comments import CommentIn, CommentPublic
+from server.schemas.reviews import ReviewIn, ReviewOut, RoundPublic
+from server.schemas.tracks import TrackPublic
 from server.services import double, workflow
-from server.workflow_schemas import CommentIn, CommentPublic, ReviewIn, ReviewOut, RoundPublic
 
 router = APIRouter(tags=["reviews"])
 

@@ -5,7 +5,8 @@ from fastapi import APIRouter, Response
 from server.api.deps import Db, LeadOfProject
 from server.datasets import stats_png
 from server.ids import Id
-from server.schemas import ProjectStatsPublic, TrackSelection
+from server.schemas.exports import TrackSelection
+from server.schemas.stats import ProjectStatsPublic
 from server.services import datasets, double
 
 router = APIRouter(tags=["stats"])

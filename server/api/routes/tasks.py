@@ -4,10 +4,33 @@ from fastapi import APIRouter, Response
 
 from server.api.deps import CurrentUser, Db, LeadOfProject, LeadOnTask, OnTask, State
 from server.ids import Id
+from server.schemas.tasks import TaskAssign, TaskKind, TaskPublic
 from server.services import double, tasks
-from server.workflow_schemas import TaskAssign, TaskKind, TaskPublic
 
 router = APIRouter(tags=["tasks"])
+
+
+def task_public(view: tasks.TaskView) -> TaskPublic:
+    """The body of a task as ``tasks.view`` describes it."""
+    t = view.task
+    return TaskPublic(
+        id=t.id,
+        kind=t.kind,
+        project_id=t.project_id,
+        video_id=t.video_id,  # type: ignore[arg-type]
+        object_id=t.object_id,
+        track_id=t.track_id,
+        round=view.round_number,
+        state=view.state,
+        reason=view.reason,  # type: ignore[arg-type]
+        assignee_id=t.assignee_id if view.assignee else None,
+        assignee=view.assignee,
+        excluded=view.excluded,
+        lease_expires_at=t.lease_expires_at,
+        claimed_at=t.claimed_at,
+        completed_at=t.completed_at,
+        created_at=t.created_at,
+    )
 
 
 @router.get(
@@ -27,14 +50,14 @@ def next_task(
             return Response(status_code=204)
         if task.kind == "double":
             double.start(session, media=state.media, task=task, user=user)
-        return TaskPublic.of(tasks.view(session, task=task))
+        return task_public(tasks.view(session, task=task))
 
 
 @router.get("/tasks/{task_id}", response_model=TaskPublic)
 def get_task(task_id: Id, _: OnTask, db: Db) -> TaskPublic:
     """One task."""
     with db.read() as session:
-        return TaskPublic.of(tasks.view(session, task=tasks.get_task(session, task_id=task_id)))
+        return task_public(tasks.view(session, task=tasks.get_task(session, task_id=task_id)))
 
 
 @router.post("/tasks/{task_id}/heartbeat", response_model=TaskPublic)
@@ -42,7 +65,7 @@ def heartbeat(task_id: Id, user: OnTask, db: Db) -> TaskPublic:
     """Extend your lease (and count the time as active)."""
     with db.write() as session:
         task = tasks.heartbeat(session, task_id=task_id, user=user)
-        return TaskPublic.of(tasks.view(session, task=task))
+        return task_public(tasks.view(session, task=task))
 
 
 @router.post("/tasks/{task_id}/release", response_model=TaskPublic)
@@ -50,7 +73,7 @@ def release(task_id: Id, user: OnTask, db: Db) -> TaskPublic:
     """Give the task back to the queue (its holder, or a lead)."""
     with db.write() as session:
         task = tasks.release(session, task_id=task_id, user=user)
-        return TaskPublic.of(tasks.view(session, task=task))
+        return task_public(tasks.view(session, task=task))
 
 
 @router.post("/tasks/{task_id}/complete", response_model=TaskPublic)
@@ -58,7 +81,7 @@ def complete(task_id: Id, user: OnTask, db: Db) -> TaskPublic:
     """Finish an objects or points task; 409 says what is still missing."""
     with db.write() as session:
         task = tasks.complete(session, task_id=task_id, user=user)
-        return TaskPublic.of(tasks.view(session, task=task))
+        return task_public(tasks.view(session, task=task))
 
 
 @router.post("/tasks/{task_id}/assign", response_model=TaskPublic)
@@ -66,11 +89,11 @@ def assign(task_id: Id, body: TaskAssign, _: LeadOnTask, db: Db) -> TaskPublic:
     """Give the task to a user (a fresh lease), or back to the queue with ``user_id: null``."""
     with db.write() as session:
         task = tasks.assign(session, task_id=task_id, user_id=body.user_id)
-        return TaskPublic.of(tasks.view(session, task=task))
+        return task_public(tasks.view(session, task=task))
 
 
 @router.get("/projects/{project_id}/tasks", response_model=list[TaskPublic])
 def list_tasks(project_id: Id, _: LeadOfProject, db: Db) -> list[TaskPublic]:
     """Every task of the project with state, assignee and why a waiting task waits."""
     with db.write() as session:
-        return [TaskPublic.of(v) for v in tasks.list_tasks(session, project_id=project_id)]
+        return [task_public(v) for v in tasks.list_tasks(session, project_id=project_id)]

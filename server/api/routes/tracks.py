@@ -8,7 +8,7 @@ from server.api.deps import Db, OnTrack, OnVideo, State
 from server.auth import has_role
 from server.errors import Forbidden
 from server.ids import Id
-from server.schemas import (
+from server.schemas.tracks import (
     HintsOut,
     InterpolateIn,
     InterpolateOut,

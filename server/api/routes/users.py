@@ -5,7 +5,7 @@ from fastapi import APIRouter
 
 from server.api.deps import Db, Lead, State
 from server.ids import Id
-from server.schemas import UserAccount, UserCreate, UserUpdate
+from server.schemas.users import UserAccount, UserCreate, UserUpdate
 from server.services import users
 
 router = APIRouter(tags=["users"])

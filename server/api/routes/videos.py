@@ -10,7 +10,7 @@ from server.api.deps import Db, InProject, LeadOfProject, LeadOnVideo, OnVideo, 
 from server.api.uploads import receive_upload
 from server.errors import error_responses
 from server.ids import Id
-from server.schemas import VideoPublic
+from server.schemas.videos import VideoPublic
 from server.services import videos
 
 router = APIRouter(tags=["videos"])

@@ -1,4 +1,4 @@
-"""Request and response bodies of the TAP-Net API: pre-label jobs, suggestions, track scores."""
+"""TAP-Net bodies (the ``model`` router): pre-label jobs, suggestions, track scores."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.ids import Id
-from server.schemas import InterpolationName, JobPublic
+from server.schemas.jobs import JobPublic
+from server.schemas.tracks import InterpolationName
 
 
 class QueryPoint(BaseModel):
