@@ -5,9 +5,9 @@ Builds a synthetic project in a temporary data folder (SQLite): ``--videos`` rea
 ``assist.synthetic`` from ``--distinct`` seeds and hard-linked for the other videos, so
 building it is cheap; every video is still read and decoded on its own) with ``--tracks``
 ground-truth tracks each. Then it exports the first ``--small`` videos and all of them with
-``server.datasets.write_export`` (the code behind the CLI and the export job), each in a fresh
-process so that its peak RSS is its own, and prints seconds, frames/s, peak RSS and the
-file size. Memory bounded by one video shows as the same peak at both sizes.
+``server.datasets.export.write_export`` (the code behind the CLI and the export job), each
+in a fresh process so that its peak RSS is its own, and prints seconds, frames/s, peak RSS
+and the file size. Memory bounded by one video shows as the same peak at both sizes.
 
     .venv/bin/python benchmarks/export_speed.py --videos 200 --small 50
 """
@@ -41,7 +41,7 @@ def build(data_dir: Path, n_videos: int, n_frames: int, n_tracks: int, distinct:
     from assist.synthetic import make_video
     from server.app import open_storage
     from server.config import Settings
-    from server.datasets import imported_track_fields
+    from server.datasets.imports import imported_track_fields
     from server.db.models import Track, Video
     from server.schemas.projects import ProjectCreate
     from server.services.projects import create_project
@@ -101,7 +101,7 @@ def child(data_dir: Path, n_videos: int, fmt: str, resolution: str, output: Path
     """One export in this (fresh) process; prints its measurements as JSON."""
     from server.app import open_storage
     from server.config import Settings
-    from server.datasets import write_export
+    from server.datasets.export import write_export
 
     db, media = open_storage(Settings.from_env(env={}, data_dir=data_dir))
     baseline = _rss_mib()

@@ -43,8 +43,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from server.app import open_storage
-    from server.datasets import write_export
-    from server.services.datasets import check_export_videos
+    from server.datasets.export import write_export
+    from server.services.exports import check_export_videos
     from server.services.projects import get_project
 
     db, media = open_storage(_settings(args))
@@ -97,7 +97,7 @@ def cmd_import(args: argparse.Namespace) -> int:
     from server.app import open_storage
     from server.db.models import Import
     from server.local import run_here
-    from server.services.datasets import create_import
+    from server.services.imports import create_import
 
     settings = _settings(args)
     db, media = open_storage(settings)
@@ -141,7 +141,7 @@ def cmd_import(args: argparse.Namespace) -> int:
 
 def cmd_stats(args: argparse.Namespace) -> int:
     from server.app import open_storage
-    from server.services.datasets import stats
+    from server.services.stats import stats
 
     db, _ = open_storage(_settings(args))
     with db.read() as session:

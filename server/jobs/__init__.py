@@ -2,7 +2,8 @@
 
 - ``outbox``: ``enqueue`` adds a job row in the caller's transaction; the kinds and queues.
 - ``registry``: the table of kinds (body, undo on failure, time limit).
-- ``media_jobs``, ``model_jobs``: the bodies (ingest and flow; pre-label and score).
+- ``media_jobs``, ``dataset_jobs``, ``model_jobs``: the bodies (ingest and flow; export
+  and import; pre-label and score).
 - ``context``: what a body may use, and its progress report, where it stops when it must.
 - ``runner``: one run of one job (claim, heartbeat, outcome) and the lease on dead workers.
 - ``engine``: Huey's queues on a SQLite file (embedded) or Redis (``TAPVID_QUEUE_URL``).

@@ -17,8 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from server.datasets import fail_export, fail_import, run_export, run_import
 from server.jobs.context import JobContext
+from server.jobs.dataset_jobs import fail_export, fail_import, run_export, run_import
 from server.jobs.media_jobs import fail_flow, fail_ingest, run_flow, run_ingest
 from server.jobs.model_jobs import fail_prelabel, fail_score, run_prelabel, run_score
 from server.jobs.outbox import QUEUE_OF

@@ -18,7 +18,7 @@ from sqlalchemy import update
 
 from model.tapvid import fill_occluded, read_dataset
 from server.config import Settings
-from server.datasets import write_export
+from server.datasets.export import write_export
 from server.db.models import ApiToken, Export, Job
 from tests.live import LiveServer
 from tests.media_samples import decode_jpeg, make_frames, write_png_zip

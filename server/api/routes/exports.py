@@ -16,7 +16,7 @@ from server.db.models import Export, User
 from server.errors import Unauthorized, error_responses
 from server.ids import Id
 from server.schemas.exports import DownloadLink, ExportCreate, ExportPublic
-from server.services import datasets, double, members, users
+from server.services import double, exports, members, users
 
 LINK_SECONDS = 60  # a download link works this long (the download itself may take longer)
 
@@ -53,7 +53,7 @@ def create_export(
     with db.write() as session:
         double.check_sees_project(session, user=user, project_id=project_id)
         export = export_public(
-            datasets.create_export(session, project_id=project_id, data=body, user=user)
+            exports.create_export(session, project_id=project_id, data=body, user=user)
         )
     state.workers.wake()
     return export
@@ -65,14 +65,14 @@ def list_exports(project_id: Id, user: LeadOfProject, db: Db) -> list[ExportPubl
     ones keep their files; the others show ``removed_at``)."""
     with db.read() as session:
         double.check_sees_project(session, user=user, project_id=project_id)
-        return [export_public(e) for e in datasets.list_exports(session, project_id=project_id)]
+        return [export_public(e) for e in exports.list_exports(session, project_id=project_id)]
 
 
 @router.get("/exports/{export_id}", response_model=ExportPublic)
 def get_export(export_id: Id, _: LeadOnExport, db: Db) -> ExportPublic:
     """An export's status, progress, error and, once written, its summary."""
     with db.read() as session:
-        return export_public(datasets.get_export(session, export_id=export_id))
+        return export_public(exports.get_export(session, export_id=export_id))
 
 
 @router.get(
@@ -89,11 +89,11 @@ def download_export(
     """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards. Send
     the bearer token, or ``key`` from ``POST /api/exports/{id}/link``."""
     with db.read() as session:
-        project_id = datasets.get_export(session, export_id=export_id).project_id
+        project_id = exports.get_export(session, export_id=export_id).project_id
         user = _downloader(request, state, export_id, key)
         members.member(session, user=user, project_id=project_id, role="lead")
         double.check_sees_project(session, user=user, project_id=project_id)
-        path = datasets.export_file(session, media=state.media, export_id=export_id)
+        path = exports.export_file(session, media=state.media, export_id=export_id)
     media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
     return FileResponse(path, media_type=media_type, filename=path.name)
 
@@ -102,7 +102,7 @@ def download_export(
 def delete_export(export_id: Id, _: LeadOnExport, state: State, db: Db) -> Response:
     """Forget an export and delete its file (409 while it is queued or running)."""
     with db.write() as session:
-        datasets.delete_export(session, media=state.media, export_id=export_id)
+        exports.delete_export(session, media=state.media, export_id=export_id)
     return Response(status_code=204)
 
 
@@ -113,9 +113,9 @@ def download_link(export_id: Id, user: LeadOnExport, state: State, db: Db) -> Do
     """A link to the finished export's file that works without the Authorization header for
     a minute, so a browser can save a large file straight to disk."""
     with db.write() as session:
-        project_id = datasets.get_export(session, export_id=export_id).project_id
+        project_id = exports.get_export(session, export_id=export_id).project_id
         double.check_sees_project(session, user=user, project_id=project_id)
-        datasets.export_file(session, media=state.media, export_id=export_id)  # 409/410 now
+        exports.export_file(session, media=state.media, export_id=export_id)  # 409/410 now
         key, expires = users.issue_key(
             session, user=user, scope=f"export:{export_id}", ttl_seconds=LINK_SECONDS
         )

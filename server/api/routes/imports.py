@@ -11,7 +11,7 @@ from server.db.models import Import
 from server.ids import Id
 from server.schemas.exports import DatasetFormat
 from server.schemas.imports import ImportPublic
-from server.services import datasets
+from server.services import imports
 
 router = APIRouter(tags=["imports"])
 
@@ -55,7 +55,7 @@ def create_import(
     )
     with db.write() as session:
         row = import_public(
-            datasets.create_import(
+            imports.create_import(
                 session,
                 media=state.media,
                 project_id=project_id,
@@ -74,4 +74,4 @@ def create_import(
 def get_import(import_id: Id, _: LeadOnImport, db: Db) -> ImportPublic:
     """An import's status, progress, error and, once stored, ``summary`` (video ids, tracks)."""
     with db.read() as session:
-        return import_public(datasets.get_import(session, import_id=import_id))
+        return import_public(imports.get_import(session, import_id=import_id))

@@ -3,11 +3,11 @@
 from fastapi import APIRouter, Response
 
 from server.api.deps import Db, LeadOfProject
-from server.datasets import stats_png
+from server.datasets.stats import stats_png
 from server.ids import Id
 from server.schemas.exports import TrackSelection
 from server.schemas.stats import ProjectStatsPublic
-from server.services import datasets, double
+from server.services import double, stats
 
 router = APIRouter(tags=["stats"])
 
@@ -20,7 +20,7 @@ def get_stats(
     occluded fractions and trajectory clusters of the tracks an export would write."""
     with db.read() as session:
         double.check_sees_project(session, user=user, project_id=project_id)
-        summary, _ = datasets.stats(session, project_id=project_id, tracks=tracks)
+        summary, _ = stats.stats(session, project_id=project_id, tracks=tracks)
     return ProjectStatsPublic.model_validate(summary)
 
 
@@ -35,5 +35,5 @@ def get_stats_plot(
     """The statistics as histograms (PNG), as a figure for a paper."""
     with db.read() as session:
         double.check_sees_project(session, user=user, project_id=project_id)
-        _, dataset = datasets.stats(session, project_id=project_id, tracks=tracks)
+        _, dataset = stats.stats(session, project_id=project_id, tracks=tracks)
     return Response(stats_png(dataset), media_type="image/png")
