@@ -7,7 +7,7 @@ streaming writers and validating reader, the dataset statistics).
 - ``imports``: staging and reading an uploaded dataset into ready videos and imported tracks.
 - ``stats``: a project's dataset statistics and their histograms as a PNG.
 
-The export and import jobs (``server.jobs.dataset_jobs``), the CLI (``server.cli_datasets``)
+The export and import jobs (``server.jobs.dataset_jobs``), the CLI (``server.cli.datasets``)
 and the request side (``server.services.exports``, ``imports``, ``stats``) call these
 modules; the rules in their docstrings are the documented behaviour of all of them. This
 package re-exports nothing: import from the module.

@@ -22,7 +22,7 @@ from alembic.config import Config
 from sqlalchemy import delete, text
 
 from server.backup import FORMAT_VERSION, MANIFEST, _changed_meanwhile, _migrations, _references
-from server.cli import main
+from server.cli.main import main
 from server.db.engine import MIGRATIONS, Database
 from server.db.models import Video
 from tests.conftest import _postgres_database

@@ -10,11 +10,11 @@ import cv2
 import pytest
 from sqlalchemy import select
 
-from server.cli import main
+from server.cli.demo import DEMO_USERS, ensure_demo
+from server.cli.main import main
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Project, User, Video
-from server.demo import DEMO_USERS, ensure_demo
 from tests.media_samples import make_frames, write_video
 
 

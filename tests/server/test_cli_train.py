@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from model.checkpoint import load_model
-from server.cli import main
+from server.cli.main import main
 
 
 def test_train_runs_a_few_steps_on_tiny_videos(tmp_path: Path, capsys) -> None:  # noqa: ANN001

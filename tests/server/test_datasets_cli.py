@@ -13,10 +13,10 @@ from sqlalchemy import func, select
 from model.tapvid import read_dataset
 from server.app import open_storage
 from server.auth import Passwords
-from server.cli import main
+from server.cli.main import main
+from server.cli.run_here import add_video_file
 from server.config import Settings
 from server.db.models import Track, Video
-from server.local import add_video_file
 from server.schemas.projects import ProjectCreate
 from server.schemas.tracks import TrackCreate
 from server.services.projects import create_project

@@ -16,7 +16,7 @@ import pytest
 from sqlalchemy import create_engine, select, text, update
 
 from server.app import open_storage
-from server.cli import main
+from server.cli.main import main
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Job, Video, utcnow

@@ -10,7 +10,7 @@ from typing import Any
 
 from sqlalchemy import select, update
 
-from server.cli import main
+from server.cli.main import main
 from server.config import Settings
 from server.db.models import User
 from tests.live import LiveServer

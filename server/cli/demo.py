@@ -14,9 +14,9 @@ from sqlalchemy import select
 from assist.synthetic import make_video, write_video
 from server.app import open_storage
 from server.auth import Passwords
+from server.cli.run_here import add_video_file
 from server.config import Settings
 from server.db.models import Project, User, Video
-from server.local import add_video_file
 from server.schemas.projects import ProjectCreate
 from server.services.members import add_member, role_in
 from server.services.projects import create_project

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from server.cli_datasets import add_commands as add_dataset_commands
+from server.cli.datasets import add_commands as add_dataset_commands
 from server.config import Settings, describe_settings, settings_markdown
 from server.errors import AppError, NotFound, Unprocessable
 
@@ -224,7 +224,7 @@ def cmd_member(args: argparse.Namespace) -> int:
 
 
 def cmd_video_add(args: argparse.Namespace) -> int:
-    from server.local import add_video_file
+    from server.cli.run_here import add_video_file
 
     settings = _settings(args)
     for path in args.paths:
@@ -233,7 +233,7 @@ def cmd_video_add(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from server.demo import DEMO_USERS, ensure_demo
+    from server.cli.demo import DEMO_USERS, ensure_demo
 
     settings = _settings(args)
     ensure_demo(settings)

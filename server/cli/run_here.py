@@ -1,5 +1,7 @@
-"""Jobs run from the command line: ``run_here`` runs a committed job in this process with a
-progress bar, and ``add_video_file`` stores and ingests one video that way.
+"""Run this job here, with a progress bar: the CLI's way of running a job without a worker.
+
+``run_here`` runs a committed job in this process and shows its progress with a bar;
+``add_video_file`` stores and ingests one video that way (``video add``, the demo).
 
 The same services and job bodies as the HTTP API, so a CLI import and an upload store
 exactly the same thing. Where a worker (a running ``serve`` or ``worker``) claims the job

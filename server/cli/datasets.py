@@ -1,8 +1,8 @@
 """The dataset commands of ``tapvid-annotator``: ``export``, ``import`` and ``stats``.
 
 They work on the local data directory with the same code as the API (``server.datasets``;
-imports go through the same service and job, run here by ``server.local.run_here``), with
-a progress bar. ``server.cli`` adds them
+imports go through the same service and job, run here by ``server.cli.run_here``), with
+a progress bar. ``server.cli.main`` adds them
 to its parser through ``add_commands``. Pickles are loaded by the restricted unpickler
 (``model.tapvid.safe_pickle``), which runs no code from the file.
 """
@@ -95,8 +95,8 @@ def _print_skipped(summary: dict[str, Any]) -> None:
 
 def cmd_import(args: argparse.Namespace) -> int:
     from server.app import open_storage
+    from server.cli.run_here import run_here
     from server.db.models import Import
-    from server.local import run_here
     from server.services.imports import create_import
 
     settings = _settings(args)
@@ -175,7 +175,7 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 
 def add_commands(add: AddCommand) -> None:
-    """Add ``export``, ``import`` and ``stats`` through ``server.cli``'s ``add``."""
+    """Add ``export``, ``import`` and ``stats`` through ``server.cli.main``'s ``add``."""
     sub = add("export", cmd_export, "export a project as a TAP-Vid dataset")
     sub.add_argument("--project", type=int, required=True, help="project id")
     sub.add_argument("--format", required=True, choices=FORMATS)
