@@ -6,8 +6,9 @@ from fastapi.responses import FileResponse
 
 from server.api.deps import (
     Db,
-    LeadOfProject,
     LeadOnExport,
+    LeadSeesExport,
+    LeadSeesProject,
     State,
     bearer_token,
     current_user,
@@ -16,7 +17,7 @@ from server.db.models import Export, User
 from server.errors import Unauthorized, error_responses
 from server.ids import Id
 from server.schemas.exports import DownloadLink, ExportCreate, ExportPublic
-from server.services import double, exports, members, users
+from server.services import exports, members, users, visibility
 
 LINK_SECONDS = 60  # a download link works this long (the download itself may take longer)
 
@@ -46,12 +47,11 @@ def export_public(export: Export) -> ExportPublic:
 
 @router.post("/projects/{project_id}/exports", response_model=ExportPublic, status_code=202)
 def create_export(
-    project_id: Id, body: ExportCreate, user: LeadOfProject, state: State, db: Db
+    project_id: Id, body: ExportCreate, user: LeadSeesProject, state: State, db: Db
 ) -> ExportPublic:
     """Queue an export as a TAP-Vid dataset (``tapvid-davis``, ``tapvid-kinetics`` or
     ``tapvid-rgb-stacking``); poll ``GET /api/exports/{id}``, then download it."""
     with db.write() as session:
-        double.check_sees_project(session, user=user, project_id=project_id)
         export = export_public(
             exports.create_export(session, project_id=project_id, data=body, user=user)
         )
@@ -60,11 +60,10 @@ def create_export(
 
 
 @router.get("/projects/{project_id}/exports", response_model=list[ExportPublic])
-def list_exports(project_id: Id, user: LeadOfProject, db: Db) -> list[ExportPublic]:
+def list_exports(project_id: Id, _: LeadSeesProject, db: Db) -> list[ExportPublic]:
     """The project's exports, newest first (only the newest ``TAPVID_EXPORTS_KEEP`` finished
     ones keep their files; the others show ``removed_at``)."""
     with db.read() as session:
-        double.check_sees_project(session, user=user, project_id=project_id)
         return [export_public(e) for e in exports.list_exports(session, project_id=project_id)]
 
 
@@ -92,7 +91,7 @@ def download_export(
         project_id = exports.get_export(session, export_id=export_id).project_id
         user = _downloader(request, state, export_id, key)
         members.member(session, user=user, project_id=project_id, role="lead")
-        double.check_sees_project(session, user=user, project_id=project_id)
+        visibility.check_sees_project(session, user=user, project_id=project_id)
         path = exports.export_file(session, media=state.media, export_id=export_id)
     media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
     return FileResponse(path, media_type=media_type, filename=path.name)
@@ -109,12 +108,10 @@ def delete_export(export_id: Id, _: LeadOnExport, state: State, db: Db) -> Respo
 @router.post(
     "/exports/{export_id}/link", response_model=DownloadLink, responses=error_responses(410)
 )
-def download_link(export_id: Id, user: LeadOnExport, state: State, db: Db) -> DownloadLink:
+def download_link(export_id: Id, user: LeadSeesExport, state: State, db: Db) -> DownloadLink:
     """A link to the finished export's file that works without the Authorization header for
     a minute, so a browser can save a large file straight to disk."""
     with db.write() as session:
-        project_id = exports.get_export(session, export_id=export_id).project_id
-        double.check_sees_project(session, user=user, project_id=project_id)
         exports.export_file(session, media=state.media, export_id=export_id)  # 409/410 now
         key, expires = users.issue_key(
             session, user=user, scope=f"export:{export_id}", ttl_seconds=LINK_SECONDS

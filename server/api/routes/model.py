@@ -4,7 +4,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
 
-from server.api.deps import Db, OnJob, OnSuggestion, OnTrack, OnVideo, State
+from server.api.deps import CreatorOnSuggestion, Db, OnJob, OnVideo, State, VisibleTrack
 from server.auth import has_role
 from server.db.models import Job
 from server.errors import Forbidden, NotFound
@@ -18,7 +18,7 @@ from server.schemas.model import (
     TrackScorePublic,
 )
 from server.schemas.tracks import TrackPublic
-from server.services import double, prelabels, scores
+from server.services import prelabels, scores
 
 router = APIRouter(tags=["model"])
 MODEL_JOBS = ("prelabel", "score")
@@ -68,13 +68,11 @@ def list_suggestions(
 
 @router.post("/suggestions/{suggestion_id}/accept", response_model=TrackPublic, status_code=201)
 def accept_suggestion(
-    suggestion_id: Id, body: AcceptIn, user: OnSuggestion, db: Db, state: State
+    suggestion_id: Id, body: AcceptIn, user: CreatorOnSuggestion, db: Db, state: State
 ) -> TrackPublic:
     """Make a draft track of the suggestion: sparse keyframes that reproduce the prediction
     within about 1 px; the track's ``provenance`` names the suggestion."""
     with db.read() as session:
-        video_id = prelabels.get_suggestion(session, suggestion_id=suggestion_id).video_id
-        double.check_may_create(session, user=user, video_id=video_id)
         prepared, create = prelabels.prepare_accept(
             session, media=state.media, suggestion_id=suggestion_id, data=body
         )
@@ -88,13 +86,12 @@ def accept_suggestion(
 @router.get("/tracks/{track_id}/score", response_model=TrackScorePublic)
 def get_score(
     track_id: Id,
-    user: OnTrack,
+    _: VisibleTrack,  # blind annotators
     db: Db,
     revision: Annotated[Id | None, Query(description="default: the current one")] = None,
 ) -> TrackScorePublic:
     """The model's score of a submitted revision of the track; 404 until it is scored."""
     with db.read() as session:
-        double.check_visible(session, user=user, track_id=track_id)  # blind annotators
         return TrackScorePublic.model_validate(
             scores.get_score(session, track_id=track_id, revision=revision)
         )

@@ -2,23 +2,22 @@
 
 from fastapi import APIRouter
 
-from server.api.deps import Db, OnTrack, ReviewerOnTrack, State
+from server.api.deps import Db, ReviewerOnVisibleTrack, State, VisibleTrack
 from server.errors import Conflict
 from server.ids import Id
 from server.schemas.comments import CommentIn, CommentPublic
 from server.schemas.reviews import ReviewIn, ReviewOut, RoundPublic
 from server.schemas.tracks import TrackPublic
-from server.services import double, workflow
+from server.services import visibility, workflow
 
 router = APIRouter(tags=["reviews"])
 
 
 @router.post("/tracks/{track_id}/submit", response_model=TrackPublic)
-def submit(track_id: Id, user: OnTrack, db: Db) -> TrackPublic:
+def submit(track_id: Id, user: VisibleTrack, db: Db) -> TrackPublic:
     """Hand a draft track to review (state ``in_review``, a review task for someone else)."""
     with db.write() as session:
-        double.check_visible(session, user=user, track_id=track_id)
-        if double.is_second_track(session, track_id):
+        if visibility.is_second_track(session, track_id):
             raise Conflict(
                 f"track {track_id} is a double-annotation track, kept for the agreement report "
                 "and never reviewed; complete the double task instead"
@@ -29,7 +28,9 @@ def submit(track_id: Id, user: OnTrack, db: Db) -> TrackPublic:
 
 
 @router.post("/tracks/{track_id}/review", response_model=ReviewOut)
-def review(track_id: Id, body: ReviewIn, user: ReviewerOnTrack, db: Db, state: State) -> ReviewOut:
+def review(
+    track_id: Id, body: ReviewIn, user: ReviewerOnVisibleTrack, db: Db, state: State
+) -> ReviewOut:
     """The verdict of the holder of the track's review task: ``agree`` or ``correct``."""
     with db.read() as session:
         correction = workflow.prepare_correction(
@@ -56,30 +57,27 @@ def review(track_id: Id, body: ReviewIn, user: ReviewerOnTrack, db: Db, state: S
 
 
 @router.get("/tracks/{track_id}/rounds", response_model=list[RoundPublic])
-def rounds(track_id: Id, user: OnTrack, db: Db) -> list[RoundPublic]:
+def rounds(track_id: Id, _: VisibleTrack, db: Db) -> list[RoundPublic]:
     """Every round of the track: who edited, who reviewed, the verdict, the diff."""
     with db.read() as session:
-        double.check_visible(session, user=user, track_id=track_id)
         return [
             RoundPublic.model_validate(r) for r in workflow.list_rounds(session, track_id=track_id)
         ]
 
 
 @router.post("/tracks/{track_id}/comments", response_model=CommentPublic, status_code=201)
-def add_comment(track_id: Id, body: CommentIn, user: OnTrack, db: Db) -> CommentPublic:
+def add_comment(track_id: Id, body: CommentIn, user: VisibleTrack, db: Db) -> CommentPublic:
     """Pin a comment to a frame of the track."""
     with db.write() as session:
-        double.check_visible(session, user=user, track_id=track_id)
         return CommentPublic.model_validate(
             workflow.add_comment(session, track_id=track_id, t=body.t, text=body.text, user=user)
         )
 
 
 @router.get("/tracks/{track_id}/comments", response_model=list[CommentPublic])
-def list_comments(track_id: Id, user: OnTrack, db: Db) -> list[CommentPublic]:
+def list_comments(track_id: Id, _: VisibleTrack, db: Db) -> list[CommentPublic]:
     """The track's comments, by frame."""
     with db.read() as session:
-        double.check_visible(session, user=user, track_id=track_id)
         return [
             CommentPublic.model_validate(c)
             for c in workflow.list_comments(session, track_id=track_id)
