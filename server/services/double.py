@@ -48,7 +48,6 @@ from server.media import MediaStore
 from server.services import tracks as track_service
 from server.services.projects import get_project
 from server.services.videos import get_video, ready_video
-from server.services.visibility import blind_videos as blind_videos  # services.tasks uses it
 from server.services.visibility import for_video, second_tracks
 
 

@@ -38,7 +38,7 @@ from server.db.models import (
     utcnow,
 )
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
-from server.services import double, workflow
+from server.services import double, visibility, workflow
 from server.services.projects import get_project
 from server.services.scores import order_reviews
 
@@ -155,7 +155,7 @@ def claim_next(
         session.commit()
         return held
     # While someone annotates a video blind, no other task of it may show them its tracks.
-    blind = double.blind_videos(session, user=user) if kind != "double" else set()
+    blind = visibility.blind_videos(session, user=user) if kind != "double" else set()
     candidates = session.execute(
         select(Task.id, ReviewRound.excluded, Project.lease_minutes, Task.video_id)
         .join(Project, Project.id == Task.project_id)
@@ -313,7 +313,7 @@ def assign(session: Session, *, task_id: int, user_id: int | None) -> Task:
                 f"{target.username} may not review round {round_.number} of track "
                 f"{task.track_id}: they edited it, edited it last, or agreed with it already"
             )
-        if task.video_id in double.blind_videos(session, user=target):
+        if task.video_id in visibility.blind_videos(session, user=target):
             raise Conflict(
                 f"{target.username} is annotating video {task.video_id} independently "
                 "(double annotation) and may not see its tracks yet"
