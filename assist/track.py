@@ -53,6 +53,13 @@ MIN_FLOW_GAP = 5  # keyframes fewer frames apart than this are joined linearly (
 REFINE_MARGIN = 6  # px of flow read around the paper's path for the sub-pixel refinement
 REFINE_ITERATIONS = 8
 REFINE_DAMPING = 1e-3  # Levenberg-Marquardt term on the normal equations
+FB_SIGMA = 0.5
+"""px: forward-backward flow error at which a frame pair's flow counts half in :func:`refine`
+(weight ``1 / (1 + (e / FB_SIGMA)^2)``). Consistent DIS flow returns within a few tenths of a
+pixel; at occlusion boundaries and on surfaces it cannot follow the error is pixels
+(``assist.hints.OCCLUSION_PX`` = 3 counts as hidden), so there the weight falls under 3 %.
+Chosen on ``simulated_annotator.py --scenes hard --seed 100`` (0.5: 147 clicks, 1.0 not
+run there, 2.0: 154, unweighted 155), confirmed on the evaluation seeds (docs/benchmarks.md)."""
 MAX_SOLVE_SECONDS = 0.5
 """How long one gap's exact search may run before the gap takes the best path near the flow
 (a search step already under way finishes first; see ``benchmarks/assist_speed.py``)."""
@@ -361,7 +368,10 @@ def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:
     Minimises, over continuous positions ``x``, the paper's objective in both directions,
     ``sum_i ||x_{i+1} - x_i - F_i(x_i)||^2 + ||x_i - x_{i+1} - B_i(x_{i+1})||^2`` with ``F``
     and ``B`` the forward and backward flow sampled bilinearly, by damped Gauss-Newton
-    started from ``guide`` (the integer optimum, which has already chosen the basin). Each
+    started from ``guide`` (the integer optimum, which has already chosen the basin), each
+    pair's two terms weighted by how well its flow agrees with itself forward and backward
+    (:data:`FB_SIGMA`; reweighted every step), so the drift between the clicks is taken up
+    where the flow is least sure (occlusion boundaries) instead of spread evenly. Each
     ``x_i`` stays within :data:`REFINE_MARGIN` pixels of ``guide[i]``, the window of flow read
     for it, so memory and time grow linearly with the gap: each residual joins two
     neighbouring frames, so the normal equations are block tridiagonal and solved banded.
@@ -396,18 +406,30 @@ def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:
         # d/dx_{i+1} = -(I + dB_i)). Blocks of the normal matrix and the gradient by frame:
         r, q = x[1:] - x[:-1] - f, x[:-1] - x[1:] - g
         a, b = -(eye + df), -(eye + dg)
+        # Both residuals of pair i count w_i (:func:`_fb_weights`, held fixed within a step).
+        w = _fb_weights(f, x, bwd, r0, c0)
+        w1, w3 = w[:, None], w[:, None, None]
         diag = np.zeros((n, 2, 2))
-        diag[:-1] += np.einsum("kci,kcj->kij", a, a) + eye
-        diag[1:] += eye + np.einsum("kci,kcj->kij", b, b)
-        off = np.swapaxes(a, 1, 2) + b  # block (i, i + 1): a_i^T I + I^T b_i
+        diag[:-1] += w3 * (np.einsum("kci,kcj->kij", a, a) + eye)
+        diag[1:] += w3 * (eye + np.einsum("kci,kcj->kij", b, b))
+        off = w3 * (np.swapaxes(a, 1, 2) + b)  # block (i, i + 1): a_i^T I + I^T b_i
         grad = np.zeros((n, 2))
-        grad[:-1] += np.einsum("kci,kc->ki", a, r) + q
-        grad[1:] += r + np.einsum("kci,kc->ki", b, q)
+        grad[:-1] += w1 * (np.einsum("kci,kc->ki", a, r) + q)
+        grad[1:] += w1 * (r + np.einsum("kci,kc->ki", b, q))
         delta = _solve_block_tridiagonal(diag[1:-1], off[1:-1], -grad[1:-1])
         x[1 : n - 1] = np.clip(x[1 : n - 1] + delta, lo[1:-1], hi[1:-1])
         if np.abs(delta).max() < 1e-3:
             break
     return x
+
+
+def _fb_weights(f: np.ndarray, x: np.ndarray, bwd: np.ndarray, r0: Any, c0: Any) -> np.ndarray:
+    """Per pair ``i`` the confidence ``1 / (1 + (e_i / FB_SIGMA)^2)`` of its flow, from the
+    forward-backward error ``e_i = |F_i(x_i) + B_i(x_i + F_i(x_i))|`` at the current
+    positions (``f`` is ``F_i(x_i)``; ``bwd`` the backward windows around ``guide[i + 1]``)."""
+    back, _ = _bilinear(bwd, x[:-1] + f, r0[1:], c0[1:])
+    error = np.hypot(*(f + back).T)
+    return 1.0 / (1.0 + (error / FB_SIGMA) ** 2)
 
 
 def _solve_block_tridiagonal(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:

@@ -305,7 +305,7 @@ def test_limits_bound_long_gaps_propagation_and_time() -> None:
 def _dense_refine(flow: ArrayFlow, guide: np.ndarray, t0: int) -> np.ndarray:
     """The refinement written out with a dense Jacobian and normal matrix, for images no
     larger than one refinement window (where both read the same flow)."""
-    from assist.track import REFINE_DAMPING, REFINE_ITERATIONS, _bilinear
+    from assist.track import REFINE_DAMPING, REFINE_ITERATIONS, _bilinear, _fb_weights
 
     n = len(guide)
     fwd = np.asarray(flow.forward[t0 : t0 + n - 1], np.float64)
@@ -315,12 +315,16 @@ def _dense_refine(flow: ArrayFlow, guide: np.ndarray, t0: int) -> np.ndarray:
     for _ in range(REFINE_ITERATIONS):
         f, df = _bilinear(fwd, x[:-1])
         g, dg = _bilinear(bwd, x[1:])
-        res = np.concatenate([x[1:] - x[:-1] - f, x[:-1] - x[1:] - g])
+        # Each pair's two residuals weighted by its forward-backward confidence w (fixed
+        # within a step): rows of the Jacobian and the residual scaled by sqrt(w).
+        root_w = np.sqrt(np.tile(_fb_weights(f, x, bwd, np.zeros(n), np.zeros(n)), 2))
+        res = np.concatenate([x[1:] - x[:-1] - f, x[:-1] - x[1:] - g]) * root_w[:, None]
         jac = np.zeros((2 * (n - 1), 2, n, 2))
         jac[steps, :, steps + 1] = eye
         jac[steps, :, steps] = -(eye + df)
         jac[n - 1 + steps, :, steps] = eye
         jac[n - 1 + steps, :, steps + 1] = -(eye + dg)
+        jac *= root_w[:, None, None, None]
         j = jac[:, :, 1 : n - 1, :].reshape(4 * (n - 1), 2 * (n - 2))
         normal = j.T @ j + REFINE_DAMPING * np.eye(2 * (n - 2))
         delta = np.linalg.solve(normal, -(j.T @ res.reshape(-1))).reshape(n - 2, 2)
