@@ -46,7 +46,7 @@ snapshot and blocks no writer, so the server keeps saving meanwhile. On PostgreS
 references are read in a ``REPEATABLE READ`` transaction whose snapshot is exported to
 ``pg_dump --snapshot``, so the dump and the media copy see the same state. Without pg_dump
 (not on PATH, or ``--no-pg-dump``) the backup holds the media only, and the operator dumps
-the database (README, "Backups").
+the database (docs/team.md, "Backups").
 
 ``restore`` fills an empty data directory (and an empty database) from a backup: it
 refuses a non-empty one, as it would otherwise mix two states. It checks the manifest,
@@ -440,7 +440,7 @@ def backup(settings: Settings, output: Path, *, use_pg_dump: bool = True) -> Rep
             "the PostgreSQL database is NOT in this backup ("
             + ("--no-pg-dump" if not use_pg_dump else "pg_dump is not on PATH")
             + "): dump it yourself with `pg_dump --format=custom --file=FILE URL`, just "
-            "before each backup, and keep FILE with this folder (README, 'Backups')"
+            "before each backup, and keep FILE with this folder (docs/team.md, 'Backups')"
         )
     return report
 
@@ -629,7 +629,7 @@ def _restore_postgresql(url: str, source: Path, dump: str | None, report: Report
         if revision is None:
             raise BackupError(
                 "this backup holds the media only: restore the database first with "
-                "`pg_restore --no-owner --dbname=URL DUMP` (README, 'Backups'), then run "
+                "`pg_restore --no-owner --dbname=URL DUMP` (docs/team.md, 'Backups'), then run "
                 "restore again"
             )
         report.lines.append(f"using the database already restored (schema {revision})")

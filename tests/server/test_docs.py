@@ -1,4 +1,4 @@
-"""Docs that must match the code: the settings page and the README's commands."""
+"""Docs that must match the code: the settings page and the README's two commands."""
 
 from pathlib import Path
 

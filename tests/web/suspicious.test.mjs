@@ -1,4 +1,5 @@
-// Suspicious frames of the review view, and the README's shortcut table against the code's.
+// Suspicious frames of the review view, and the manual's shortcut table (docs/annotating.md)
+// against the code's.
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import { test } from 'node:test';
@@ -55,14 +56,14 @@ test('next and previous suspicious frame from the current one', () => {
   assert.equal(nextFrame([], 3, 1), null);
 });
 
-test('the README\'s shortcut table lists exactly the keys of SHORTCUTS', () => {
-  const readme = readFileSync(new URL('../../README.md', import.meta.url), 'utf8');
+test('the manual\'s shortcut table lists exactly the keys of SHORTCUTS', () => {
+  const readme = readFileSync(new URL('../../docs/annotating.md', import.meta.url), 'utf8');
   const start = readme.indexOf('| Keys | Action |');
-  assert.ok(start >= 0, 'README has a "| Keys | Action |" table');
+  assert.ok(start >= 0, 'docs/annotating.md has a "| Keys | Action |" table');
   const rows = readme.slice(start).split('\n').slice(2);
   const table = rows.slice(0, rows.findIndex((r) => !r.startsWith('|'))).join('\n');
   const listed = new Set([...table.matchAll(/`([^`]+)`/g)].map((m) => m[1]));
   const bound = new Set(SHORTCUTS.flatMap((s) => s.keys).map(keyLabel));
-  assert.deepEqual([...bound].filter((k) => !listed.has(k)), [], 'bound but not in the README');
-  assert.deepEqual([...listed].filter((k) => !bound.has(k)), [], 'in the README but not bound');
+  assert.deepEqual([...bound].filter((k) => !listed.has(k)), [], 'bound but not in the table');
+  assert.deepEqual([...listed].filter((k) => !bound.has(k)), [], 'in the table but not bound');
 });

@@ -1,4 +1,4 @@
-// Keyboard shortcuts: one table, read by the key handler, the help overlay and the README.
+// Keyboard shortcuts: one table, read by the key handler, the help overlay and docs/annotating.md.
 // A binding is a key (KeyboardEvent.key) with optional "Shift+" / "Ctrl+" prefixes.
 
 export const SHORTCUTS = [
@@ -61,7 +61,7 @@ export function actionFor(event, table = SHORTCUTS) {
   return table.find((s) => s.keys.includes(binding))?.action ?? null;
 }
 
-/** Human-readable key names for the help overlay and the README. */
+/** Human-readable key names for the help overlay and docs/annotating.md. */
 export function keyLabel(binding) {
   return binding.replace('ArrowRight', '→').replace('ArrowLeft', '←').replace('ArrowUp', '↑')
     .replace('ArrowDown', '↓').replace(/^ $/, 'Space')
