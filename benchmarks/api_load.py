@@ -33,7 +33,8 @@ from pathlib import Path
 import httpx
 from sqlalchemy import create_engine, text
 
-from assist.synthetic import make_video, write_video
+from scenes.gentle import make_video
+from scenes.render import write_video
 
 CLI = [sys.executable, "-m", "server.cli"]
 POSTGRES = os.environ.get(

@@ -2,7 +2,7 @@
 
 Builds a synthetic project in a temporary data folder (SQLite): ``--videos`` ready videos of
 ``--frames`` frames at 854x480 (JPEG frames as ingest stores them, rendered by
-``assist.synthetic`` from ``--distinct`` seeds and hard-linked for the other videos, so
+``scenes.gentle`` from ``--distinct`` seeds and hard-linked for the other videos, so
 building it is cheap; every video is still read and decoded on its own) with ``--tracks``
 ground-truth tracks each. Then it exports the first ``--small`` videos and all of them with
 ``server.datasets.export.write_export`` (the code behind the CLI and the export job), each
@@ -38,7 +38,7 @@ def _rss_mib() -> float:
 
 def build(data_dir: Path, n_videos: int, n_frames: int, n_tracks: int, distinct: int) -> None:
     """The synthetic project: project 1 with ``n_videos`` ready videos and their tracks."""
-    from assist.synthetic import make_video
+    from scenes.gentle import make_video
     from server.app import open_storage
     from server.config import Settings
     from server.datasets.imports import imported_track_fields

@@ -1,6 +1,6 @@
 """Flow benchmark: speed and accuracy of every engine, and the size and time of stored flow.
 
-For 256x256, 480p (854x480) and 1080p synthetic video (``assist.synthetic``, exact ground
+For 256x256, 480p (854x480) and 1080p synthetic video (``scenes.gentle``, exact ground
 truth) it prints, per engine and DIS preset, flow fields per second (one direction, frames
 already decoded and converted; fastest of three repeats) and the mean end-point error over
 pixels visible in both frames. It then runs the real pipeline (``compute_video_flow`` into a
@@ -31,7 +31,7 @@ from assist.flow import (
     get_engine,
 )
 from assist.flow_store import FlowStore
-from assist.synthetic import make_video
+from scenes.gentle import make_video
 
 RESOLUTIONS = {"256x256": (256, 256), "480p": (480, 854), "1080p": (1080, 1920)}
 ENGINES = [f"dis-{p}" for p in DIS_PRESETS] + ["farneback"]

@@ -61,7 +61,8 @@ def vtest() -> Path:
 
 
 def synthetic(folder: Path) -> Path:
-    from assist.synthetic import make_video, write_video
+    from scenes.gentle import make_video
+    from scenes.render import write_video
 
     path = folder / "synthetic-795.mp4"
     write_video(make_video(seed=5, n_frames=795, height=576, width=768), path)

@@ -1,7 +1,7 @@
 """Simulated annotator: how many clicks each interpolation mode needs for an accurate track,
 on videos uploaded through the service's real ingest path.
 
-Synthetic videos with exact ground truth, ``--scenes gentle`` (``assist.synthetic``, camera
+Synthetic videos with exact ground truth, ``--scenes gentle`` (``scenes.gentle``, camera
 shake on; 4 videos x 120 frames at 256x256 by default) or ``--scenes hard``
 (``scenes.hard``: fast pans, shake, occluding sprites, motion blur, lighting, noise; 3 x 100
 frames at 640x360 by default, evaluation seeds), are encoded with ``--codec`` (``h264``,
@@ -66,9 +66,9 @@ from assist.flow import DEFAULT_ENGINE
 from assist.flow_store import FlowStore
 from assist.hints import click_hints
 from assist.keyframes import Keyframe
-from assist.synthetic import make_video as make_gentle
 from assist.track import MAX_SOLVE_SECONDS, ArrayFlow, Interpolation, VideoFlow
 from scenes.codecs import CODECS, write_video
+from scenes.gentle import make_video as make_gentle
 from scenes.hard import EVAL_SEEDS
 from scenes.hard import make_video as make_hard
 
@@ -255,7 +255,7 @@ def annotate_segment(
 
 
 def make_scene(scenes: str, seed: int, n_frames: int, width: int, height: int) -> Any:
-    """A gentle (``assist.synthetic``) or hard (``scenes.hard``, raw frames: the codec is the
+    """A gentle (``scenes.gentle``) or hard (``scenes.hard``, raw frames: the codec is the
     upload's) scene."""
     if scenes == "gentle":
         return make_gentle(seed, n_frames, height, width)

@@ -2,7 +2,7 @@
 headroom table: where flow chaining loses its AJ.
 
 The set: ``--n24`` videos of 24 frames and ``--n100`` of 100 frames at 256x256, ``--scenes
-gentle`` (``assist.synthetic.make_video`` with seeds ``EVAL_SEED_BASE + i`` of
+gentle`` (``scenes.gentle.make_video`` with seeds ``EVAL_SEED_BASE + i`` of
 ``model.training``; the training seeds are all ``>= 10**9``) or ``--scenes hard``
 (``scenes.hard.make_video`` with evaluation seeds ``scenes.hard.EVAL_SEEDS[i]``, through an
 H.264 round trip as an uploaded video is; training seeds are ``>= TRAIN_SEED_BASE``), each
@@ -41,7 +41,6 @@ import numpy as np
 import torch
 
 from assist.flow import get_engine
-from assist.synthetic import make_video
 from assist.track import ArrayFlow
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.flow_init import chain_flow
@@ -55,6 +54,7 @@ from model.tapvid import (
 )
 from model.training import EVAL_SEED_BASE
 from model.two_stage import TwoStagePredictor
+from scenes.gentle import make_video
 from scenes.hard import EVAL_SEEDS
 from scenes.hard import make_video as make_hard
 

@@ -1,6 +1,6 @@
 """Training TAP-Net on on-the-fly synthetic video (``python -m model.train``).
 
-**Data.** Every clip is a fresh ``assist.synthetic.make_video`` scene of ``n_frames`` frames
+**Data.** Every clip is a fresh ``scenes.gentle.make_video`` scene of ``n_frames`` frames
 at 256x256 with exact ground truth. Seeds are split so no training clip is ever an
 evaluation clip: training clip ``i`` of step ``s`` with run seed ``r`` uses video seed
 ``TRAIN_SEED_BASE + r * 10**8 + (s * batch_size + i) // scene_reuse`` (all ``>= 10**9``;
@@ -44,12 +44,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from assist.synthetic import make_video
 from model.checkpoint import load_model, save_weights
 from model.config import TapNetConfig
 from model.losses import tapnet_loss
 from model.network import TapNet
 from model.tapvid import compute_tapvid_metrics
+from scenes.gentle import make_video
 
 TRAIN_SEED_BASE = 10**9
 VALIDATION_SEED_BASE = 900_000

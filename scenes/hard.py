@@ -1,10 +1,10 @@
 """The hard scene set: synthetic videos that look and move like handheld footage, with exact
 ground truth, deterministic from a seed.
 
-Today's scenes (``assist.synthetic``) move gently; trackers tuned on them fall apart on real
+Today's scenes (``scenes.gentle``) move gently; trackers tuned on them fall apart on real
 video (issues #13 and #15). A scene here has the same structure and conventions (layers
 drawn back to front, each with a homography per frame from its rest coordinates to image
-coordinates, :class:`assist.synthetic.SyntheticVideo` for the ground truth), with:
+coordinates, :class:`scenes.render.SyntheticVideo` for the ground truth), with:
 
 * **textures**: photograph-like, made procedurally (``scenes.texture``), nothing downloaded
   and none of the photographs the gentle set and the shipped model were made from;
@@ -28,7 +28,7 @@ never hidden tests nothing, one where they are mostly hidden tests little.
 
 Coordinates follow DESIGN.md: ``(x, y)`` in pixels, origin at the outer top-left corner,
 the centre of pixel ``(col, row)`` at ``(col + 0.5, row + 0.5)``. :func:`make_video`
-returns a :class:`HardVideo`, a :class:`~assist.synthetic.SyntheticVideo` whose
+returns a :class:`HardVideo`, a :class:`~scenes.render.SyntheticVideo` whose
 ``tracks``/``sample_tracks``/``label_map``/``true_flow`` describe the frames' own times and
 whose ``frame(t)``/``frames`` are the blurred, lit, noisy (and compressed) frames, so every
 consumer of the gentle set can take either.
@@ -53,8 +53,17 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from assist.synthetic import Layer, SyntheticVideo, Warp
 from scenes.codecs import CODECS, round_trip
+from scenes.render import (
+    Layer,
+    SyntheticVideo,
+    Warp,
+    apply_homography,
+    linear,
+    rotation,
+    smooth_curve,
+    translation,
+)
 from scenes.texture import photo_like
 
 SUB = 8  # motion steps per frame interval (motion blur samples come from these)
@@ -101,45 +110,6 @@ class HardOptions:
 # -- motion -------------------------------------------------------------------------------
 
 
-def _curve(rng: np.random.Generator, n: int, sigma: float, dims: int = 1) -> np.ndarray:
-    """A stationary smooth random curve ``[n, dims]`` of unit standard deviation: white
-    noise filtered by a Gaussian of ``sigma`` samples."""
-    pad = int(4 * sigma) + 1
-    noise = rng.standard_normal((n + 2 * pad, dims))
-    curve = gaussian_filter1d(noise, sigma, axis=0, truncate=4.0)[pad : pad + n]
-    impulse = np.zeros(2 * pad + 1)
-    impulse[pad] = 1.0
-    return curve / np.linalg.norm(gaussian_filter1d(impulse, sigma, truncate=4.0))
-
-
-def _translation(tx: float, ty: float) -> np.ndarray:
-    return np.array([[1.0, 0.0, tx], [0.0, 1.0, ty], [0.0, 0.0, 1.0]])
-
-
-def _rotation(theta: float) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _linear(a: np.ndarray) -> np.ndarray:
-    h = np.eye(3)
-    h[:2, :2] = a
-    return h
-
-
-def _apply(h: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Homographies ``[..., 3, 3]`` applied to ``points`` ``[..., 2]`` (broadcast)."""
-    x, y = points[..., 0], points[..., 1]
-    w = h[..., 2, 0] * x + h[..., 2, 1] * y + h[..., 2, 2]
-    return np.stack(
-        [
-            (h[..., 0, 0] * x + h[..., 0, 1] * y + h[..., 0, 2]) / w,
-            (h[..., 1, 0] * x + h[..., 1, 1] * y + h[..., 1, 2]) / w,
-        ],
-        axis=-1,
-    )
-
-
 def _capped(velocity: np.ndarray, cap: float) -> np.ndarray:
     speed = np.linalg.norm(velocity, axis=1, keepdims=True)
     return velocity * np.minimum(1.0, cap / np.maximum(speed, 1e-12))
@@ -154,26 +124,26 @@ def _camera(
     frames = SUB  # samples per frame interval
     # Whip pans back and forth: a smooth velocity, its integral high-passed so the camera
     # keeps looking at about the same place over a long clip (as a handheld operator does).
-    velocity = _curve(rng, n, 6 * frames, 2) * rng.uniform(1.5, 3.0) * k
+    velocity = smooth_curve(rng, n, 6 * frames, 2) * rng.uniform(1.5, 3.0) * k
     velocity = _capped(velocity * opt.pan, _MAX_PAN * k * opt.pan)
     pan = np.cumsum(velocity, axis=0) / frames
     pan -= gaussian_filter1d(pan, 30 * frames, axis=0, mode="nearest")
     motion = opt.camera_motion
-    roll = _curve(rng, n, 12 * frames)[:, 0] * 0.15 * motion
+    roll = smooth_curve(rng, n, 12 * frames)[:, 0] * 0.15 * motion
     push = rng.uniform(-0.004, 0.004) * np.arange(n) / frames
-    zoom = np.exp((_curve(rng, n, 15 * frames)[:, 0] * 0.12 + push) * motion)
-    tilt = _curve(rng, n, 25 * frames, 2) * 1.5e-4 / k * motion
-    jitter = _curve(rng, n, 0.8 * frames, 3) * opt.shake
+    zoom = np.exp((smooth_curve(rng, n, 15 * frames)[:, 0] * 0.12 + push) * motion)
+    tilt = smooth_curve(rng, n, 25 * frames, 2) * 1.5e-4 / k * motion
+    jitter = smooth_curve(rng, n, 0.8 * frames, 3) * opt.shake
     centre = np.array([width / 2, height / 2])
     cams, steady = np.empty((2, n, 3, 3))
     for j in range(n):
         perspective = np.eye(3)
         perspective[2, :2] = tilt[j]
-        lens = _linear(np.eye(2) * zoom[j]) @ perspective @ _translation(*-(centre + pan[j]))
-        steady[j] = _translation(*centre) @ _rotation(roll[j]) @ lens
+        lens = linear(np.eye(2) * zoom[j]) @ perspective @ translation(*-(centre + pan[j]))
+        steady[j] = translation(*centre) @ rotation(roll[j]) @ lens
         cams[j] = (
-            _translation(*(centre + jitter[j, :2] * 1.5 * k))
-            @ _rotation(roll[j] + jitter[j, 2] * 0.003)
+            translation(*(centre + jitter[j, :2] * 1.5 * k))
+            @ rotation(roll[j] + jitter[j, 2] * 0.003)
             @ lens
         )
     return cams, steady
@@ -185,11 +155,11 @@ def _background(
     """A texture covering everything the cameras see, and the world shift that makes world
     coordinates its texture coordinates (right-multiply the cameras by it)."""
     corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], float)
-    seen = _apply(np.linalg.inv(cams)[:, None], corners[None]).reshape(-1, 2)
+    seen = apply_homography(np.linalg.inv(cams)[:, None], corners[None]).reshape(-1, 2)
     low = seen.min(axis=0) - 4.0
     size = np.ceil(seen.max(axis=0) + 4.0 - low).astype(int)
     scale = min(height, width) / 256
-    return photo_like(rng, int(size[0]), int(size[1]), scale), _translation(*low)
+    return photo_like(rng, int(size[0]), int(size[1]), scale), translation(*low)
 
 
 def _sprite(rng: np.random.Generator, diameter: float, scale: float) -> tuple[np.ndarray, ...]:
@@ -215,7 +185,7 @@ def _wander(
     """A path ``[n, 2]`` (``SUB`` steps per frame) that drifts with a smoothly changing
     velocity and, once more than ``margin`` beyond the frame, is pulled back in: it leaves
     the frame now and then and comes back."""
-    velocity = _curve(rng, n, 12 * SUB, 2) * speed + rng.normal(0, speed, 2)
+    velocity = smooth_curve(rng, n, 12 * SUB, 2) * speed + rng.normal(0, speed, 2)
     position = np.array([width, height]) * rng.uniform(0.15, 0.85, 2)
     low, high = np.array([-margin, -margin]), np.array([width + margin, height + margin])
     path = np.empty((n, 2))
@@ -246,25 +216,25 @@ def _object(
     v = opt.object_speed
     path = _wander(rng, n, height, width, 0.3 * diameter, rng.uniform(0.5, 3.0) * k * v)
     if rng.random() < 0.5:  # a subject the camera follows: its path is in the steady view
-        world = _apply(np.linalg.inv(steady), path)
+        world = apply_homography(np.linalg.inv(steady), path)
     else:  # a thing in the world, swept by the pans
-        world = _apply(np.linalg.inv(steady[0]), path)
+        world = apply_homography(np.linalg.inv(steady[0]), path)
     time = np.arange(n) / SUB
     angle = rng.uniform(0, 2 * np.pi) + rng.uniform(-0.05, 0.05) * v * time
-    angle += _curve(rng, n, 12 * SUB)[:, 0] * 0.25 * v
+    angle += smooth_curve(rng, n, 12 * SUB)[:, 0] * 0.25 * v
     growth = rng.uniform(-0.006, 0.006) * v * time
-    scale = np.exp(np.clip(_curve(rng, n, 15 * SUB)[:, 0] * 0.15 * v + growth, -0.5, 0.5))
-    stretch = _curve(rng, n, 10 * SUB, 2) * 0.08 if nonrigid else np.zeros((n, 2))
+    scale = np.exp(np.clip(smooth_curve(rng, n, 15 * SUB)[:, 0] * 0.15 * v + growth, -0.5, 0.5))
+    stretch = smooth_curve(rng, n, 10 * SUB, 2) * 0.08 if nonrigid else np.zeros((n, 2))
     homographies = np.empty((n, 3, 3))
     for j in range(n):
         e, s = stretch[j]
         deform = np.array([[1 + e, s], [s, 1 - e]])
         homographies[j] = (
             cams[j]
-            @ _translation(*world[j])
-            @ _rotation(angle[j])
-            @ _linear(deform * scale[j])
-            @ _translation(-side / 2, -side / 2)
+            @ translation(*world[j])
+            @ rotation(angle[j])
+            @ linear(deform * scale[j])
+            @ translation(-side / 2, -side / 2)
         )
     warp = None
     if nonrigid:
@@ -274,7 +244,7 @@ def _object(
         frequencies = np.stack([np.cos(headings[:, 0]), np.sin(headings[:, 0])], 1) / periods
         directions = np.stack([np.cos(headings[:, 1]), np.sin(headings[:, 1])], 1)
         gain = 2 * np.pi * np.linalg.norm(frequencies, axis=1)
-        amplitudes = _curve(rng, n, 10 * SUB, modes) * (0.12 / gain)
+        amplitudes = smooth_curve(rng, n, 10 * SUB, modes) * (0.12 / gain)
         amplitudes *= min(1.0, 0.3 / max(float(np.abs(amplitudes).dot(gain).max()), 1e-12))
         warp = Warp(amplitudes, directions, frequencies, rng.uniform(0, 2 * np.pi, modes))
     return texture, alpha, homographies, warp
@@ -302,15 +272,15 @@ class Look:
 def _look(rng: np.random.Generator, n: int, opt: HardOptions) -> Look:
     light = opt.lighting
     t = np.arange(n)
-    gains = 1 + _curve(rng, n, 15)[:, 0] * 0.12 * light
+    gains = 1 + smooth_curve(rng, n, 15)[:, 0] * 0.12 * light
     if rng.random() < 0.5:  # auto-exposure adapting over a few frames
         step = rng.choice([-1, 1]) * rng.uniform(0.08, 0.2) * light
         gains *= 1 + step / (1 + np.exp(-(t - rng.uniform(0.2, 0.8) * n) / 2.0))
     return Look(
         gains=gains,
-        offsets=_curve(rng, n, 20)[:, 0] * 6 * light,
-        white=1 + _curve(rng, n, 25, 3) * 0.04 * light,
-        gradients=_curve(rng, n, 20, 2) * 0.25 * light,
+        offsets=smooth_curve(rng, n, 20)[:, 0] * 6 * light,
+        white=1 + smooth_curve(rng, n, 25, 3) * 0.04 * light,
+        gradients=smooth_curve(rng, n, 20, 2) * 0.25 * light,
         vignette=rng.uniform(0.0, 0.3) * light,
         noise_sigma=rng.uniform(2.0, 5.0) * opt.noise,
     )

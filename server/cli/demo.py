@@ -1,7 +1,7 @@
 """The demo project behind ``make demo``: three users, a project and a synthetic video.
 
 Idempotent: running it again reuses what exists. The video comes from the synthetic
-generator (``assist.synthetic``), so the demo needs nothing downloaded.
+generator (``scenes.gentle``), so the demo needs nothing downloaded.
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from pathlib import Path
 
 from sqlalchemy import select
 
-from assist.synthetic import make_video, write_video
+from scenes.gentle import make_video
+from scenes.render import write_video
 from server.app import open_storage
 from server.auth import Passwords
 from server.cli.run_here import add_video_file

@@ -17,7 +17,7 @@ from assist.flow import (
     compute_video_flow,
     get_engine,
 )
-from assist.synthetic import make_translation_video, make_video
+from scenes.gentle import make_translation_video, make_video
 
 VELOCITY = (2.3, -1.6)  # px per frame, deliberately sub-pixel
 

@@ -30,7 +30,7 @@ from assist.flow_store import (
     dequantize,
     quantize,
 )
-from assist.synthetic import make_video
+from scenes.gentle import make_video
 
 H, W, TILE = 50, 70, 16  # edge blocks are partial on purpose
 

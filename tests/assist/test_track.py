@@ -10,7 +10,6 @@ import pytest
 from assist.flow import compute_video_flow, get_engine
 from assist.keyframes import Keyframe, parse_keyframes
 from assist.shortest_path import solve
-from assist.synthetic import make_translation_video
 from assist.track import (
     ArrayFlow,
     GapCache,
@@ -20,6 +19,7 @@ from assist.track import (
     interpolate_gap,
     propagate,
 )
+from scenes.gentle import make_translation_video
 
 W, H, T = 40, 30, 30
 

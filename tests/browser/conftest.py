@@ -13,7 +13,8 @@ from typing import Any
 import pytest
 from playwright.sync_api import Browser, ConsoleMessage, Page, sync_playwright
 
-from assist.synthetic import make_video, write_video
+from scenes.gentle import make_video
+from scenes.render import write_video
 from server.config import Settings
 from tests.conftest import FAST_KDF
 from tests.live import LiveServer

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from assist.synthetic import make_video
 from model.tapnet import TapNetPredictor
 from model.training import EVAL_SEED_BASE
+from scenes.gentle import make_video
 
 SIZE, N_FRAMES, N_TRACKS = 256, 24, 16
 

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import torch
 
-from assist.synthetic import make_video
 from assist.track import ArrayFlow
 from model.config import RefinerConfig, TapNetConfig
 from model.flow_init import chain_flow
@@ -19,6 +18,7 @@ from model.network import TapNet
 from model.refiner import Refiner
 from model.tapnet import TapNetPredictor
 from model.two_stage import TwoStagePredictor
+from scenes.gentle import make_video
 from scenes.hard import make_video as make_hard
 from tests.model.test_tapnet import OneHotCells
 

@@ -7,9 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-from assist.synthetic import SyntheticVideo, write_video
 from scenes.codecs import CODECS, decode_video, round_trip
 from scenes.hard import EVAL_SEEDS, TRAIN_SEED_BASE, HardVideo, make_video, split
+from scenes.render import SyntheticVideo, write_video
 
 
 @pytest.fixture(scope="module")

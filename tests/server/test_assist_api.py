@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from assist.synthetic import make_video, write_video
+from scenes.gentle import make_video
+from scenes.render import write_video
 from server.config import Settings
 from tests.live import LiveServer
 

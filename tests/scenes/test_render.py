@@ -7,14 +7,8 @@ import av
 import numpy as np
 import pytest
 
-from assist.synthetic import (
-    Layer,
-    SyntheticVideo,
-    Warp,
-    make_translation_video,
-    make_video,
-    write_video,
-)
+from scenes.gentle import make_translation_video, make_video
+from scenes.render import Layer, SyntheticVideo, Warp, write_video
 
 SIGMA = 1.2  # px, the dots of the rendering test
 

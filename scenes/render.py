@@ -1,13 +1,12 @@
-"""Synthetic videos with exact ground-truth point tracks, deterministic from a seed.
+"""Rendering of synthetic videos with exact ground-truth point tracks: the layer model that
+every scene set (``scenes.gentle``, ``scenes.hard``) draws its scenes with.
 
-Tests, benchmarks, the demo project and model training need videos whose true motion is known
-exactly. A video here is a stack of 2-D layers drawn back to front: a background (a photograph
-or texture shipped with scikit-image, seen through a moving, shaking camera) and sprites cut
-from photographs with random blob-shaped masks. Every layer has, per frame, a homography from
-its *rest* coordinates to image coordinates and optionally a smooth invertible warp, so any
-pixel of any frame maps exactly to a point of the layer's texture and from there to every
-other frame. A point is occluded where a nearer layer covers it (alpha > 0.5) or where it lies
-outside the frame. Lighting change, sensor noise and JPEG compression alter appearance only.
+A video is a stack of 2-D layers drawn back to front: a background and sprites with alpha
+masks. Every layer has, per frame, a homography from its *rest* coordinates to image
+coordinates and optionally a smooth invertible warp, so any pixel of any frame maps exactly
+to a point of the layer's texture and from there to every other frame. A point is occluded
+where a nearer layer covers it (alpha > 0.5) or where it lies outside the frame. Lighting
+change, sensor noise and JPEG compression alter appearance only.
 
 Coordinates follow DESIGN.md: ``(x, y)`` in pixels, origin at the outer top-left corner, the
 centre of pixel ``(col, row)`` at ``(col + 0.5, row + 0.5)``. Rendering conjugates every map
@@ -15,10 +14,11 @@ by the half-pixel shift before handing it to OpenCV (whose pixel centres are int
 rendered image of a texture point lies at its ground-truth position; the only rendering error
 is OpenCV's 1/32-pixel fixed-point interpolation (at most 1/64 px).
 
-Entry points: :func:`make_video` (random scene from a seed), :func:`make_translation_video`
-(a textured plane translating at a known velocity), :class:`SyntheticVideo` (``frames``,
-``frame(t)``, ``tracks(queries)``, ``sample_tracks(n, rng)``, ``true_flow(t0, t1)``,
-``label_map(t)``) and :func:`write_video` (H.264 mp4 via PyAV).
+Here: :class:`SyntheticVideo` (``frames``, ``frame(t)``, ``tracks(queries)``,
+``sample_tracks(n, rng)``, ``true_flow(t0, t1)``, ``label_map(t)``) with its :class:`Layer`,
+:class:`Warp` and :class:`Appearance`; the homography helpers the scene sets build motion
+from (:func:`translation`, :func:`rotation`, :func:`linear`, :func:`apply_homography`,
+:func:`smooth_curve`); and :func:`write_video` (H.264 mp4 via PyAV).
 """
 
 from __future__ import annotations
@@ -28,100 +28,25 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
 
 import av
 import cv2
 import numpy as np
-import skimage.data
 from scipy.ndimage import gaussian_filter1d
 
-# Photographs and textures of skimage.data that ship with the wheel (no download needed).
-COLOR_PHOTOS: tuple[str, ...] = (
-    "astronaut",
-    "coffee",
-    "chelsea",
-    "rocket",
-    "immunohistochemistry",
-)
-GRAY_TEXTURES: tuple[str, ...] = ("brick", "grass", "gravel", "camera", "moon")
-
 _COVER = 0.5  # alpha above which a layer hides what lies behind it
-_MOSAIC_CELL = 256  # px; every picture above is at least 300 px on its short side
 
 
-@functools.cache
-def _photo(name: str) -> np.ndarray:
-    """``skimage.data.<name>`` as float32 RGB ``[h, w, 3]`` in 0..255 (read-only, cached)."""
-    image = np.asarray(getattr(skimage.data, name)(), dtype=np.float32)
-    if image.ndim == 2:
-        image = np.repeat(image[..., None], 3, axis=2)
-    image = np.ascontiguousarray(image[..., :3])
-    image.setflags(write=False)
-    return image
-
-
-def _picture(rng: np.random.Generator) -> np.ndarray:
-    """A random photograph, or a grey texture tinted with a random colour."""
-    names = COLOR_PHOTOS + GRAY_TEXTURES
-    name = names[rng.integers(len(names))]
-    image = _photo(name)
-    if name in GRAY_TEXTURES:
-        image = image * rng.uniform(0.55, 1.15, size=3).astype(np.float32)
-    return image
-
-
-def _crop(
-    rng: np.random.Generator, picture: np.ndarray, size: tuple[int, int], fill: float
-) -> np.ndarray:
-    """A random crop of ``picture`` with the aspect of ``size`` ``(w, h)``, resized to it.
-
-    The crop spans ``fill`` (0..1] of the largest such crop the picture allows.
-    """
-    ph, pw = picture.shape[:2]
-    scale = min(pw / size[0], ph / size[1]) * fill
-    cw, ch = max(int(size[0] * scale), 1), max(int(size[1] * scale), 1)
-    cx, cy = rng.integers(0, pw - cw + 1), rng.integers(0, ph - ch + 1)
-    shrink = cw > size[0]
-    return cv2.resize(
-        np.ascontiguousarray(picture[cy : cy + ch, cx : cx + cw]),
-        size,
-        interpolation=cv2.INTER_AREA if shrink else cv2.INTER_CUBIC,
-    )
-
-
-def _backdrop(rng: np.random.Generator, size: tuple[int, int]) -> np.ndarray:
-    """A background texture of ``size`` ``(w, h)``: one picture where that needs little
-    enlarging, else a mosaic of pictures at their own resolution, so that large frames have
-    the fine detail of real footage rather than the blur of a 4x enlargement (which makes the
-    flow presets look alike at 1080p)."""
-    picture = _picture(rng)
-    ph, pw = picture.shape[:2]
-    if min(pw / size[0], ph / size[1]) >= 1 / 1.5:
-        return _crop(rng, picture, size, rng.uniform(0.7, 1.0))
-    cell = _MOSAIC_CELL
-    w, h = size
-    mosaic = np.empty((h, w, 3), np.float32)
-    for y in range(0, h, cell):
-        for x in range(0, w, cell):
-            tile = _picture(rng)
-            native = cell / min(tile.shape[:2])  # crop fill that keeps the picture's scale
-            mosaic[y : y + cell, x : x + cell] = _crop(rng, tile, (cell, cell), native)[
-                : h - y, : w - x
-            ]
-    return mosaic
-
-
-def _translation(tx: float, ty: float) -> np.ndarray:
+def translation(tx: float, ty: float) -> np.ndarray:
     return np.array([[1.0, 0.0, tx], [0.0, 1.0, ty], [0.0, 0.0, 1.0]])
 
 
 # Image coordinates -> OpenCV index coordinates (pixel centres at integers) and back.
-_TO_INDEX = _translation(-0.5, -0.5)
-_FROM_INDEX = _translation(0.5, 0.5)
+_TO_INDEX = translation(-0.5, -0.5)
+_FROM_INDEX = translation(0.5, 0.5)
 
 
-def _apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
+def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``h`` ``[..., 3, 3]`` applied to ``points`` ``[..., 2]`` (broadcast), as ``(x, y)``."""
     x, y = points[..., 0], points[..., 1]
     hx = h[..., 0, 0] * x + h[..., 0, 1] * y + h[..., 0, 2]
@@ -142,6 +67,29 @@ def _bilinear(image: np.ndarray, points: np.ndarray) -> np.ndarray:
     top = padded[y0, x0] * (1 - fx) + padded[y0, x0 + 1] * fx
     bottom = padded[y0 + 1, x0] * (1 - fx) + padded[y0 + 1, x0 + 1] * fx
     return top * (1 - fy) + bottom * fy
+
+
+def smooth_curve(rng: np.random.Generator, n: int, sigma: float, dims: int = 1) -> np.ndarray:
+    """A stationary random curve ``[n, dims]``: white noise Gaussian-filtered over ``sigma``
+    frames, scaled to unit standard deviation (exactly, so short clips move like long ones)."""
+    pad = int(4 * sigma) + 1
+    noise = rng.standard_normal((n + 2 * pad, dims))
+    curve = gaussian_filter1d(noise, sigma, axis=0, truncate=4.0)[pad : pad + n]
+    impulse = np.zeros(2 * pad + 1)
+    impulse[pad] = 1.0
+    return curve / np.linalg.norm(gaussian_filter1d(impulse, sigma, truncate=4.0))
+
+
+def rotation(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def linear(a: np.ndarray) -> np.ndarray:
+    """A 2x2 matrix as a 3x3 homography."""
+    h = np.eye(3)
+    h[:2, :2] = a
+    return h
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,13 +165,13 @@ class Layer:
 
     def to_texture(self, points: np.ndarray, t: np.ndarray | int) -> np.ndarray:
         """Texture coordinates of image ``points`` ``[..., 2]`` seen in frames ``t``."""
-        rest = _apply_homography(self.inverses[t], points)
+        rest = apply_homography(self.inverses[t], points)
         return rest if self.warp is None else self.warp.apply(rest, t)
 
     def to_image(self, uv: np.ndarray, t: np.ndarray | int) -> np.ndarray:
         """Image coordinates in frames ``t`` of texture points ``uv`` ``[..., 2]``."""
         rest = uv if self.warp is None else self.warp.invert(uv, t)
-        return _apply_homography(self.homographies[t], rest)
+        return apply_homography(self.homographies[t], rest)
 
     def coverage(self, points: np.ndarray, t: np.ndarray | int) -> np.ndarray:
         """Alpha of this layer at image ``points`` in frames ``t`` (bilinear)."""
@@ -238,7 +186,7 @@ class Layer:
         h, w = self.alpha.shape
         m = 0.0 if self.warp is None else self.warp.max_displacement(t)
         corners = np.array([[-m, -m], [w + m, -m], [-m, h + m], [w + m, h + m]])
-        xy = _apply_homography(self.homographies[t], corners)
+        xy = apply_homography(self.homographies[t], corners)
         x0, y0 = np.floor(xy.min(axis=0)).astype(int) - 1
         x1, y1 = np.ceil(xy.max(axis=0)).astype(int) + 1
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
@@ -252,7 +200,7 @@ class Layer:
         if self.warp is None:
             # Output index (i, j) of the box -> full-image index -> image coords -> rest coords
             # -> texture index. OpenCV applies it to integer indices (pixel centres).
-            m = _TO_INDEX @ self.inverses[t] @ _FROM_INDEX @ _translation(x0, y0)
+            m = _TO_INDEX @ self.inverses[t] @ _FROM_INDEX @ translation(x0, y0)
             return cv2.warpPerspective(
                 self._premultiplied,
                 m,
@@ -505,266 +453,6 @@ class SyntheticVideo:
             flow[sel] = out - grid[sel]
         shape = (self.height, self.width)
         return flow.reshape(*shape, 2).astype(np.float32), occluded.reshape(shape)
-
-
-# -- random scenes -----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SyntheticOptions:
-    """Knobs of :func:`make_video`; every strength is relative (1 = default, 0 = off).
-
-    Distances scale with ``min(height, width) / 256`` so a scene looks alike at any size.
-    """
-
-    n_objects: int = 4  # sprites in front of the background, random depth order
-    exiting_objects: int = 1  # of which this many leave the frame during the video
-    nonrigid: bool = True  # every other sprite stretches, shears and warps smoothly
-    camera_motion: float = 1.0  # slow pan, zoom, roll and perspective tilt
-    shake: float = 1.0  # high-frequency camera jitter, ~1.5 px std at 256 px
-    object_speed: float = 1.0  # sprite translation and rotation speed
-    lighting: float = 1.0  # global gain/offset drift and a moving brightness gradient
-    noise_sigma: float = 2.0  # Gaussian sensor noise, grey levels
-    jpeg_quality: int | None = None  # JPEG-compress each frame at this quality
-
-
-def _smooth(rng: np.random.Generator, n: int, sigma: float, dims: int = 1) -> np.ndarray:
-    """A stationary random curve ``[n, dims]``: white noise Gaussian-filtered over ``sigma``
-    frames, scaled to unit standard deviation (exactly, so short clips move like long ones)."""
-    pad = int(4 * sigma) + 1
-    noise = rng.standard_normal((n + 2 * pad, dims))
-    curve = gaussian_filter1d(noise, sigma, axis=0, truncate=4.0)[pad : pad + n]
-    impulse = np.zeros(2 * pad + 1)
-    impulse[pad] = 1.0
-    return curve / np.linalg.norm(gaussian_filter1d(impulse, sigma, truncate=4.0))
-
-
-def _rotation(theta: float) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _linear(a: np.ndarray) -> np.ndarray:
-    """A 2x2 matrix as a 3x3 homography."""
-    h = np.eye(3)
-    h[:2, :2] = a
-    return h
-
-
-def _camera(
-    rng: np.random.Generator, n: int, height: int, width: int, opt: SyntheticOptions
-) -> tuple[np.ndarray, np.ndarray]:
-    """World -> image homographies ``[n, 3, 3]``, with shake and without it (``steady``).
-
-    The world point at the image centre drifts and wanders; the camera also rolls, zooms and
-    tilts (perspective) slowly, and shakes with a correlation time of about one frame.
-    """
-    k = min(height, width) / 256
-    motion, shake = opt.camera_motion, opt.shake
-    drift = rng.normal(0, 0.4 * k, 2) * motion
-    pan = drift * np.arange(n)[:, None] + _smooth(rng, n, 20, 2) * 6 * k * motion
-    roll = _smooth(rng, n, 25)[:, 0] * 0.03 * motion
-    zoom = np.exp(_smooth(rng, n, 25)[:, 0] * 0.05 * motion)
-    tilt = _smooth(rng, n, 25, 2) * 1e-4 / k * motion
-    jitter = _smooth(rng, n, 0.8, 3) * shake
-    centre = np.array([width / 2, height / 2])
-    cams, steady = np.empty((2, n, 3, 3))
-    for t in range(n):
-        perspective = np.eye(3)
-        perspective[2, :2] = tilt[t]
-        lens = _linear(np.eye(2) * zoom[t]) @ perspective @ _translation(*-(centre + pan[t]))
-        steady[t] = _translation(*centre) @ _rotation(roll[t]) @ lens
-        cams[t] = (
-            _translation(*(centre + jitter[t, :2] * 1.5 * k))
-            @ _rotation(roll[t] + jitter[t, 2] * 0.002)
-            @ lens
-        )
-    return cams, steady
-
-
-def _background(
-    rng: np.random.Generator, cams: np.ndarray, height: int, width: int
-) -> tuple[Layer, np.ndarray]:
-    """A background covering everything the cameras see, and the world shift that makes
-    world coordinates its texture coordinates (right-multiply the cameras by it)."""
-    corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], float)
-    seen = _apply_homography(np.linalg.inv(cams)[:, None], corners[None]).reshape(-1, 2)
-    margin = 4.0
-    low = seen.min(axis=0) - margin
-    size = np.ceil(seen.max(axis=0) + margin - low).astype(int)
-    shift = _translation(*low)
-    texture = _backdrop(rng, (int(size[0]), int(size[1])))
-    return Layer(texture=texture, alpha=None, homographies=cams @ shift), shift
-
-
-def _sprite(rng: np.random.Generator, diameter: float) -> tuple[np.ndarray, np.ndarray]:
-    """A blob-shaped cut-out of a random picture: texture ``[s, s, 3]`` and alpha ``[s, s]``."""
-    side = int(np.ceil(diameter)) + 4
-    picture = _picture(rng)
-    # The most textured of a few random crops: flat sprites teach a tracker nothing.
-    crops = [_crop(rng, picture, (side, side), rng.uniform(0.25, 0.6)) for _ in range(4)]
-    texture = max(crops, key=lambda c: float(cv2.Laplacian(c.mean(axis=2), cv2.CV_32F).var()))
-    # Star-convex outline r(theta) with a few random harmonics, antialiased over ~1 px.
-    harmonics = np.arange(2, 6)
-    weights = rng.uniform(-0.25, 0.25, len(harmonics)) / harmonics
-    phases = rng.uniform(0, 2 * np.pi, len(harmonics))
-    c = side / 2
-    yy, xx = np.mgrid[0:side, 0:side] + 0.5
-    theta = np.arctan2(yy - c, xx - c)
-    shape = 1 + (weights * np.cos(harmonics * theta[..., None] + phases)).sum(axis=-1)
-    radius = shape * (diameter / 2) / (1 + np.abs(weights).sum())
-    alpha = np.clip(radius - np.hypot(xx - c, yy - c) + 0.5, 0.0, 1.0).astype(np.float32)
-    return texture, alpha
-
-
-def _distance_to_border(start: np.ndarray, direction: np.ndarray, height: int, width: int) -> float:
-    """Distance along ``direction`` from ``start`` to the frame border."""
-    limits = []
-    for axis, extent in ((0, width), (1, height)):
-        d = direction[axis]
-        if abs(d) > 1e-9:
-            limits.append(((extent if d > 0 else 0) - start[axis]) / d)
-    return min(limits)
-
-
-def _object(
-    rng: np.random.Generator,
-    n: int,
-    height: int,
-    width: int,
-    cams: np.ndarray,
-    steady: np.ndarray,
-    exiting: bool,
-    nonrigid: bool,
-    opt: SyntheticOptions,
-) -> Layer:
-    k = min(height, width) / 256
-    diameter = min(height, width) * rng.uniform(0.18, 0.38)
-    texture, alpha = _sprite(rng, diameter)
-    side = alpha.shape[0]
-    start = np.array([width, height]) * rng.uniform(0.2, 0.8, 2)
-    heading = rng.uniform(0, 2 * np.pi)
-    direction = np.array([np.cos(heading), np.sin(heading)])
-    if exiting:
-        # Fully out of view ~80% into the video. A fast object on a long clip starts outside
-        # and enters first; on a clip too short to leave at 1-3 px/frame it moves faster.
-        speed = rng.uniform(1.0, 3.0) * k * opt.object_speed
-        t_exit = 0.8 * max(n - 1, 1)
-        ahead = _distance_to_border(start, direction, height, width) + diameter
-        behind = _distance_to_border(start, -direction, height, width) + diameter
-        back = float(np.clip(speed * t_exit - ahead, 0.0, behind))
-        speed = (ahead + back) / t_exit
-        start = start - direction * back
-    else:
-        speed = rng.uniform(0.1, 1.0) * k * opt.object_speed
-    path = start + direction * speed * np.arange(n)[:, None]
-    path += _smooth(rng, n, 15, 2) * 4 * k * opt.object_speed
-    # ``path`` is where the steady camera sees the object; it shakes with the real one.
-    world = _apply_homography(np.linalg.inv(steady), path)
-    spin = rng.uniform(-0.015, 0.015) * opt.object_speed
-    angle = rng.uniform(0, 2 * np.pi) + spin * np.arange(n)
-    angle += _smooth(rng, n, 15)[:, 0] * 0.1 * opt.object_speed
-    scale = np.exp(_smooth(rng, n, 20)[:, 0] * 0.1)
-    stretch = _smooth(rng, n, 12, 2) * 0.08 if nonrigid else np.zeros((n, 2))
-    homographies = np.empty((n, 3, 3))
-    for t in range(n):
-        e, s = stretch[t]
-        deform = np.array([[1 + e, s], [s, 1 - e]])
-        homographies[t] = (
-            cams[t]
-            @ _translation(*world[t])
-            @ _rotation(angle[t])
-            @ _linear(deform * scale[t])
-            @ _translation(-side / 2, -side / 2)
-        )
-    warp = None
-    if nonrigid:
-        modes = 3
-        periods = side * rng.uniform(0.6, 1.5, (modes, 1))
-        headings = rng.uniform(0, 2 * np.pi, (modes, 2))
-        frequencies = np.stack([np.cos(headings[:, 0]), np.sin(headings[:, 0])], 1) / periods
-        directions = np.stack([np.cos(headings[:, 1]), np.sin(headings[:, 1])], 1)
-        gain = 2 * np.pi * np.linalg.norm(frequencies, axis=1)
-        # Amplitudes oscillate in time; their total Lipschitz constant stays at <= 0.3.
-        amplitudes = _smooth(rng, n, 12, modes) * (0.1 / gain)
-        amplitudes *= min(1.0, 0.3 / max(float(np.abs(amplitudes).dot(gain).max()), 1e-12))
-        warp = Warp(amplitudes, directions, frequencies, rng.uniform(0, 2 * np.pi, modes))
-    return Layer(texture=texture, alpha=alpha, homographies=homographies, warp=warp)
-
-
-def _appearance(rng: np.random.Generator, n: int, opt: SyntheticOptions) -> Appearance:
-    light = opt.lighting
-    return Appearance(
-        gains=1 + _smooth(rng, n, 20)[:, 0] * 0.08 * light,
-        offsets=_smooth(rng, n, 20)[:, 0] * 6 * light,
-        gradients=_smooth(rng, n, 20, 2) * 0.15 * light,
-        noise_sigma=opt.noise_sigma,
-        jpeg_quality=opt.jpeg_quality,
-    )
-
-
-def make_video(
-    seed: int, n_frames: int = 100, height: int = 256, width: int = 256, **options: Any
-) -> SyntheticVideo:
-    """A random layered scene, the same for the same arguments.
-
-    ``options`` are the fields of :class:`SyntheticOptions` (an unknown name is a
-    ``TypeError``). Frames render lazily: ``video.frames`` or ``video.frame(t)``.
-    """
-    opt = SyntheticOptions(**options)
-    if n_frames < 1 or height < 8 or width < 8:
-        raise ValueError("a video needs at least one frame of at least 8x8 pixels")
-    if not 0 <= opt.exiting_objects <= opt.n_objects:
-        raise ValueError("exiting_objects must be between 0 and n_objects")
-    rng = np.random.default_rng(seed)
-    cams, steady = _camera(rng, n_frames, height, width, opt)
-    background, shift = _background(rng, cams, height, width)
-    cams, steady = cams @ shift, steady @ shift
-    exiting = set(rng.permutation(opt.n_objects)[: opt.exiting_objects].tolist())
-    objects = [
-        _object(
-            rng,
-            n_frames,
-            height,
-            width,
-            cams,
-            steady,
-            i in exiting,
-            opt.nonrigid and i % 2 == 1,
-            opt,
-        )
-        for i in range(opt.n_objects)
-    ]
-    order = rng.permutation(opt.n_objects)  # depth order, back to front
-    layers = [background] + [objects[i] for i in order]
-    return SyntheticVideo(layers, height, width, _appearance(rng, n_frames, opt), seed)
-
-
-def make_translation_video(
-    seed: int,
-    n_frames: int,
-    height: int,
-    width: int,
-    velocity: tuple[float, float],
-    noise_sigma: float = 0.0,
-) -> SyntheticVideo:
-    """A textured plane moving by ``velocity`` ``(dx, dy)`` pixels per frame, nothing else.
-
-    The true flow is ``velocity`` at every pixel of every frame pair.
-    """
-    rng = np.random.default_rng(seed)
-    vx, vy = velocity
-    extent = (
-        int(np.ceil(width + abs(vx) * n_frames + 8)),
-        int(np.ceil(height + abs(vy) * n_frames + 8)),
-    )
-    texture = _crop(rng, _picture(rng), extent, 1.0)
-    origin = (-4 - max(0.0, vx) * n_frames, -4 - max(0.0, vy) * n_frames)
-    homographies = np.stack(
-        [_translation(origin[0] + vx * t, origin[1] + vy * t) for t in range(n_frames)]
-    )
-    layer = Layer(texture=texture, alpha=None, homographies=homographies)
-    return SyntheticVideo([layer], height, width, Appearance(noise_sigma=noise_sigma), seed)
 
 
 def write_video(
