@@ -33,10 +33,13 @@ No lower bound on the cost to go is used, deliberately: no exact method may skip
 pixel of frame ``k + 1`` whose flow was not read either, and so on to the end, each step free:
 a path cheaper than the optimum that the method cannot have ruled out. (A bound that holds
 for every unread pixel would need every pixel of the frames read: 2M per 1080p frame, far
-more than the search reads.) The work is the number of those states. Each frame's min-plus
-step is evaluated either by pushing every kept state onto the pixels of the square around its
-disc (when discs are small; values above the budget are dropped, so a push beyond the disc
-changes nothing) or by an exact nearest-neighbour query (when they are large):
+more than the search reads.) The work is the number of those states (on the 100-frame 1080p
+gaps of ``benchmarks/assist_speed.py`` the passes keep within 1 % of the states with ``D_k(q)
+<= OPT``: the budget is already as low as it can be), so what is left to make fast is the
+work per state. Each frame's min-plus step is evaluated either by pushing every kept state
+onto the pixels of the square around its disc (when discs are small; values above the budget
+are dropped, so a push beyond the disc changes nothing), in compiled loops (numba: a push
+costs a nanosecond or two), or by an exact nearest-neighbour query (when they are large):
 ``D + ||q - g||^2`` is the squared distance from ``(q, 0)`` to ``(g, sqrt(D))`` in 3-D, which
 a k-d tree answers in logarithmic time.
 
@@ -55,10 +58,10 @@ from __future__ import annotations
 import math
 import operator
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -70,20 +73,17 @@ BAND_RADIUS = 4
 grid near its edges): the band whose optimum is the first upper bound."""
 FIRST_PASS = 2.0
 """The first pass's budget, as a multiple of the guide's estimate of the optimum (plus 1)."""
-PUSH_LIMIT = 48.0
-"""Push kept states onto their discs while that costs at most this many pushes per target
-pixel; above it, use the k-d tree (whose cost does not grow with the disc size)."""
+PUSH_LIMIT = 256.0
+"""Push kept states onto their discs while that costs at most this many pushes per pixel of
+their bounding box; above it, use the k-d tree (whose cost does not grow with the disc size:
+about a microsecond a pixel, against a nanosecond or two a push)."""
 SPARSE_LIMIT = 8.0
-"""Collect pushes in a dense array unless its area exceeds this many cells per push (scattered
-flow), in which case pushes are reduced by sorting their pixel indices instead."""
+"""Collect pushes in a dense array over the discs' bounding box unless it has more than this
+many pixels per push (scattered states), in which case the pushes are listed and sorted."""
 
 _RELATIVE_SLACK = 1e-9  # the pruning bound is U * (1 + this) + this, above float rounding
-_CHUNK = 1 << 16  # pushes evaluated in one array (a few hundred kB: they stay in the cache)
-_GROUP_COST = 5000
-"""Pushes are evaluated in groups of states pushed equally far; one more group costs about
-as much time as this many pushes (some 15 numpy calls of a microsecond or more each, against
-about 3 ns a push), so a group is pushed as far as the next one out when that costs fewer
-extra pushes than this."""
+_MARGIN = 1e-6  # px added to each disc's radius and half-chords against float rounding
+_CHUNK = 1 << 14  # states pushed in one compiled call between two looks at the clock
 _BAND_EVERY = 4  # frames between two looks for a better bound through the band
 _QUERY_CHUNK = 1 << 13  # k-d tree queries between two looks at the clock
 
@@ -221,6 +221,15 @@ class _FlowFrames:
             )
         return values[:, 0], values[:, 1]
 
+    def targets(self, k: int, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where the flow of frame ``k`` leads pixels ``(cols, rows)``: ``g = pixel + flow``."""
+        if self._pixels is not None:
+            gx, gy, finite = _targets(self._pixels[k], cols, rows, self.width)
+            if finite:
+                return gx, gy
+        fx, fy = self.at(k, cols, rows)  # raises if non-finite
+        return cols + fx, rows + fy
+
     def pixel(self, k: int, col: int, row: int) -> tuple[float, float]:
         """``(dx, dy)`` of ``flow[k]`` at one pixel."""
         if self._numpy:
@@ -334,11 +343,9 @@ class _Band:
         for i in range(n - 1, -1, -1):
             if i == n - 1:  # to the end
                 cost = np.square(guide[n, 0] - self._gx[i]) + np.square(guide[n, 1] - self._gy[i])
-            else:  # to the window of frame i + 1, a row at a time: [h, w, sources]
-                ex = np.square((self._c0[i + 1] + ox)[:, None] - self._gx[i])
-                ey = np.square((self._r0[i + 1] + oy)[:, None] - self._gy[i])
-                along = (ex[None, :, :] + to_go[-1].reshape(h, w, 1)).min(axis=1)
-                cost = (along + ey).min(axis=0)
+            else:  # to the window of frame i + 1
+                c0, r0 = int(self._c0[i + 1]), int(self._r0[i + 1])
+                cost = _window_step(self._gx[i], self._gy[i], c0, r0, w, h, to_go[-1])
             to_go.append(cost)
         to_go.reverse()
         self._to_go = to_go
@@ -399,8 +406,8 @@ def _forward(
             tau = bound + _RELATIVE_SLACK
             keep = cost <= tau
             cols, rows, cost = cols[keep], rows[keep], cost[keep]
-        fx, fy = frames.at(k, cols, rows)
-        layer = _Layer(cols, rows, cost, cols + fx, rows + fy)
+        gx, gy = frames.targets(k, cols, rows)
+        layer = _Layer(cols, rows, cost, gx, gy)
         layers.append(layer)
         if k + 1 < end[0]:
             _on_time(deadline)
@@ -418,26 +425,23 @@ def _step(
     deadline: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixels ``q`` of the next frame with ``min_p cost_p + ||q - g_p||^2 <= tau``, and that
-    minimum. State ``p`` only reaches pixels within ``radius = sqrt(tau - cost_p)`` of
-    ``g_p``: columns ``ceil(gx - radius) .. floor(gx + radius)``, rows likewise; its square is
-    the ``side x side`` pixels from the first of each, ``side`` the larger of the two counts."""
-    radius = np.sqrt(np.maximum(tau - cost, 0.0))
-    sx, sy = np.ceil(gx - radius), np.ceil(gy - radius)
-    side = np.maximum(np.floor(gx + radius) - sx, np.floor(gy + radius) - sy) + 1.0
-    x0, x1 = float(sx.min()), float((sx + side).max()) - 1.0
-    y0, y1 = float(sy.min()), float((sy + side).max()) - 1.0
-    if x0 < 0 or y0 < 0 or x1 > width - 1 or y1 > height - 1:  # some squares leave the grid
-        meets = (sx + side > 0) & (sx <= width - 1) & (sy + side > 0) & (sy <= height - 1)
-        if not meets.any():
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
-        cost, gx, gy, sx, sy, side = (a[meets] for a in (cost, gx, gy, sx, sy, side))
-        x0, x1 = max(float(sx.min()), 0.0), min(float((sx + side).max()) - 1.0, width - 1.0)
-        y0, y1 = max(float(sy.min()), 0.0), min(float((sy + side).max()) - 1.0, height - 1.0)
-    rect = (int(x0), int(x1), int(y0), int(y1))
-    area = (rect[1] - rect[0] + 1) * (rect[3] - rect[2] + 1)
-    if float(np.square(side).sum()) > PUSH_LIMIT * area:
-        return _nearest_step(cost, gx, gy, rect, tau, deadline)
-    return _push_step(cost, gx - sx, gy - sy, sx, sy, side, tau, width, height, deadline)
+    minimum. State ``p`` only reaches the pixels of its disc of radius ``sqrt(tau - cost_p)``
+    around ``g_p``; the discs' bounding box in the grid and the pixels of the squares around
+    them (an upper bound on the pushes) choose how the step is evaluated."""
+    c0, c1, r0, r1, pushes = _reach(cost, gx, gy, tau, _MARGIN, width, height)
+    if pushes == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), cost[:0]
+    area = (c1 - c0 + 1) * (r1 - r0 + 1)
+    if pushes > PUSH_LIMIT * area:
+        return _nearest_step(cost, gx, gy, (c0, c1, r0, r1), tau, deadline)
+    if area > SPARSE_LIMIT * pushes:
+        return _sparse_pushes(cost, gx, gy, tau, _MARGIN, width, height, pushes)
+    best = np.full((r1 - r0 + 1) * (c1 - c0 + 1), np.inf)
+    for i in range(0, cost.size, _CHUNK):
+        _on_time(deadline)
+        chunk = slice(i, i + _CHUNK)
+        _dense_pushes(cost[chunk], gx[chunk], gy[chunk], tau, _MARGIN, c0, c1, r0, r1, best)
+    return _kept(best, tau, c0, r0, c1 - c0 + 1)
 
 
 def _nearest_step(
@@ -465,89 +469,209 @@ def _nearest_step(
     return cols[keep], rows[keep], value[keep]
 
 
-def _push_step(
+# The compiled kernels (numba, cached on disk next to this file: compiled once per machine).
+# Each walks a state's disc row by row: the rows within ``radius + margin`` of ``g``, on each
+# the columns within its half-chord ``+ margin``, so float rounding never leaves out a pixel
+# whose value is within the budget (``margin`` px more may be pushed: values above the
+# budget, dropped with the others).
+
+
+@numba.njit(cache=True, nogil=True)
+def _reach(
     cost: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    sx: np.ndarray,
-    sy: np.ndarray,
-    side: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
     tau: float,
+    margin: float,
     width: int,
     height: int,
-    deadline: float = math.inf,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The min-plus step by pushing each state (``g = (sx, sy) + (dx, dy)``) onto the
-    ``side x side`` pixels from ``(sx, sy)``; keeps per-pixel minima ``<= tau``.
+) -> tuple[int, int, int, int, int]:
+    """The bounding box ``c0, c1, r0, r1`` (inclusive) in the grid of the states' discs, and
+    the pixels of the grid within the squares around them (0 when no disc meets the grid)."""
+    c0, c1, r0, r1, pushes = width, -1, height, -1, 0
+    for i in range(cost.size):
+        rest = tau - cost[i]
+        if rest < 0.0:
+            continue
+        radius = math.sqrt(rest) + margin
+        lo_c = max(np.ceil(gx[i] - radius), 0.0)
+        hi_c = min(np.floor(gx[i] + radius), width - 1.0)
+        lo_r = max(np.ceil(gy[i] - radius), 0.0)
+        hi_r = min(np.floor(gy[i] + radius), height - 1.0)
+        if lo_c > hi_c or lo_r > hi_r:
+            continue
+        a, b, c, d = int(lo_c), int(hi_c), int(lo_r), int(hi_r)
+        pushes += (b - a + 1) * (d - c + 1)
+        c0, c1, r0, r1 = min(c0, a), max(c1, b), min(r0, c), max(r1, d)
+    return c0, c1, r0, r1, pushes
 
-    States may be pushed onto larger squares (:data:`_GROUP_COST`): pixels outside a state's
-    disc get values above ``tau``, so they are dropped with the others above ``tau``."""
-    sx, sy, side = sx.astype(np.int64), sy.astype(np.int64), _grouped(side.astype(np.int64))
-    x0, y0 = int(sx.min()), int(sy.min())
-    span_x, span_y = int((sx + side).max()) - x0, int((sy + side).max()) - y0
-    pushes = int(np.square(side).sum())
-    if span_x * span_y > SPARSE_LIMIT * pushes:
-        values, pixels = [], []
-        for chunk, o, value in _pushes(cost, dx, dy, side):
-            _on_time(deadline)
-            col, row = sx[chunk] + o, sy[chunk] + o
-            inside = ((row >= 0) & (row < height))[:, None, :] & ((col >= 0) & (col < width))
-            values.append(value[inside])
-            pixels.append((row[:, None, :] * width + col[None, :, :])[inside])
-        unique, inverse = np.unique(np.concatenate(pixels), return_inverse=True)
-        best = np.full(unique.size, np.inf)
-        np.minimum.at(best, inverse, np.concatenate(values))
-        keep = best <= tau
-        return unique[keep] % width, unique[keep] // width, best[keep]
-    best = np.full(span_y * span_x, np.inf)
-    base = (sy - y0) * span_x + (sx - x0)
-    for chunk, o, value in _pushes(cost, dx, dy, side):
-        _on_time(deadline)
-        index = (o[:, :, None] * span_x + o) + base[chunk]
-        np.minimum.at(best, index.ravel(), value.ravel())
-    kept = np.flatnonzero(best <= tau)
-    cost = best[kept]
-    rows, cols = np.divmod(kept, span_x)
-    rows += y0
-    cols += x0
-    if x0 < 0 or y0 < 0 or x0 + span_x > width or y0 + span_y > height:
-        inside = (cols >= 0) & (cols < width) & (rows >= 0) & (rows < height)
-        cols, rows, cost = cols[inside], rows[inside], cost[inside]
+
+@numba.njit(cache=True, nogil=True)
+def _dense_pushes(
+    cost: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    tau: float,
+    margin: float,
+    c0: int,
+    c1: int,
+    r0: int,
+    r1: int,
+    best: np.ndarray,
+) -> None:
+    """Lower ``best`` (the pixels of columns ``c0..c1`` and rows ``r0..r1``, row-major) to
+    ``cost_p + ||q - g_p||^2`` at every pixel ``q`` of the square around each state's disc
+    (the pixel columns and rows the disc spans: about 4/pi its pixels, but without a square
+    root per row, 2x faster than walking the disc's rows)."""
+    span = c1 - c0 + 1
+    ex = np.empty(span)
+    for i in range(cost.size):
+        rest = tau - cost[i]
+        if rest < 0.0:
+            continue
+        x, y = gx[i], gy[i]
+        radius = math.sqrt(rest) + margin
+        lo_r, hi_r = max(np.ceil(y - radius), float(r0)), min(np.floor(y + radius), float(r1))
+        lo_c, hi_c = max(np.ceil(x - radius), float(c0)), min(np.floor(x + radius), float(c1))
+        if lo_r > hi_r or lo_c > hi_c:  # (also before any conversion of a value off the grid)
+            continue
+        a, b = int(lo_c), int(hi_c) + 1
+        for col in range(a, b):
+            ex[col - a] = (col - x) * (col - x)
+        for row in range(int(lo_r), int(hi_r) + 1):
+            ey = cost[i] + (row - y) * (row - y)
+            base = (row - r0) * span + a - c0
+            for j in range(b - a):
+                value = ey + ex[j]
+                old = best[base + j]
+                best[base + j] = value if value < old else old
+
+
+@numba.njit(cache=True, nogil=True)
+def _kept(
+    best: np.ndarray, tau: float, c0: int, r0: int, span: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pixels of ``best`` (row-major, ``span`` columns from ``(c0, r0)``) at most ``tau``:
+    columns, rows and values, in raster order."""
+    n = 0
+    for value in best:
+        if value <= tau:
+            n += 1
+    cols, rows, cost = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    j = 0
+    for row in range(best.size // span):
+        base = row * span
+        for col in range(span):
+            if best[base + col] <= tau:
+                cols[j], rows[j], cost[j] = c0 + col, r0 + row, best[base + col]
+                j += 1
     return cols, rows, cost
 
 
-def _grouped(side: np.ndarray) -> np.ndarray:
-    """``side``, each raised to the next larger side of a group pushed separately: from the
-    largest down, a side joins the group above it while that costs fewer than
-    :data:`_GROUP_COST` extra pushes."""
-    counts = np.bincount(side)
-    target = np.arange(counts.size)
-    levels = np.flatnonzero(counts)[::-1].tolist()
-    group = levels[0]
-    for w in levels[1:]:
-        if counts[w] * (group**2 - w**2) < _GROUP_COST:
-            target[w] = group
+@numba.njit(cache=True, nogil=True)
+def _sparse_pushes(
+    cost: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    tau: float,
+    margin: float,
+    width: int,
+    height: int,
+    pushes: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The step for states scattered over an area much larger than their discs: every push
+    within the grid listed (at most ``pushes``), sorted by pixel, reduced to each pixel's
+    minimum; the pixels at most ``tau``, in raster order."""
+    pixel, value = np.empty(pushes, np.int64), np.empty(pushes)
+    n = 0
+    for i in range(cost.size):
+        rest = tau - cost[i]
+        if rest < 0.0:
+            continue
+        x, y = gx[i], gy[i]
+        radius = math.sqrt(rest) + margin
+        lo_r = max(np.ceil(y - radius), 0.0)
+        hi_r = min(np.floor(y + radius), height - 1.0)
+        if lo_r > hi_r:
+            continue
+        for row in range(int(lo_r), int(hi_r) + 1):
+            ey = cost[i] + (row - y) * (row - y)
+            half = math.sqrt(max(tau - ey, 0.0)) + margin
+            lo_c, hi_c = max(np.ceil(x - half), 0.0), min(np.floor(x + half), width - 1.0)
+            if lo_c > hi_c:
+                continue
+            for col in range(int(lo_c), int(hi_c) + 1):
+                v = ey + (col - x) * (col - x)
+                if v <= tau:
+                    pixel[n], value[n] = row * width + col, v
+                    n += 1
+    order = np.argsort(pixel[:n])
+    cols, rows, out = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    m = -1
+    for i in order:
+        if m >= 0 and rows[m] * width + cols[m] == pixel[i]:
+            out[m] = min(out[m], value[i])
         else:
-            group = w
-    return target[side] if len(levels) > 1 else side
+            m += 1
+            rows[m], cols[m] = pixel[i] // width, pixel[i] % width
+            out[m] = value[i]
+    return cols[: m + 1], rows[: m + 1], out[: m + 1]
 
 
-def _pushes(
-    cost: np.ndarray, dx: np.ndarray, dy: np.ndarray, side: np.ndarray
-) -> Iterator[tuple[np.ndarray | slice, np.ndarray, np.ndarray]]:
-    """Per group of states of equal side ``w`` (in chunks of at most ``_CHUNK`` pushes): the
-    states (indices or a slice), the offsets ``o = 0..w-1`` ``[w, 1]``, and the values
-    ``[w, w, n]`` (y offset, x offset, state) of pushing them onto ``(sx, sy) + (o_x, o_y)``."""
-    counts = np.bincount(side)
-    for w in np.flatnonzero(counts).tolist():
-        group = np.flatnonzero(side == w) if counts[w] < side.size else None
-        o = np.arange(w)[:, None]
-        per_chunk = max(_CHUNK // max(w * w, 1), 1)
-        for i in range(0, int(counts[w]), per_chunk):
-            chunk = slice(i, i + per_chunk) if group is None else group[i : i + per_chunk]
-            ex = np.square(o - dx[chunk])
-            ey = np.square(o - dy[chunk]) + cost[chunk]
-            yield chunk, o, ey[:, None, :] + ex[None, :, :]
+@numba.njit(cache=True, nogil=True)
+def _targets(
+    pixels: np.ndarray, cols: np.ndarray, rows: np.ndarray, width: int
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(col + dx, row + dy)`` for one frame's flow ``pixels`` (``[H * W, 2]``) at ``(cols,
+    rows)``, as float64, and whether all the flow read is finite."""
+    gx, gy = np.empty(cols.size), np.empty(cols.size)
+    finite = True
+    for i in range(cols.size):
+        j = rows[i] * width + cols[i]
+        fx, fy = np.float64(pixels[j, 0]), np.float64(pixels[j, 1])
+        if not (math.isfinite(fx) and math.isfinite(fy)):
+            finite = False
+        gx[i], gy[i] = cols[i] + fx, rows[i] + fy
+    return gx, gy, finite
+
+
+@numba.njit(cache=True, nogil=True)
+def _window_step(
+    gx: np.ndarray, gy: np.ndarray, c0: int, r0: int, w: int, h: int, to_go: np.ndarray
+) -> np.ndarray:
+    """Per source ``g`` the least ``||q - g||^2 + to_go[q]`` over the ``w x h`` window of
+    pixels from ``(c0, r0)`` (``to_go`` row-major over it); a row whose least ``to_go`` plus
+    its distance from ``g`` cannot beat the best so far is skipped."""
+    floor = np.empty(h)
+    for a in range(h):
+        floor[a] = to_go[a * w : (a + 1) * w].min()
+    out = np.empty(gx.size)
+    for i in range(gx.size):
+        best = np.inf
+        for a in range(h):
+            ey = (r0 + a - gy[i]) * (r0 + a - gy[i])
+            if ey + floor[a] >= best:
+                continue
+            for b in range(w):
+                value = ey + (c0 + b - gx[i]) * (c0 + b - gx[i]) + to_go[a * w + b]
+                best = min(best, value)
+        out[i] = best
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _predecessor(
+    cost: np.ndarray, gx: np.ndarray, gy: np.ndarray, col: int, row: int
+) -> tuple[int, float]:
+    """The state with the least ``cost + ||(col, row) - g||^2`` (the first of equals) and its
+    step's cost ``||(col, row) - g||^2``."""
+    j, best, step = 0, np.inf, 0.0
+    for i in range(cost.size):
+        ex, ey = col - gx[i], row - gy[i]
+        value = cost[i] + (ex * ex + ey * ey)
+        if value < best:
+            j, best, step = i, value, ex * ex + ey * ey
+    return j, step
 
 
 def _backtrack(layers: list[_Layer], end: Point) -> tuple[np.ndarray, float]:
@@ -557,9 +681,7 @@ def _backtrack(layers: list[_Layer], end: Point) -> tuple[np.ndarray, float]:
     total = 0.0
     for i in range(len(layers) - 1, -1, -1):
         layer = layers[i]
-        ex = path[i + 1, 0] - layer.gx
-        ey = path[i + 1, 1] - layer.gy
-        j = int(np.argmin(layer.cost + ex * ex + ey * ey))
-        total += float(ex[j] * ex[j] + ey[j] * ey[j])
+        j, step = _predecessor(layer.cost, layer.gx, layer.gy, path[i + 1, 0], path[i + 1, 1])
+        total += step
         path[i] = layer.cols[j], layer.rows[j]
     return path, total

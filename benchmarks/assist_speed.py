@@ -180,14 +180,14 @@ def kept_states(flow: np.ndarray, start: tuple, end: tuple) -> int:
     (the module docstring says why), so this is the work no exact search can skip. Counted
     by wrapping the reader the forward passes call once per frame with the kept pixels."""
     count = 0
-    read = shortest_path._FlowFrames.at
+    read = shortest_path._FlowFrames.targets
 
     def counting(frames: object, k: int, cols: np.ndarray, rows: np.ndarray) -> object:
         nonlocal count
         count += cols.size
         return read(frames, k, cols, rows)
 
-    with mock.patch.object(shortest_path._FlowFrames, "at", counting):
+    with mock.patch.object(shortest_path._FlowFrames, "targets", counting):
         solve(flow, start, end)
     return count
 

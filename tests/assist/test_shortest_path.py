@@ -20,15 +20,14 @@ import assist.shortest_path as sp
 from assist.shortest_path import solve
 
 # Thresholds that force one way of evaluating each frame's min-plus step (pushing stays bounded
-# so that the huge discs of far-off-grid flows still go to the k-d tree).
-# Pushes go either in groups of equal reach or all as far as the farthest (``_GROUP_COST``).
+# so that the huge discs of far-off-grid flows still go to the k-d tree); dense pushes also
+# in calls of one state at a time.
 METHODS = {
     "default": {"PUSH_LIMIT": sp.PUSH_LIMIT},
     "nearest": {"PUSH_LIMIT": -1.0},
-    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 64, "_GROUP_COST": 0},
-    "push-dense-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_GROUP_COST": 2**62},
-    "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_GROUP_COST": 0},
-    "push-sparse-one-array": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0, "_GROUP_COST": 2**62},
+    "push-dense": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf},
+    "push-dense-one-state-a-call": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": math.inf, "_CHUNK": 1},
+    "push-sparse": {"PUSH_LIMIT": 1e4, "SPARSE_LIMIT": -1.0},
 }
 
 
