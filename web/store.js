@@ -8,6 +8,7 @@
 
 import { History } from './lib/history.js';
 import { KINDS, replay } from './lib/ops.js';
+import { SESSION, load, loadPrefs, save, savePrefs } from './lib/persisted.js';
 
 let nextKey = 1;
 
@@ -15,13 +16,13 @@ export class Store {
   constructor({ storage = null } = {}) {
     this.storage = storage;
     this.listeners = new Map();
-    const saved = this.load('tapvid.prefs') ?? {};
+    const prefs = loadPrefs(storage);
     this.state = {
-      session: this.load('tapvid.session'),
+      session: load(storage, SESSION),
       route: { name: 'login', params: {} },
       projects: [], project: null, videos: [], video: null,
-      t: 0, direction: 1, playing: false, speed: saved.speed ?? 1, step: saved.step ?? 10,
-      display: { brightness: 1, contrast: 1, magnifier: saved.magnifier ?? true },
+      t: 0, direction: 1, playing: false, speed: prefs.speed, step: prefs.step,
+      display: { brightness: 1, contrast: 1, magnifier: prefs.magnifier },
       mode: 'points', help: false, notice: null,
       docs: { track: [], object: [] },
       selected: { track: null, object: null },
@@ -42,24 +43,15 @@ export class Store {
     for (const fn of this.listeners.get(topic) ?? []) fn(this.state, detail);
   }
 
-  load(name) {
-    try { return JSON.parse(this.storage?.getItem(name) ?? 'null'); } catch { return null; }
-  }
-
-  persist(name, value) {
-    if (value === null) this.storage?.removeItem(name);
-    else this.storage?.setItem(name, JSON.stringify(value));
-  }
-
   persistPrefs() {
     const { speed, step, display } = this.state;
-    this.persist('tapvid.prefs', { v: 1, speed, step, magnifier: display.magnifier });
+    savePrefs(this.storage, { speed, step, magnifier: display.magnifier });
   }
 
   // --- session and navigation -------------------------------------------------------------
   setSession(session) {
     this.state.session = session;
-    this.persist('tapvid.session', session && { v: 1, ...session });
+    save(this.storage, SESSION, session);
     this.emit('session');
   }
 
