@@ -5,6 +5,7 @@
 import { Api } from './api.js';
 import { DashboardPage } from './dashboard-page.js';
 import { $ } from './lib/dom.js';
+import { poll } from './lib/poll.js';
 import { actionFor } from './lib/shortcuts.js';
 import { Store } from './store.js';
 import { Sync } from './sync.js';
@@ -16,8 +17,10 @@ import { InfoView } from './views/info.js';
 import { LoginView } from './views/login.js';
 import { PlayerView } from './views/player.js';
 import { ProjectsView } from './views/projects.js';
+import { SuggestionsView } from './views/suggestions.js';
 import { TimelineView } from './views/timeline.js';
 import { Workspace } from './workspace.js';
+import { Suggestions } from './workspace/suggestions.js';
 
 const store = new Store({ storage: window.localStorage });
 const api = new Api({ token: store.state.session?.token ?? null });
@@ -28,8 +31,10 @@ const projects = new ProjectsView($('#projects-view'));
 const help = new HelpView($('#help-overlay'));
 const dashboard = new DashboardPage({ store, api, chrome, $ });
 const annotateRoot = $('#annotate-view');
+const suggestionsView = new SuggestionsView($('.side.left'));
+const suggestions = new Suggestions({ store, api }); // TAP-Net pre-labels
 const workspace = new Workspace({
-  store, api, sync,
+  store, api, sync, suggestions,
   views: {
     chrome,
     frame: new FrameView({ canvas: $('#frame-canvas'), stage: $('#stage'), loupe: $('#loupe'),
@@ -77,6 +82,10 @@ store.on('task', renderTask);
 store.on('docs', (s, kind) => { if (kind === 'object') renderTask(s); });
 store.on('route', renderTask);
 store.on('projects', (s) => projects.render(s));
+store.on('suggestions', (s) => suggestionsView.render(s));
+store.on('review', (s) => suggestionsView.render(s));
+suggestionsView.bind('prelabel', () => suggestions.prelabel());
+suggestionsView.bind('accept', (s) => suggestions.accept(s));
 chrome.bind('help', () => store.setHelp(!store.state.help));
 help.bind('close', () => store.setHelp(false));
 
@@ -215,7 +224,7 @@ async function completeTask(task) {
     }
     const done = await api.completeTask(task.id);
     store.setTask(null);
-    clearInterval(workspace.beatTimer);
+    workspace.stopHeartbeat();
     store.notify(`Task ${done.id} done: ${KIND_NAMES[done.kind]} complete`);
   } catch (err) {
     store.notify(err.detail ?? String(err));
@@ -226,7 +235,7 @@ async function releaseTask(task) {
   try {
     await api.releaseTask(task.id);
     store.setTask(null);
-    clearInterval(workspace.beatTimer);
+    workspace.stopHeartbeat();
     store.notify(`Task ${task.id} is back in the queue`);
   } catch (err) {
     store.notify(err.detail ?? String(err));
@@ -326,17 +335,21 @@ async function uploadVideos(project, files) {
   }
 }
 
+const VIDEO_POLL_MS = 1500;
 let videoPoll = null;
+/** Keep the project's video list current while a video's frames or flow are being made. */
 function pollVideos(project) {
-  clearTimeout(videoPoll);
-  const busy = store.state.videos.some((v) => !['ready', 'failed'].includes(v.status)
+  videoPoll?.cancel();
+  const busy = (videos) => videos.some((v) => !['ready', 'failed'].includes(v.status)
     || !['ready', 'failed'].includes(v.flow_status));
-  if (!project || !busy) return;
-  videoPoll = setTimeout(async () => {
-    if (store.state.route.name !== 'projects' || store.state.project?.id !== project.id) return;
-    store.setVideos(await api.videos(project.id).catch(() => store.state.videos));
-    pollVideos(project);
-  }, 1500);
+  if (!project || !busy(store.state.videos)) return;
+  videoPoll = poll(async () => {
+    if (store.state.route.name !== 'projects' || store.state.project?.id !== project.id) {
+      return false;
+    }
+    store.setVideos(await api.videos(project.id));
+    return busy(store.state.videos);
+  }, { every: VIDEO_POLL_MS });
 }
 
 async function openVideo(vid, reviewTrack) {

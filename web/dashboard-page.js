@@ -2,6 +2,7 @@
 // (figures and agreement, exports, imports, statistics, tasks, settings and team), turns
 // their events into API calls, and polls exports while one runs. Errors go to a toast.
 
+import { poll } from './lib/poll.js';
 import { DashboardView } from './views/dashboard.js';
 import { ExportsView } from './views/exports.js';
 import { ImportsView } from './views/imports.js';
@@ -82,14 +83,18 @@ export class DashboardPage {
   /** Show the project's exports, and poll them while one is queued or running. */
   async refreshExports() {
     const { pid } = this;
-    clearTimeout(this.exportPoll);
-    if (!this.current(pid)) return;
+    this.exportPoll?.cancel();
+    if (!this.current(pid) || !await this.showExports(pid)) return;
+    this.exportPoll = poll(() => this.showExports(pid), { every: EXPORT_POLL_MS, giveUpAfter: 1 });
+    this.exportPoll.done.catch((err) => this.chrome.toast(err.detail ?? String(err)));
+  }
+
+  /** Render the exports of `pid`; true while one is queued or running there. */
+  async showExports(pid) {
+    if (!this.current(pid)) return false;
     const list = await this.api.exports(pid);
     this.views.exports.render(list);
-    if (list.some((e) => e.status === 'queued' || e.status === 'running')) {
-      this.exportPoll = setTimeout(() => this.attempt(() => this.refreshExports()),
-        EXPORT_POLL_MS);
-    }
+    return list.some((e) => e.status === 'queued' || e.status === 'running');
   }
 
   /** Every user, for an account with the lead role (the team table); else null. */
@@ -211,10 +216,14 @@ export class DashboardPage {
     try {
       let job = await api.uploadImport(this.pid, file, { format, trackState },
         (fraction) => show({ fraction }));
-      while (job.status === 'queued' || job.status === 'running') {
+      const running = () => job.status === 'queued' || job.status === 'running';
+      if (running()) {
         show({ phase: 'import', fraction: job.progress });
-        await new Promise((resolve) => { setTimeout(resolve, IMPORT_POLL_MS); });
-        job = await api.importJob(job.id);
+        await poll(async () => {
+          job = await api.importJob(job.id);
+          if (running()) show({ phase: 'import', fraction: job.progress });
+          return running();
+        }, { every: IMPORT_POLL_MS, giveUpAfter: 1 }).done;
       }
       show({ fraction: 1, status: job.status, error: job.error, summary: job.summary });
       if (job.status === 'done') views.imports.reset();

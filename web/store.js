@@ -27,6 +27,8 @@ export class Store {
       docs: { track: [], object: [] },
       selected: { track: null, object: null },
       review: null, task: null,
+      // TAP-Net suggestions of the open video (workspace/suggestions.js fetches them).
+      suggestions: { videoId: null, items: [], status: '', accepting: null },
     };
     this.history = new History();
   }
@@ -116,6 +118,12 @@ export class Store {
   setHelp(open) { this.state.help = open; this.emit('help'); }
 
   setReview(review) { this.state.review = review; this.emit('review'); }
+
+  /** Change the suggestions' fields (videoId, items, status, accepting: an id or null). */
+  setSuggestions(changes) {
+    Object.assign(this.state.suggestions, changes);
+    this.emit('suggestions');
+  }
 
   /** The workflow task this session holds (a claimed review), or null. */
   setTask(task) { this.state.task = task; this.emit('task'); }

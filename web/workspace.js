@@ -5,19 +5,20 @@ import { boxAt, boxFrames, missingFrames } from './lib/boxes.js';
 import { colorOf } from './lib/dom.js';
 import { FrameCache } from './lib/frames.js';
 import { keyframeTimes, linearDense } from './lib/keyframes.js';
+import { poll } from './lib/poll.js';
 import { cacheCapacity } from './lib/prefetch.js';
-import { SuggestionsPanel } from './views/suggestions.js';
 import { mergeModelFrames, nextFrame, suspiciousFrames } from './lib/suspicious.js';
 
 const HEARTBEAT_MS = 60_000; // while a held task is open and the user is active
+const FLOW_POLL_MS = 3000;
 // What an undo or redo notice calls each kind of edit.
 const EDIT_NAMES = { click: 'keyframe', exit: 'EXIT', delete: 'keyframe deletion', tag: 'tag',
   interpolation: 'interpolation', retime: 'keyframe move', box: 'box', unbox: 'box deletion',
   label: 'label' };
 
 export class Workspace {
-  constructor({ store, api, sync, views }) {
-    Object.assign(this, { store, api, sync, views });
+  constructor({ store, api, sync, views, suggestions }) {
+    Object.assign(this, { store, api, sync, views, suggestions });
     this.frames = null;
     this.image = null;
     this.deleted = { track: [], object: [] }; // a lead's view of what can be restored
@@ -26,11 +27,10 @@ export class Workspace {
     this.hover = null;
     this.draftBox = null;
     this.playTimer = null;
-    this.pollTimer = null;
-    this.beatTimer = null;
+    this.flowPoll = null;
+    this.beat = null;
     this.lastInput = 0;
     this.bindViews();
-    this.suggestions = new SuggestionsPanel({ store, api }); // TAP-Net pre-labels
     const s = store;
     s.on('frame', () => this.onFrame());
     for (const topic of ['docs', 'selection', 'mode', 'display', 'review', 'video-info']) {
@@ -158,8 +158,8 @@ export class Workspace {
   close() {
     this.stopPlay();
     this.suggestions.close();
-    clearTimeout(this.pollTimer);
-    clearInterval(this.beatTimer);
+    this.flowPoll?.cancel();
+    this.stopHeartbeat();
     this.frames?.close();
     this.frames = null;
     this.image = null;
@@ -167,14 +167,16 @@ export class Workspace {
 
   /** Keep flow progress current while the assist is being prepared. */
   pollVideo() {
-    clearTimeout(this.pollTimer);
-    const video = this.store.state.video;
-    if (!video || ['ready', 'failed'].includes(video.flow_status)) return;
-    this.pollTimer = setTimeout(async () => {
-      const fresh = await this.api.video(video.id).catch(() => null);
-      if (fresh && this.store.state.video?.id === fresh.id) this.store.setVideoInfo(fresh);
-      this.pollVideo();
-    }, 3000);
+    this.flowPoll?.cancel();
+    const final = (video) => !video || ['ready', 'failed'].includes(video.flow_status);
+    if (final(this.store.state.video)) return;
+    const { id } = this.store.state.video;
+    this.flowPoll = poll(async () => {
+      const fresh = await this.api.video(id);
+      if (this.store.state.video?.id !== id) return false;
+      this.store.setVideoInfo(fresh);
+      return !final(fresh);
+    }, { every: FLOW_POLL_MS });
   }
 
   get readOnly() {
@@ -223,7 +225,7 @@ export class Workspace {
         base_revision: review.revision });
       const reviewed = doc.server?.points ?? null;
       this.store.docSaved('track', doc.key, out.track, doc.pending.length);
-      clearInterval(this.beatTimer);
+      this.stopHeartbeat();
       const done = body.verdict === 'agree' ? 'Agreed' : 'Corrected';
       const outcome = out.next_round
         ? `${done}: round ${out.next_round} goes to another reviewer`
@@ -274,18 +276,23 @@ export class Workspace {
 
   /** Keep the lease of a held task while the user works (and count that time). */
   startHeartbeat(taskId) {
-    clearInterval(this.beatTimer);
+    this.stopHeartbeat();
     this.lastInput = Date.now();
-    this.beatTimer = setInterval(() => {
-      if (Date.now() - this.lastInput >= HEARTBEAT_MS) return;
-      this.api.heartbeat(taskId).then((task) => this.store.setTask(task)).catch((err) => {
-        if (err.status !== 403 && err.status !== 409) return; // offline: the next beat retries
-        clearInterval(this.beatTimer);
+    this.beat = poll(async () => {
+      if (Date.now() - this.lastInput >= HEARTBEAT_MS) return true; // away: no beat
+      try {
+        this.store.setTask(await this.api.heartbeat(taskId));
+      } catch (err) {
+        if (err.status !== 403 && err.status !== 409) return true; // offline: the next retries
         this.store.setTask(null);
         this.store.notify(`Task ${taskId} is no longer yours: ${err.detail}`);
-      });
-    }, HEARTBEAT_MS);
+        return false;
+      }
+      return true;
+    }, { every: HEARTBEAT_MS });
   }
+
+  stopHeartbeat() { this.beat?.cancel(); }
 
   noteInput() { this.lastInput = Date.now(); }
 
@@ -655,7 +662,6 @@ export class Workspace {
       selectedTrack: selected.track, readOnly: this.readOnly, boxInfo: (o) => this.boxInfo(o),
       deleted: this.deleted });
     this.views.chrome.renderMode(mode, this.readOnly, this.store.selected('track'), this.store.state);
-    this.suggestions.setReadOnly(Boolean(this.store.state.review)); // reviews change one track
   }
 
   renderTimeline() {
