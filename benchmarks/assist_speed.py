@@ -126,8 +126,9 @@ def summary(label: str, wall: list[float], cpu: list[float]) -> None:
     )
 
 
-def solver_section(quick: bool) -> None:
-    print("== solver: assist.shortest_path.solve (exact) ==")
+def dijkstra_ratio(quick: bool) -> float:
+    """How many times faster ``solve`` is than the heapq Dijkstra (median wall time) on 90x160
+    flow with 30-frame gaps, where both run; prints both and checks that the costs agree."""
     print("-- vs plain heapq Dijkstra on the full graph: 90x160 flow, 30-frame gaps --")
     flow = synthetic_flow(1, 40, 90, 160, noise=0.1)
     problems = cases(flow, 3 if quick else 8, gap=30, click_error=5.0, seed=2)
@@ -147,7 +148,12 @@ def solver_section(quick: bool) -> None:
     summary("solve", walls["solve"], cpus["solve"])
     ratio = np.median(walls["dijkstra"]) / np.median(walls["solve"])
     print(f"  solve is {ratio:.0f}x faster than Dijkstra (median wall); costs agree on all cases")
+    return float(ratio)
 
+
+def solver_section(quick: bool) -> None:
+    print("== solver: assist.shortest_path.solve (exact) ==")
+    dijkstra_ratio(quick)
     print("-- solver alone: 1920x1080 flow, 100-frame gaps --")
     for noise, click_error in ((0.1, 10.0), (0.25, 10.0), (0.1, 25.0)):
         flow = synthetic_flow(3, 101, 1080, 1920, noise=noise)

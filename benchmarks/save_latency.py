@@ -13,6 +13,19 @@ with the time of the track's creation (the same keyframes, the round's first sav
 ``--far`` puts the MOVE at a fixed spot 26 px from where the motion leads instead, where the
 exact search runs into its time cut-off (``assist.track.MAX_SOLVE_SECONDS``) on every save.
 
+``--hd`` measures the save on a 250-frame 1920x1080 video instead (issue 15): the repository's
+scene generator (``scenes.gentle.make_video``, seed ``HD_SEED``) renders it to H.264 once
+(kept in ``build/save-latency/``), the real ingest makes its frames and flow, and tracks
+are made from the scene's ground truth as an annotator clicks them: ``ENTER`` where a point's
+longest visible run starts, a ``MOVE`` on the true position every ``HD_EVERY`` frames,
+``EXIT`` where the run ends before the video does. Each save then moves one keyframe of one
+track (picked at random) by up to 3 px from its true position and ``PUT``s the track: the
+service re-solves only the gaps next to that keyframe (``server.services.tracks.GAPS``).
+It prints p50/p95 of those saves, how many of the tracks' flow gaps are exact after each save
+and which were cut off at ``assist.track.MAX_SOLVE_SECONDS`` (their track's ``note`` names
+them), and, in the same run, the solver against the heapq Dijkstra
+(``benchmarks/assist_speed.py``).
+
 Each round starts the server afresh (its caches empty): with the flow tile cache switched
 off (``TAPVID_FLOW_TILE_CACHE_MB=0``: every save reads and decodes its flow again), then with
 the default cache; a last round makes the same saves with ``interpolation: linear`` (no flow
@@ -23,12 +36,15 @@ before/after in one run.
 
     .venv/bin/python benchmarks/save_latency.py [--saves 40] [--synthetic] [--far]
         [--baseline REV]
+    .venv/bin/python benchmarks/save_latency.py --hd [--saves 200] [--tracks 8]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import random
+import re
 import socket
 import statistics
 import subprocess
@@ -36,8 +52,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
+import numpy as np
+
+from assist.track import MAX_SOLVE_SECONDS, MIN_FLOW_GAP
 
 ROOT = Path(__file__).resolve().parents[1]
 CACHE = ROOT / "build" / "opencv-doc"
@@ -46,6 +66,9 @@ ENTER = {"t": 300, "x": 384.5, "y": 288.5, "kind": "ENTER"}
 MOVE_T = 350
 FAR_MOVE = (390.5, 290.5)
 LOGIN = {"username": "lead", "password": "bench-password"}
+HD_SEED, HD_FRAMES, HD_SIZE = 7, 250, (1080, 1920)
+HD_EVERY = 25  # frames between a track's clicks (issue 15 measured 19-29 frames a click)
+CUT = re.compile(r"frames (\d+)-(\d+): the clicks are far from where the motion leads")
 
 
 def vtest() -> Path:
@@ -67,6 +90,127 @@ def synthetic(folder: Path) -> Path:
     path = folder / "synthetic-795.mp4"
     write_video(make_video(seed=5, n_frames=795, height=576, width=768), path)
     return path
+
+
+def hd_video() -> tuple[Any, Path]:
+    """The 250-frame 1080p scene and its H.264 file (rendered once into build/)."""
+    from scenes.gentle import make_video
+    from scenes.render import write_video
+
+    video = make_video(seed=HD_SEED, n_frames=HD_FRAMES, height=HD_SIZE[0], width=HD_SIZE[1])
+    path = ROOT / "build" / "save-latency" / f"scene-{HD_SEED}-{HD_FRAMES}x1080p.mp4"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        partial = path.with_suffix(".partial.mp4")
+        write_video(video, partial, crf=20)
+        partial.rename(path)
+        print(f"rendered {path.name} in {time.perf_counter() - start:.0f} s")
+    return video, path
+
+
+def hd_tracks(video: Any, n: int, seed: int) -> list[list[dict]]:
+    """Keyframes of ``n`` tracks of the scene's ground truth whose longest visible run is at
+    least 4 ``HD_EVERY`` frames: clicks on the true positions every ``HD_EVERY`` frames."""
+    truth = video.sample_tracks(20 * n, np.random.default_rng(seed))
+    height, width = HD_SIZE
+    tracks = []
+    for points, occluded in zip(truth.points, truth.occluded, strict=True):
+        edges = np.diff(np.concatenate([[0], (~occluded).astype(int), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        longest = int(np.argmax(ends - starts))
+        first, last = int(starts[longest]), int(ends[longest]) - 1
+        if last - first < 4 * HD_EVERY:
+            continue
+        keyframes = [
+            {
+                "t": t,
+                "x": float(np.clip(points[t, 0], 0.0, width - 1e-3)),
+                "y": float(np.clip(points[t, 1], 0.0, height - 1e-3)),
+                "kind": "MOVE",
+            }
+            for t in [*range(first, last, HD_EVERY), last]
+        ]
+        keyframes[0]["kind"] = "ENTER"
+        if last < HD_FRAMES - 1:
+            keyframes[-1]["kind"] = "EXIT"
+        tracks.append(keyframes)
+        if len(tracks) == n:
+            break
+    return tracks
+
+
+def flow_gaps(keyframes: list[dict]) -> int:
+    """How many gaps of a track (one segment) the assist solves on the flow."""
+    pairs = zip(keyframes[:-1], keyframes[1:], strict=False)
+    return sum(b["t"] - a["t"] >= MIN_FLOW_GAP for a, b in pairs)
+
+
+def nudged(keyframes: list[dict], j: int, rng: random.Random) -> list[dict]:
+    """``keyframes`` with keyframe ``j`` moved by up to 3 px per axis (within the image)."""
+    out = [dict(kf) for kf in keyframes]
+    height, width = HD_SIZE
+    out[j]["x"] = min(max(out[j]["x"] + rng.randint(-3, 3), 0.0), width - 1e-3)
+    out[j]["y"] = min(max(out[j]["y"] + rng.randint(-3, 3), 0.0), height - 1e-3)
+    return out
+
+
+def hd_main(args: argparse.Namespace, env: dict[str, str], folder: Path) -> None:
+    """The ``--hd`` run: saves of one changed keyframe on a 250-frame 1080p video."""
+    from assist_speed import dijkstra_ratio
+
+    video, source = hd_video()
+    tracks = hd_tracks(video, args.tracks, seed=11)
+    data = folder / "data"
+    video_id, _ = setup(ROOT, data, env, source)
+    print(
+        f"{len(tracks)} tracks of {min(map(len, tracks))}-{max(map(len, tracks))} keyframes "
+        f"every {HD_EVERY} frames, {sum(map(flow_gaps, tracks))} flow gaps in all"
+    )
+    rng = random.Random(12)
+    times, creates, gaps_after, cut_after, cut = [], [], 0, 0, set()
+    with (
+        Server(ROOT, data, env) as server,
+        httpx.Client(base_url=server.url, headers=server.headers, timeout=300) as client,
+    ):
+        ids, revisions = [], []
+        for keyframes in tracks:
+            start = time.perf_counter()
+            response = client.post(f"/api/videos/{video_id}/tracks", json={"keyframes": keyframes})
+            creates.append(time.perf_counter() - start)
+            response.raise_for_status()
+            ids.append(response.json()["id"])
+            revisions.append(response.json()["revision"])
+        for k in range(args.saves):
+            i = k % len(tracks)
+            keyframes = nudged(tracks[i], rng.randrange(len(tracks[i])), rng)
+            body = {"base_revision": revisions[i], "keyframes": keyframes}
+            start = time.perf_counter()
+            response = client.put(f"/api/tracks/{ids[i]}", json=body)
+            times.append(time.perf_counter() - start)
+            response.raise_for_status()
+            revisions[i] = response.json()["revision"]
+            found = CUT.findall(response.json()["note"] or "")
+            gaps_after += flow_gaps(keyframes)
+            cut_after += len(found)
+            cut |= {(ids[i], int(a), int(b)) for a, b in found}
+    p50 = statistics.median(times) * 1e3
+    p95 = statistics.quantiles(times, n=20)[18] * 1e3
+    print(
+        f"  creating the {len(tracks)} tracks (every gap solved): p50 "
+        f"{statistics.median(creates) * 1e3:.0f} ms, max {max(creates) * 1e3:.0f} ms"
+    )
+    print(
+        f"  {len(times)} saves of one changed keyframe: p50 {p50:.1f} ms  p95 {p95:.1f} ms  "
+        f"max {max(times) * 1e3:.1f} ms (target p95 <= 150 ms)"
+    )
+    print(
+        f"  exact gaps after each save: {1 - cut_after / gaps_after:.1%} of {gaps_after} (target "
+        f">= 95 %); cut off at {MAX_SOLVE_SECONDS:g} s: "
+        + (", ".join(f"track {t} frames {a}-{b}" for t, a, b in sorted(cut)) or "none")
+    )
+    ratio = dijkstra_ratio(quick=False)
+    print(f"  the solver against the heapq Dijkstra in the same run: {ratio:.0f}x (target >= 300x)")
 
 
 def _port() -> int:
@@ -185,6 +329,8 @@ def main() -> None:
     parser.add_argument("--synthetic", action="store_true", help="a generated 795-frame video")
     parser.add_argument("--far", action="store_true", help="the MOVE far from the motion")
     parser.add_argument("--baseline", metavar="REV", help="also time the server of REV")
+    parser.add_argument("--hd", action="store_true", help="250 frames of 1080p (see above)")
+    parser.add_argument("--tracks", type=int, default=8, help="tracks saved in turn (--hd)")
     args = parser.parse_args()
     env = {
         **os.environ,
@@ -192,6 +338,10 @@ def main() -> None:
         "TAPVID_ARGON2_TIME_COST": "1",
         "TAPVID_ARGON2_MEMORY_KIB": "8192",
     }
+    if args.hd:
+        with tempfile.TemporaryDirectory() as tmp:
+            hd_main(args, env, Path(tmp))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         source = synthetic(folder) if args.synthetic else vtest()
