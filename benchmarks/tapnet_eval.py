@@ -22,13 +22,18 @@ the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``, Sundar
 chaining's positions with the true occlusion (what perfect visibility would give);
 ``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
 without and with the check (what perfect positions would give). ``two-stage`` is
-``model.two_stage.TwoStagePredictor`` on the same flow with the same TAP-Net and an
-untrained refiner: the chain with the check, re-found at TAP-Net's match where the flow lost
-the point (the refiner, untrained, returns that exactly).
+``model.two_stage.TwoStagePredictor`` on the same flow with the same TAP-Net and the refiner
+of ``--refiner`` (default: the tracker's own, the shipped one); ``two-stage-init`` is the
+tracker's initialisation, which is what an untrained refiner returns: the chain with the
+check, re-found at TAP-Net's match where the flow lost the point. TAP-Net, the
+initialisation and the refined tracks come from one pass of the tracker (``tapnet`` is the
+global stage's own match, as ``TapNetPredictor.predict`` gives it), its features computed
+once per video for both query modes.
 
     .venv/bin/python benchmarks/tapnet_eval.py                  # a few minutes on two cores
     .venv/bin/python benchmarks/tapnet_eval.py --scenes hard
     .venv/bin/python benchmarks/tapnet_eval.py --n24 4 --n100 1 # smoke run
+    .venv/bin/python benchmarks/tapnet_eval.py --refiner runs/refiner/best.pt
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ from assist.flow import get_engine
 from assist.track import ArrayFlow
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.flow_init import chain_flow
+from model.refiner import load_refiner
 from model.tapnet import TapNetPredictor
 from model.tapvid import (
     THRESHOLDS,
@@ -63,6 +69,7 @@ MODES = {"first": sample_queries_first, "strided": sample_queries_strided}
 METHODS = (
     "tapnet",
     "two-stage",
+    "two-stage-init",
     "dis-chain",
     "chain+fb",
     "chain+true-vis",
@@ -74,13 +81,15 @@ METHODS = (
 def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
     """Per method, subset and mode, the list of per-video metric dicts."""
     torch.set_num_threads(args.threads)
+    torch.set_grad_enabled(False)
     predictor = TapNetPredictor(args.checkpoint, device=args.device)
-    two_stage = TwoStagePredictor(predictor)  # untrained refiner: flow, then the global match
+    refiner = load_refiner(args.refiner)[0] if args.refiner else None
+    two_stage = TwoStagePredictor(predictor, refiner)
     engine = get_engine("dis")
     results: dict[str, dict[str, dict[str, list]]] = {
         m: {s: {q: [] for q in MODES} for s in ("24", "100")} for m in METHODS
     }
-    seconds = {"tapnet": 0.0, "two-stage": 0.0, "dis-chain": 0.0}
+    seconds = {"two-stage": 0.0, "dis-chain": 0.0}
     plan = [("24", 24)] * args.n24 + [("100", 100)] * args.n100
     for i, (subset, n_frames) in enumerate(plan):
         if args.scenes == "hard":
@@ -95,15 +104,20 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
         forward = np.stack([engine.compute(frames[t], frames[t + 1]) for t in range(n_frames - 1)])
         backward = np.stack([engine.compute(frames[t + 1], frames[t]) for t in range(n_frames - 1)])
         seconds["dis-chain"] += time.perf_counter() - start
+        start = time.perf_counter()
+        features = two_stage.features(frames)
+        seconds["two-stage"] += time.perf_counter() - start
+        size = (SIZE, SIZE)
         for mode, sample in MODES.items():
             q = sample(truth.occluded, truth.points, frames)
             txy = q["query_points"][0][:, [0, 2, 1]]  # (t, y, x) -> (t, x, y)
             start = time.perf_counter()
-            predicted = predictor.predict(frames, txy)[:2]
-            seconds["tapnet"] += time.perf_counter() - start
-            start = time.perf_counter()
-            staged = two_stage.predict(frames, txy, ArrayFlow(forward, backward))[:2]
+            stages = two_stage.initialise(features, ArrayFlow(forward, backward), txy, size)
+            staged = two_stage.output(two_stage.refine(features, stages), size)[:2]
             seconds["two-stage"] += time.perf_counter() - start
+            scale = np.array([predictor.size / SIZE] * 2)
+            matched = stages.matched[0].cpu().numpy() / scale, ~stages.seen[0].cpu().numpy()
+            initial = two_stage.output(stages.estimate, size)[:2]
             start = time.perf_counter()
             chained = chain_flow(forward, backward, txy)
             points, outside, inconsistent = chained.points, chained.outside, chained.inconsistent
@@ -111,8 +125,9 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             true_points, true_occluded = q["target_points"][0], q["occluded"][0]
             checked = outside | inconsistent
             predictions = {
-                "tapnet": predicted,
+                "tapnet": matched,
                 "two-stage": staged,
+                "two-stage-init": initial,
                 "dis-chain": (points, outside),
                 "chain+fb": (points, checked),
                 "chain+true-vis": (points, true_occluded),
@@ -141,6 +156,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenes", choices=("gentle", "hard"), default="gentle")
     p.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
+    p.add_argument(
+        "--refiner", type=Path, default=None, help="refiner weights (default: the tracker's)"
+    )
     p.add_argument("--n24", type=int, default=44, help="24-frame videos")
     p.add_argument("--n100", type=int, default=6, help="100-frame videos")
     p.add_argument("--tracks", type=int, default=10, help="ground-truth tracks per video")

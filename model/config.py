@@ -85,6 +85,7 @@ class RefinerConfig:
     huber_delta_px: float = 4.0  # Huber threshold at ``resolution``, as TapNetConfig
     resolution: int = 256  # frame side of the positions (for the loss's [-1, 1] scaling)
     uncertain_px: float = 6.0  # off by more: the uncertainty target (TAPIR's threshold)
+    context: int = 3  # per-frame inputs from the initialisation (model.two_stage.CONTEXT)
 
     @property
     def window(self) -> int:

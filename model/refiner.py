@@ -6,9 +6,11 @@ Given a track estimate (from the flow stage and TAP-Net's global match), every i
    estimate and correlates it with the query's feature (one value per cell) and with the
    query's own window in its query frame, cell by cell (what anchors the appearance, so
    drift is pulled back toward the point that was clicked);
-2. mixes these, the current occlusion and uncertainty logits and the estimate's motion
-   from the frame before, over time: a linear embedding, then residual blocks of a
-   depthwise temporal 1-D convolution and a pointwise MLP;
+2. mixes these, the current occlusion and uncertainty logits, the estimate's motion from
+   the frame before and ``context`` (what the initialisation knows about each frame, such
+   as the flow's forward-backward error and how far the query frame is) over time: a linear
+   embedding, then residual blocks of a depthwise temporal 1-D convolution and a pointwise
+   MLP;
 3. predicts a position update (cells, times the stride), an occlusion logit update and an
    uncertainty logit update (positive: the estimate is more than ``uncertain_px`` off).
 
@@ -16,10 +18,14 @@ The same network runs every iteration, on estimates detached from the previous o
 RAFT). Its last layer starts at zero, so before training the refiner returns its input
 exactly; the first gradient then reaches only that layer, and every later one the whole
 network. ``refiner_loss`` is TAP-Net's loss on every iteration plus the uncertainty's
-cross-entropy.
+cross-entropy. :func:`save_refiner` / :func:`load_refiner` write and read a weights file
+(float16 by default, the shipped checkpoint) with its config.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -89,8 +95,9 @@ class Refiner(nn.Module):
     def __init__(self, config: RefinerConfig | None = None) -> None:
         super().__init__()
         self.config = config = config or RefinerConfig()
-        # Per frame: two correlation windows, the two logits, the motion from the frame before.
-        self.embed = nn.Linear(2 * config.window + 4, config.width)
+        # Per frame: two correlation windows, the two logits, the motion from the frame
+        # before, the context.
+        self.embed = nn.Linear(2 * config.window + 4 + config.context, config.width)
         self.blocks = nn.ModuleList(
             TemporalBlock(config.width, config.temporal_kernel) for _ in range(config.blocks)
         )
@@ -100,11 +107,16 @@ class Refiner(nn.Module):
         nn.init.zeros_(self.out.bias)
 
     def step(
-        self, features: torch.Tensor, query_window: torch.Tensor, estimate: Estimate
+        self,
+        features: torch.Tensor,
+        query_window: torch.Tensor,
+        estimate: Estimate,
+        context: torch.Tensor,
     ) -> Estimate:
-        """One iteration: features ``[B, T, C, h, w]``, the query's window ``[B, N, K, C]``
-        and an estimate (positions ``[B, N, T, 2]`` px, occlusion and uncertainty logits
-        ``[B, N, T]``) -> the updated estimate."""
+        """One iteration: features ``[B, T, C, h, w]``, the query's window ``[B, N, K, C]``,
+        an estimate (positions ``[B, N, T, 2]`` px, occlusion and uncertainty logits
+        ``[B, N, T]``) and the context ``[B, N, T, config.context]`` -> the updated
+        estimate."""
         positions, occlusion, uncertainty = estimate
         b, n, t = occlusion.shape
         window = sample_windows(features, positions, self.config)  # [B, N, T, K, C]
@@ -113,7 +125,8 @@ class Refiner(nn.Module):
         to_patch = (window * query_window[:, :, None]).sum(-1)  # [B, N, T, K]
         motion = torch.diff(positions, dim=2, prepend=positions[:, :, :1]) / self.config.stride
         x = torch.cat(
-            [to_query, to_patch, occlusion[..., None], uncertainty[..., None], motion], dim=-1
+            [to_query, to_patch, occlusion[..., None], uncertainty[..., None], motion, context],
+            dim=-1,
         )
         x = self.embed(x.flatten(0, 1))  # [B * N, T, width]
         for block in self.blocks:
@@ -126,13 +139,18 @@ class Refiner(nn.Module):
         )
 
     def forward(
-        self, features: torch.Tensor, query_window: torch.Tensor, estimate: Estimate
+        self,
+        features: torch.Tensor,
+        query_window: torch.Tensor,
+        estimate: Estimate,
+        context: torch.Tensor,
     ) -> list[Estimate]:
         """``config.iterations`` refinements of ``estimate`` (see :meth:`step`), each from
         the previous one detached; returns every iteration's estimate, the last is final."""
         out = []
         for _ in range(self.config.iterations):
-            estimate = self.step(features, query_window, tuple(e.detach() for e in estimate))
+            detached = tuple(e.detach() for e in estimate)
+            estimate = self.step(features, query_window, detached, context)
             out.append(estimate)
         return out
 
@@ -160,3 +178,31 @@ def refiner_loss(
         total = total + config.position_weight * position / count + occluded
         total = total + (unsure * visible).sum() / count
     return total / len(estimates)
+
+
+def save_refiner(
+    refiner: Refiner, path: str | Path, meta: dict[str, Any] | None = None, half: bool = True
+) -> None:
+    """Write ``refiner``'s weights (float16 when ``half``) with its config and ``meta``."""
+    state = {
+        k: v.half() if half and v.is_floating_point() else v
+        for k, v in refiner.state_dict().items()
+    }
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"config": refiner.config.to_dict(), "model": state, "meta": meta or {}}, path)
+
+
+def load_refiner(path: str | Path) -> tuple[Refiner, dict[str, Any]]:
+    """A float32 :class:`Refiner` in eval mode and the file's ``meta``, from a weights file
+    (:func:`save_refiner`) or a training state file (``model.refiner_training``)."""
+    saved = torch.load(path, map_location="cpu", weights_only=True)
+    if "config" in saved:
+        config, meta = saved["config"], saved.get("meta", {})
+    else:
+        config, meta = saved["train_config"]["refiner"], {"step": saved["step"]}
+    refiner = Refiner(RefinerConfig(**config))
+    refiner.load_state_dict(
+        {k: v.float() if v.is_floating_point() else v for k, v in saved["model"].items()}
+    )
+    return refiner.eval(), meta

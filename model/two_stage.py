@@ -11,7 +11,14 @@ match to re-find it once the flow has lost it, a learned refiner against the que
    flow went, by :data:`REFIND_MARGIN`. The chain is then run again with those anchors.
 3. **Refiner** (``model.refiner``) on TAP-Net's features at the model's resolution, started
    from the chain: the flow stage's occlusion as a logit of ``+-PRIOR_LOGIT`` and an
-   uncertainty logit of ``-PRIOR_LOGIT``. Untrained, it returns that start exactly.
+   uncertainty logit of ``-PRIOR_LOGIT``, with :data:`CONTEXT` per frame (what the chain
+   knows: its forward-backward error, whether it has lost the point, how far the query
+   frame is). Untrained, it returns that start exactly.
+
+The stages are separate methods (:meth:`TwoStagePredictor.features`, :meth:`initialise`,
+:meth:`refine`, :meth:`output`) so training (``model.refiner_training``) starts the refiner
+from the same initialisation on cached features and flow, and the benchmark reads TAP-Net's
+match, the initialisation and the refined tracks from one pass.
 
 :class:`TwoStagePredictor` has :class:`model.tapnet.TapNetPredictor`'s contract, plus the
 video's flow (any ``assist.track.VideoFlow``, such as the stored ``FlowStore``); without it,
@@ -22,6 +29,7 @@ pass the stored flow for long videos).
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -30,8 +38,8 @@ from assist.flow import DEFAULT_ENGINE, get_engine
 from assist.track import ArrayFlow, VideoFlow
 from model.config import RefinerConfig
 from model.cost_volume import sample_query_features
-from model.flow_init import chain_flow
-from model.refiner import Refiner, query_windows, sample_windows
+from model.flow_init import FlowTracks, chain_flow
+from model.refiner import Estimate, Refiner, query_windows, sample_windows
 from model.tapnet import TapNetPredictor
 
 REFIND_MARGIN = 0.5
@@ -44,6 +52,41 @@ hard scenes nothing was re-found: a weak global match must be very sure to beat 
 PRIOR_LOGIT = 2.0
 """The flow stage's occlusion verdict as a logit for the refiner: sigmoid(2) = 88 %, sure
 but not certain; the uncertainty starts at ``-PRIOR_LOGIT`` (88 % within ``uncertain_px``)."""
+
+
+CONTEXT = ("log1p(forward-backward error px)", "lost by the flow", "log1p(frames from query)")
+"""The refiner's per-frame context (``RefinerConfig.context`` of them), from the chain: the
+error of the step into the frame; 1 where a check failed between the query frame and this
+one since the chain last jumped to an anchor; the distance in frames to the query frame."""
+
+
+@dataclass(frozen=True, eq=False)
+class Start:
+    """The first two stages for ``N`` queries, at the model's resolution: the refiner's
+    start ``estimate`` (positions ``[1, N, T, 2]`` model px, occlusion and uncertainty logits
+    ``[1, N, T]``), its ``context`` ``[1, N, T, len(CONTEXT)]``, the queries' feature
+    ``windows`` ``[1, N, K, D]``, and TAP-Net's own ``matched`` positions ``[1, N, T, 2]``
+    with where it says ``seen`` (visible) ``[1, N, T]``."""
+
+    estimate: Estimate
+    context: torch.Tensor
+    windows: torch.Tensor
+    matched: torch.Tensor
+    seen: torch.Tensor
+
+
+def chain_context(chained: FlowTracks, query_frames: np.ndarray) -> np.ndarray:
+    """:data:`CONTEXT` ``[N, T, 3]`` float32 of a chain and its queries' frames ``[N]``."""
+    n, n_frames = chained.inconsistent.shape
+    lost = np.zeros((n, n_frames), bool)
+    for delta in (1, -1):
+        running = np.zeros(n, bool)
+        for t in range(n_frames) if delta == 1 else range(n_frames - 1, -1, -1):
+            away = (t - query_frames) * delta > 0
+            running = away & ~chained.anchored[:, t] & (running | chained.inconsistent[:, t])
+            lost[away, t] = running[away]
+    distance = np.abs(np.arange(n_frames)[None] - query_frames[:, None])
+    return np.stack([np.log1p(chained.error), lost, np.log1p(distance)], -1).astype(np.float32)
 
 
 class TwoStagePredictor:
@@ -67,10 +110,11 @@ class TwoStagePredictor:
             config = RefinerConfig(net.feature_channels, net.stride, resolution=net.resolution)
             refiner = Refiner(config)
         c = refiner.config
-        if (c.feature_channels, c.stride, c.resolution) != (
+        if (c.feature_channels, c.stride, c.resolution, c.context) != (
             net.feature_channels,
             net.stride,
             net.resolution,
+            len(CONTEXT),
         ):
             raise ValueError(f"the refiner ({c}) does not read this TAP-Net's features ({net})")
         self.refiner = refiner.to(self.tapnet.device).eval()
@@ -106,55 +150,89 @@ class TwoStagePredictor:
         """
         if not hasattr(frames, "shape"):
             frames = np.asarray(frames)
-        n_frames, height, width = frames.shape[:3]
+        size = frames.shape[1:3]
+        flow = flow if flow is not None else self.compute_flow(frames)
+        features = self.features(frames)
+        start = self.initialise(features, flow, queries, size)
+        return self.output(self.refine(features, start), size)
+
+    @torch.no_grad()
+    def features(self, frames: np.ndarray) -> torch.Tensor:
+        """TAP-Net's features ``[1, T, D, h, w]`` of every frame, chunk by chunk with their
+        temporal context, as ``TapNetPredictor`` computes them."""
+        n_frames, step = len(frames), self.tapnet.chunk_frames
+        starts = range(0, n_frames, step)
+        chunks = [self.tapnet._features(frames, a, min(n_frames, a + step)) for a in starts]
+        return torch.cat(chunks, dim=1)
+
+    @torch.no_grad()
+    def initialise(
+        self,
+        features: torch.Tensor,
+        flow: VideoFlow,
+        queries: np.ndarray,
+        size: tuple[int, int],
+    ) -> Start:
+        """The flow stage and the global match (:class:`Start`) for ``queries`` ``[N, 3]``
+        ``(t, x, y)`` in pixels of ``size`` ``(H, W)`` frames, the flow's size."""
+        n_frames = features.shape[1]
+        height, width = size
         queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3).copy()
         queries[:, 0] = np.clip(np.round(queries[:, 0]), 0, n_frames - 1)
-        flow = flow if flow is not None else self.compute_flow(frames)
         scale = np.array([self.tapnet.size / width, self.tapnet.size / height])
         local = self._tensor(queries * [1, *scale])[None]  # [1, N, 3], (x, y) model px
 
         # 1. The flow stage and the global match; 2. re-found where the flow lost the point.
-        features, query_features, matched, seen = self._global_match(frames, local)
+        query_features, matched, seen = self._global_match(features, local)
         chained = chain_flow(flow.forward, flow.backward, queries)
         better = self._refinds(features, query_features, matched, chained.points * scale)
         trusted = seen[0].cpu().numpy() & better & ~chained.outside
         anchors = matched[0].cpu().numpy().astype(np.float64) / scale
         chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted)
 
-        # 3. The refiner, from the chain.
         positions = self._tensor(chained.points * scale)[None]  # [1, N, T, 2] model px
         occluded = self._tensor(chained.occluded.astype(np.float32))[None]  # [1, N, T]
-        start = (
+        estimate = (
             positions,
             (2 * occluded - 1) * PRIOR_LOGIT,
             torch.full_like(occluded, -PRIOR_LOGIT),
         )
+        context = self._tensor(chain_context(chained, queries[:, 0].astype(int)))[None]
         windows = query_windows(features, local, self.refiner.config)
-        positions, occlusion, uncertainty = self.refiner(features, windows, start)[-1]
+        return Start(estimate, context, windows, matched, seen)
+
+    def refine(self, features: torch.Tensor, start: Start) -> Estimate:
+        """The refiner's final estimate from ``start`` (with gradients when enabled)."""
+        return self.refiner(features, start.windows, start.estimate, start.context)[-1]
+
+    def output(
+        self, estimate: Estimate, size: tuple[int, int]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """An estimate at the model's resolution as :meth:`predict` returns it, in pixels
+        of ``size`` ``(H, W)`` frames."""
+        positions, occlusion, uncertainty = estimate
+        scale = np.array([self.tapnet.size / size[1], self.tapnet.size / size[0]])
         confidence = torch.sigmoid(-occlusion[0]) * torch.sigmoid(-uncertainty[0])
-        points = positions[0].cpu().numpy() / scale
-        confidence = confidence.cpu().numpy()
+        points = positions[0].detach().cpu().numpy() / scale
+        confidence = confidence.detach().cpu().numpy()
         return points.astype(np.float32), confidence < 0.5, confidence.astype(np.float32)
 
     def _tensor(self, values: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(values, dtype=torch.float32, device=self.tapnet.device)
 
     def _global_match(
-        self, frames: np.ndarray, local: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """TAP-Net on every frame for queries ``local`` ``[1, N, 3]`` (model px): features
-        ``[1, T, D, h, w]``, query features ``[1, N, D]``, its match ``[1, N, T, 2]`` (model
-        px) and where it says visible ``[1, N, T]`` bool. Features come chunk by chunk with
-        their temporal context, as ``TapNetPredictor`` computes them."""
-        n_frames, step = len(frames), self.tapnet.chunk_frames
-        starts = range(0, n_frames, step)
-        chunks = [self.tapnet._features(frames, a, min(n_frames, a + step)) for a in starts]
-        features = torch.cat(chunks, dim=1)
+        self, features: torch.Tensor, local: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """TAP-Net on features ``[1, T, D, h, w]`` for queries ``local`` ``[1, N, 3]``
+        (model px): query features ``[1, N, D]``, its match ``[1, N, T, 2]`` (model px) and
+        where it says visible ``[1, N, T]`` bool, tracked ``chunk_frames`` at a time."""
         query_features = sample_query_features(features, local, (self.tapnet.size,) * 2)
+        step = self.tapnet.chunk_frames
+        chunks = [features[:, a : a + step] for a in range(0, features.shape[1], step)]
         tracked = [self.tapnet.model.track(chunk, query_features) for chunk in chunks]
         matched = torch.cat([p for p, _ in tracked], dim=2)
         seen = torch.cat([o for _, o in tracked], dim=2) < 0
-        return features, query_features, matched, seen
+        return query_features, matched, seen
 
     def _refinds(
         self,

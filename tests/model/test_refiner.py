@@ -1,6 +1,6 @@
 """The refiner (``model.refiner``): shapes, the zero start returns its input exactly,
 gradients reach every parameter, windows sample where they should, and a few training steps
-on one tiny batch lower its loss."""
+on one tiny batch lower its loss; a weights file loads back as the same refiner."""
 
 from __future__ import annotations
 
@@ -11,7 +11,14 @@ import torch
 import torch.nn.functional as F
 
 from model.config import RefinerConfig
-from model.refiner import Refiner, query_windows, refiner_loss, sample_windows
+from model.refiner import (
+    Refiner,
+    load_refiner,
+    query_windows,
+    refiner_loss,
+    sample_windows,
+    save_refiner,
+)
 
 # 64x64 frames, stride 8: an 8x8 feature grid; a narrow network so the tests take seconds.
 CONFIG = RefinerConfig(feature_channels=16, resolution=64, radius=2, width=16, iterations=3)
@@ -43,6 +50,11 @@ def _estimate(truth: torch.Tensor, seed: int = 1) -> tuple[torch.Tensor, ...]:
     return positions, torch.randn(B, N, T, generator=g), torch.randn(B, N, T, generator=g)
 
 
+def _context(seed: int = 2) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(B, N, T, CONFIG.context, generator=g)
+
+
 def test_windows_sample_cell_centres() -> None:
     features = torch.arange(64.0).view(1, 1, 1, 8, 8)  # the cell's index, one channel
     config = RefinerConfig(feature_channels=1, resolution=64, radius=1)
@@ -61,7 +73,7 @@ def test_shapes_and_the_zero_start_returns_the_estimate_exactly() -> None:
     refiner = Refiner(CONFIG)
     windows = query_windows(features, queries, CONFIG)
     assert windows.shape == (B, N, CONFIG.window, CONFIG.feature_channels)
-    out = refiner(features, windows, estimate)
+    out = refiner(features, windows, estimate, _context())
     assert len(out) == CONFIG.iterations
     for positions, occlusion, uncertainty in out:
         assert positions.shape == (B, N, T, 2) and occlusion.shape == uncertainty.shape
@@ -73,7 +85,7 @@ def test_gradients_reach_every_parameter() -> None:
     features, queries, truth = _batch()
     refiner = Refiner(CONFIG)
     torch.nn.init.normal_(refiner.out.weight, std=0.1)  # past the zero start: after a step
-    out = refiner(features, query_windows(features, queries, CONFIG), _estimate(truth))
+    out = refiner(features, query_windows(features, queries, CONFIG), _estimate(truth), _context())
     refiner_loss(out, truth, torch.rand(B, N, T) < 0.2, CONFIG).backward()
     for name, p in refiner.named_parameters():
         assert p.grad is not None and p.grad.abs().sum() > 0, name
@@ -88,8 +100,9 @@ def test_a_few_steps_on_one_batch_lower_the_loss() -> None:
     refiner = Refiner(CONFIG)
     optimiser = torch.optim.AdamW(refiner.parameters(), lr=3e-3)
     losses, errors = [], []
+    context = _context()
     for _ in range(30):
-        out = refiner(features, windows, estimate)
+        out = refiner(features, windows, estimate, context)
         loss = refiner_loss(out, truth, occluded, CONFIG)
         optimiser.zero_grad()
         loss.backward()
@@ -98,3 +111,14 @@ def test_a_few_steps_on_one_batch_lower_the_loss() -> None:
         errors.append(float((out[-1][0].detach() - truth).norm(dim=-1).mean()))
     assert losses[-1] < 0.7 * losses[0]
     assert errors[-1] < 0.6 * errors[0]  # the positions themselves come closer (px)
+
+
+def test_a_weights_file_loads_back_as_the_same_refiner(tmp_path) -> None:
+    refiner = Refiner(CONFIG)
+    torch.nn.init.normal_(refiner.out.weight, std=0.1)
+    save_refiner(refiner, tmp_path / "r.pt", {"step": 3}, half=False)
+    loaded, meta = load_refiner(tmp_path / "r.pt")
+    assert loaded.config == CONFIG and meta == {"step": 3}
+    theirs = loaded.state_dict()
+    for name, weights in refiner.state_dict().items():
+        assert torch.equal(weights, theirs[name]), name
