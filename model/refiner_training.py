@@ -5,7 +5,7 @@ extractor and the global match, and only the refiner (``model.refiner``) learns.
 
 **Data.** Clip ``i`` of run seed ``r`` is the scene of seed ``TRAIN_SEED_BASE + r * 10**8 +
 i`` (``scenes.hard``'s training seeds, all ``>= 10**9``): every ``gentle_every``-th a gentle
-scene (``assist.synthetic.make_video``), the others hard ones (``scenes.hard.make_video``)
+scene (``scenes.gentle.make_video``), the others hard ones (``scenes.hard.make_video``)
 through an H.264 round trip, as an uploaded video is; ``n_frames`` frames at the model's
 resolution. Each clip is made once and cached (``ClipCache``): TAP-Net's features (float16),
 a pool of ground-truth tracks with a query on each (half the track's first visible frame,
@@ -41,7 +41,6 @@ import torch
 from tqdm import tqdm
 
 from assist.flow import get_engine
-from assist.synthetic import make_video as make_gentle
 from assist.track import ArrayFlow
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.config import RefinerConfig
@@ -50,6 +49,7 @@ from model.tapnet import TapNetPredictor
 from model.tapvid import compute_tapvid_metrics
 from model.training import learning_rate
 from model.two_stage import Start, TwoStagePredictor
+from scenes.gentle import make_video as make_gentle
 from scenes.hard import TRAIN_SEED_BASE, VALIDATION_SEEDS
 from scenes.hard import make_video as make_hard
 
