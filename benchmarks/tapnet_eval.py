@@ -23,7 +23,7 @@ chaining's positions with the true occlusion (what perfect visibility would give
 ``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
 without and with the check (what perfect positions would give). ``two-stage`` is
 ``model.two_stage.TwoStagePredictor`` on the same flow with the same TAP-Net and the refiner
-of ``--refiner`` (default: the tracker's own, the shipped one); ``two-stage-init`` is the
+of ``--refiner`` (default: an untrained one, as no refiner ships yet); ``two-stage-init`` is the
 tracker's initialisation, which is what an untrained refiner returns: the chain with the
 check, re-found at TAP-Net's match where the flow lost the point. TAP-Net, the
 initialisation and the refined tracks come from one pass of the tracker (``tapnet`` is the
@@ -157,7 +157,7 @@ def main() -> None:
     p.add_argument("--scenes", choices=("gentle", "hard"), default="gentle")
     p.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
     p.add_argument(
-        "--refiner", type=Path, default=None, help="refiner weights (default: the tracker's)"
+        "--refiner", type=Path, default=None, help="refiner weights (default: untrained)"
     )
     p.add_argument("--n24", type=int, default=44, help="24-frame videos")
     p.add_argument("--n100", type=int, default=6, help="100-frame videos")
