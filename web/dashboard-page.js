@@ -57,7 +57,7 @@ export class DashboardPage {
     }
   }
 
-  async open(pid) {
+  async open({ pid }) {
     this.pid = pid;
     const { api, views } = this;
     const [project, data, agreement, members, users, tasks] = await Promise.all([
@@ -127,7 +127,7 @@ export class DashboardPage {
         await api.unmarkDouble(video.video_id, true);
       });
       store.notify(`${video.name} is no longer marked for double annotation`);
-      await this.open(this.pid);
+      await this.open({ pid: this.pid });
     }));
 
     views.exports.bind('create', (body) => this.attempt(async () => {
@@ -165,7 +165,7 @@ export class DashboardPage {
     views.settings.bind('save', (changes) => this.attempt(async () => {
       views.settings.render(await api.updateProject(this.pid, changes));
       store.notify(`Settings saved: ${Object.keys(changes).join(', ')}`);
-      if (changes.name) await this.open(this.pid); // the heading and the crumbs name it
+      if (changes.name) await this.open({ pid: this.pid }); // the heading and the crumbs name it
     }));
     views.settings.bind('addUser', (body) => this.attempt(async () => {
       const user = await api.createUser(body);
