@@ -30,6 +30,7 @@ from scenes.render import (
     linear,
     rotation,
     smooth_curve,
+    sprite_homographies,
     translation,
 )
 
@@ -244,29 +245,8 @@ def _object(
     angle += smooth_curve(rng, n, 15)[:, 0] * 0.1 * opt.object_speed
     scale = np.exp(smooth_curve(rng, n, 20)[:, 0] * 0.1)
     stretch = smooth_curve(rng, n, 12, 2) * 0.08 if nonrigid else np.zeros((n, 2))
-    homographies = np.empty((n, 3, 3))
-    for t in range(n):
-        e, s = stretch[t]
-        deform = np.array([[1 + e, s], [s, 1 - e]])
-        homographies[t] = (
-            cams[t]
-            @ translation(*world[t])
-            @ rotation(angle[t])
-            @ linear(deform * scale[t])
-            @ translation(-side / 2, -side / 2)
-        )
-    warp = None
-    if nonrigid:
-        modes = 3
-        periods = side * rng.uniform(0.6, 1.5, (modes, 1))
-        headings = rng.uniform(0, 2 * np.pi, (modes, 2))
-        frequencies = np.stack([np.cos(headings[:, 0]), np.sin(headings[:, 0])], 1) / periods
-        directions = np.stack([np.cos(headings[:, 1]), np.sin(headings[:, 1])], 1)
-        gain = 2 * np.pi * np.linalg.norm(frequencies, axis=1)
-        # Amplitudes oscillate in time; their total Lipschitz constant stays at <= 0.3.
-        amplitudes = smooth_curve(rng, n, 12, modes) * (0.1 / gain)
-        amplitudes *= min(1.0, 0.3 / max(float(np.abs(amplitudes).dot(gain).max()), 1e-12))
-        warp = Warp(amplitudes, directions, frequencies, rng.uniform(0, 2 * np.pi, modes))
+    homographies = sprite_homographies(cams, world, angle, scale, stretch, side)
+    warp = Warp.random(rng, n, side, sigma=12, amplitude=0.1) if nonrigid else None
     return Layer(texture=texture, alpha=alpha, homographies=homographies, warp=warp)
 
 

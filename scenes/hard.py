@@ -62,6 +62,7 @@ from scenes.render import (
     linear,
     rotation,
     smooth_curve,
+    sprite_homographies,
     translation,
 )
 from scenes.texture import photo_like
@@ -225,28 +226,8 @@ def _object(
     growth = rng.uniform(-0.006, 0.006) * v * time
     scale = np.exp(np.clip(smooth_curve(rng, n, 15 * SUB)[:, 0] * 0.15 * v + growth, -0.5, 0.5))
     stretch = smooth_curve(rng, n, 10 * SUB, 2) * 0.08 if nonrigid else np.zeros((n, 2))
-    homographies = np.empty((n, 3, 3))
-    for j in range(n):
-        e, s = stretch[j]
-        deform = np.array([[1 + e, s], [s, 1 - e]])
-        homographies[j] = (
-            cams[j]
-            @ translation(*world[j])
-            @ rotation(angle[j])
-            @ linear(deform * scale[j])
-            @ translation(-side / 2, -side / 2)
-        )
-    warp = None
-    if nonrigid:
-        modes = 3
-        periods = side * rng.uniform(0.6, 1.5, (modes, 1))
-        headings = rng.uniform(0, 2 * np.pi, (modes, 2))
-        frequencies = np.stack([np.cos(headings[:, 0]), np.sin(headings[:, 0])], 1) / periods
-        directions = np.stack([np.cos(headings[:, 1]), np.sin(headings[:, 1])], 1)
-        gain = 2 * np.pi * np.linalg.norm(frequencies, axis=1)
-        amplitudes = smooth_curve(rng, n, 10 * SUB, modes) * (0.12 / gain)
-        amplitudes *= min(1.0, 0.3 / max(float(np.abs(amplitudes).dot(gain).max()), 1e-12))
-        warp = Warp(amplitudes, directions, frequencies, rng.uniform(0, 2 * np.pi, modes))
+    homographies = sprite_homographies(cams, world, angle, scale, stretch, side)
+    warp = Warp.random(rng, n, side, sigma=10 * SUB, amplitude=0.12) if nonrigid else None
     return texture, alpha, homographies, warp
 
 

@@ -92,6 +92,30 @@ def linear(a: np.ndarray) -> np.ndarray:
     return h
 
 
+def sprite_homographies(
+    cams: np.ndarray,
+    world: np.ndarray,
+    angle: np.ndarray,
+    scale: np.ndarray,
+    stretch: np.ndarray,
+    side: int,
+) -> np.ndarray:
+    """``[T, 3, 3]``: frame ``t``'s homography from a ``side``-pixel sprite's texture to the
+    image: centred on ``world[t]``, rotated by ``angle[t]``, scaled by ``scale[t]`` and
+    sheared by ``stretch[t] = (e, s)`` (``[[1 + e, s], [s, 1 - e]]``), seen by ``cams[t]``."""
+    homographies = np.empty((len(world), 3, 3))
+    for t, (e, s) in enumerate(stretch):
+        deform = np.array([[1 + e, s], [s, 1 - e]])
+        homographies[t] = (
+            cams[t]
+            @ translation(*world[t])
+            @ rotation(angle[t])
+            @ linear(deform * scale[t])
+            @ translation(-side / 2, -side / 2)
+        )
+    return homographies
+
+
 @dataclass(frozen=True, eq=False)
 class Warp:
     """A smooth invertible deformation of a layer's rest coordinates, changing per frame.
@@ -114,6 +138,23 @@ class Warp:
         gain = 2 * np.pi * np.linalg.norm(self.frequencies, axis=1)
         if float(np.max(np.abs(self.amplitudes) @ gain)) >= 0.5:
             raise ValueError("warp too strong: its Lipschitz constant must stay below 1/2")
+
+    @classmethod
+    def random(
+        cls, rng: np.random.Generator, n: int, side: int, *, sigma: float, amplitude: float
+    ) -> Warp:
+        """Three modes of periods 0.6-1.5 ``side`` in random headings, their amplitudes
+        smooth in time (:func:`smooth_curve` with ``sigma`` frames, ``amplitude`` / gain of
+        each mode) and scaled so that the total Lipschitz constant stays at <= 0.3."""
+        modes = 3
+        periods = side * rng.uniform(0.6, 1.5, (modes, 1))
+        headings = rng.uniform(0, 2 * np.pi, (modes, 2))
+        frequencies = np.stack([np.cos(headings[:, 0]), np.sin(headings[:, 0])], 1) / periods
+        directions = np.stack([np.cos(headings[:, 1]), np.sin(headings[:, 1])], 1)
+        gain = 2 * np.pi * np.linalg.norm(frequencies, axis=1)
+        amplitudes = smooth_curve(rng, n, sigma, modes) * (amplitude / gain)
+        amplitudes *= min(1.0, 0.3 / max(float(np.abs(amplitudes).dot(gain).max()), 1e-12))
+        return cls(amplitudes, directions, frequencies, rng.uniform(0, 2 * np.pi, modes))
 
     def max_displacement(self, t: int) -> float:
         return float(np.abs(self.amplitudes[t]).sum())
