@@ -27,21 +27,25 @@ and looks for the worst frame itself only when the hinted one is fine or there i
 policies stop when every visible frame is within tolerance; the row says how many of its
 corrections were at the hinted frame.
 
-``--prelabels`` adds a row, ``prelabel``: the annotator starts from a TAP-Net pre-label
-instead of from scratch (issue 7, item 5). The model (``--checkpoint``, default the shipped
-one) predicts each track from its first visible point on the server's frames; the
-suggestion is accepted as the service does (``server.services.prelabels.keyframes_for`` on
-the server's stored flow: sparse keyframes reproducing it within 1 px through the
-``assist`` interpolation). Then, per true visible segment, the annotator deletes the
-suggestion's keyframes on frames that are truly occluded (a click each), clicks ``ENTER``
-and ``EXIT`` at the segment's true ends unless the suggestion has them there within
-tolerance, and corrects at the worst frame as before. Clicks count every click the
-annotator made, none of the suggestion's own keyframes.
+``--prelabels`` adds a row, ``prelabel``: the annotator starts from a pre-label instead of
+from scratch (issue 13, item 5), all through the API as a user would. It clicks each true
+track's first visible point (one click, counted) and asks the server for pre-labels there
+(``POST /api/videos/{vid}/prelabels``: the service's two-stage tracker on its stored flow,
+``--checkpoint`` for the server's TAP-Net), accepts each suggestion (``POST
+/api/suggestions/{id}/accept``, the job that fits the track's keyframes) and reads the
+track's keyframes. Then, per true visible segment, it deletes the track's keyframes on
+frames that are truly occluded (a click each), clicks ``ENTER`` and ``EXIT`` at the
+segment's true ends unless the track has them there within tolerance, and corrects at the
+worst frame as before. Clicks count every click the annotator made, none of the fitted
+keyframes. It also prints the TAP-Vid metrics (``first`` queries, at 256x256 scale) of the
+suggestions as the API returned them, of the accepted tracks before any correction, and of
+the one click itself propagated on the stored flow (an ``ENTER`` alone through
+``/interpolate``), per video pooled over the tracks and averaged over videos.
 
     .venv/bin/python benchmarks/simulated_annotator.py                    # gentle, H.264
     .venv/bin/python benchmarks/simulated_annotator.py --scenes hard      # 3 x 100, 640x360
     .venv/bin/python benchmarks/simulated_annotator.py --scenes hard --codec vp9
-    .venv/bin/python benchmarks/simulated_annotator.py --prelabels        # + TAP-Net pre-labels
+    .venv/bin/python benchmarks/simulated_annotator.py --prelabels        # + pre-labels
     .venv/bin/python benchmarks/simulated_annotator.py --hints            # + where to click
 """
 
@@ -58,7 +62,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import cv2
 import httpx
 import numpy as np
 
@@ -67,13 +70,14 @@ from assist.flow_store import FlowStore
 from assist.hints import click_hints
 from assist.keyframes import Keyframe
 from assist.track import MAX_SOLVE_SECONDS, ArrayFlow, Interpolation, VideoFlow
+from model.tapvid import compute_tapvid_metrics
 from scenes.codecs import CODECS, write_video
 from scenes.gentle import make_video as make_gentle
 from scenes.hard import EVAL_SEEDS
 from scenes.hard import make_video as make_hard
 
 METHODS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
-PRELABEL = "prelabel"  # assist, starting from an accepted TAP-Net suggestion
+PRELABEL = "prelabel"  # assist, starting from an accepted suggestion
 HINT = "hint"  # assist, correcting where the tool's hint points
 THRESHOLDS = (1, 2, 4, 8, 16)
 CLI = [sys.executable, "-m", "server.cli"]
@@ -110,13 +114,14 @@ def visible_runs(occluded: np.ndarray) -> list[tuple[int, int]]:
 class Service:
     """The real server as a subprocess on a fresh data folder, and a logged-in client."""
 
-    def __init__(self, data: Path) -> None:
+    def __init__(self, data: Path, checkpoint: str | None = None) -> None:
         self.data = data
         self.env = {
             **os.environ,
             "TAPVID_DATABASE_URL": "",
             "TAPVID_ARGON2_TIME_COST": "1",
             "TAPVID_ARGON2_MEMORY_KIB": "8192",
+            **({"TAPVID_MODEL_CHECKPOINT": checkpoint} if checkpoint else {}),
         }
         for command in (
             ["user", "add", "lead", "--role", "lead", "--password", PASSWORD],
@@ -181,16 +186,36 @@ class Service:
         points = np.array([p if p is not None else (np.nan, np.nan) for p in body["points"]])
         return points, np.array(body["occluded"]), body["note"]
 
+    def job(self, job: dict[str, Any]) -> dict[str, Any]:
+        """Poll a job until it is done; raise if it failed."""
+        while job["status"] in ("queued", "running"):
+            time.sleep(0.2)
+            job = self.client.get(f"/api/jobs/{job['id']}").json()
+        if job["status"] != "done":
+            raise RuntimeError(f"job {job['id']} ({job['kind']}) failed: {job['error']}")
+        return job
+
+    def prelabels(self, video_id: int, queries: np.ndarray) -> list[dict[str, Any]]:
+        """The server's suggestions for ``queries`` ``[N, 3]`` ``(t, x, y)``, in order."""
+        points = [{"t": int(t), "x": float(x), "y": float(y)} for t, x, y in queries]
+        response = self.client.post(f"/api/videos/{video_id}/prelabels", json={"points": points})
+        response.raise_for_status()
+        job = self.job(response.json()["job"])
+        listed = self.client.get(f"/api/videos/{video_id}/suggestions").json()
+        return [s for s in listed if s["job_id"] == job["id"]]
+
+    def accept(self, suggestion_id: int) -> dict[str, Any]:
+        """Accept a suggestion (the server's job fits its keyframes): the track it made."""
+        response = self.client.post(f"/api/suggestions/{suggestion_id}/accept", json={})
+        response.raise_for_status()
+        self.job(response.json()["job"])
+        accepted = self.client.get(f"/api/suggestions/{suggestion_id}").json()
+        return self.client.get(f"/api/tracks/{accepted['track_id']}").json()
+
     def flow(self, video_id: int) -> VideoFlow:
         """The flow the server stored for the video."""
         store = FlowStore.open(self.data / "media" / "videos" / str(video_id) / "flow.zarr")
         return ArrayFlow(store.forward[:], store.backward[:])
-
-    def frames(self, video: dict[str, Any]) -> np.ndarray:
-        """The frames the server decoded, uint8 RGB ``[T, H, W, 3]``."""
-        folder = self.data / "media" / "videos" / str(video["id"]) / "frames"
-        files = sorted(folder.iterdir(), key=lambda f: int(f.stem))
-        return np.stack([cv2.imread(str(f), cv2.IMREAD_COLOR)[..., ::-1] for f in files])
 
 
 def annotate_segment(
@@ -275,9 +300,9 @@ def main() -> None:
     parser.add_argument("--tolerance", type=float, default=2.0, help="px at 256x256 scale")
     parser.add_argument("--budget", type=int, default=60, help="clicks per segment at most")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--prelabels", action="store_true", help="add TAP-Net pre-labels")
+    parser.add_argument("--prelabels", action="store_true", help="add the server's pre-labels")
     parser.add_argument("--hints", action="store_true", help="add the where-to-click policy")
-    parser.add_argument("--checkpoint", default=None, help="TAP-Net weights (default shipped)")
+    parser.add_argument("--checkpoint", default=None, help="server's TAP-Net (default shipped)")
     args = parser.parse_args()
     n_videos, n_frames, width, height = (
         given if given is not None else default
@@ -290,12 +315,6 @@ def main() -> None:
         *([HINT] if args.hints else []),
         *([PRELABEL] if args.prelabels else []),
     ]
-    predictor = None
-    if args.prelabels:
-        from model.tapnet import TapNetPredictor
-
-        predictor = TapNetPredictor(args.checkpoint, device="cpu")
-        print(f"pre-labels: {predictor.name} ({predictor.checkpoint_sha256})")
     scale = np.array([256 / width, 256 / height])
     print(
         f"{args.scenes} scenes: {n_videos} videos x {args.tracks} tracks, {n_frames} frames of "
@@ -305,9 +324,10 @@ def main() -> None:
         f"{args.budget} clicks/segment"
     )
     tallies = {m: Tally() for m in methods}
+    scores: dict[str, list[dict[str, float]]] = {name: [] for name in PRELABEL_ROWS}
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
-        service = Service(Path(tmp) / "data")
+        service = Service(Path(tmp) / "data", args.checkpoint)
         try:
             for v in range(n_videos):
                 video = make_scene(args.scenes, args.seed + v, n_frames, width, height)
@@ -325,10 +345,19 @@ def main() -> None:
                     flush=True,
                 )
                 suggested = None
-                flow = service.flow(stored["id"]) if predictor is not None or args.hints else None
-                if predictor is not None:
-                    frames = service.frames(stored)
-                    suggested = prelabel_keyframes(predictor, frames, truth, flow)
+                flow = service.flow(stored["id"]) if args.hints else None
+                if args.prelabels:
+                    began = time.perf_counter()
+                    suggested, metrics = prelabel_tracks(service, stored["id"], truth, scale)
+                    for name, values in metrics.items():
+                        scores[name].append(values)
+                    tallies[PRELABEL].seconds += time.perf_counter() - began
+                    aj = ", ".join(f"{k} {v['AJ']:.1f}" for k, v in metrics.items())
+                    print(
+                        f"  pre-labels and accepted tracks in {time.perf_counter() - began:.0f}"
+                        f" s; AJ {aj}",
+                        flush=True,
+                    )
                 for n in range(args.tracks):
                     simulate_track(
                         service, stored["id"], truth.points[n], truth.occluded[n],
@@ -338,6 +367,8 @@ def main() -> None:
         finally:
             service.close()
     report(tallies, args.tolerance)
+    if args.prelabels:
+        report_prelabels(scores)
 
 
 def simulate_track(
@@ -366,8 +397,8 @@ def simulate_track(
             assert suggestion is not None
             given = suggestion
             deleted = sum(bool(occluded[t]) for t in given)  # keyframes on hidden frames
-            tally.clicks += deleted
-            tally.entries += deleted
+            tally.clicks += 1 + deleted  # the query click that asked for the pre-label, too
+            tally.entries += 1 + deleted
         for start, end in runs:
             keys, clicks, entries, hinted = annotate_segment(
                 service,
@@ -399,32 +430,67 @@ def simulate_track(
             tally.within[d] += int(np.count_nonzero(error < d))
 
 
-def prelabel_keyframes(
-    predictor: Any, frames: np.ndarray, truth: Any, flow: VideoFlow
-) -> list[dict[int, Keyframe]]:
-    """Per track, the keyframes of its TAP-Net suggestion accepted as the service does."""
-    from server.services.prelabels import EDGE, keyframes_for
+PRELABEL_ROWS = ("suggestion", "accepted", "one click")
 
+
+def prelabel_tracks(
+    service: Service, video_id: int, truth: Any, scale: np.ndarray
+) -> tuple[list[dict[int, Keyframe]], dict[str, dict[str, float]]]:
+    """Per track, the keyframes of the track its accepted suggestion became (queried at its
+    first visible point), and the TAP-Vid ``first`` metrics (256x256 scale) of the
+    suggestions, of those tracks and of the query click alone propagated on the flow."""
     first = truth.occluded.argmin(axis=1)  # each track's first visible frame
     rows = np.arange(len(first))
     queries = np.column_stack([first, truth.points[rows, first]])
-    points, occluded, _ = predictor.predict(frames, queries)
-    height, width = frames.shape[1:3]
-    inside = points.astype(np.float64).clip(0, [width - EDGE, height - EDGE])
+    suggestions = service.prelabels(video_id, queries)
+    predicted: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in PRELABEL_ROWS}
     out = []
-    for p, o in zip(inside, occluded, strict=True):
-        if o.all():
+    for suggestion, (t, x, y) in zip(suggestions, queries, strict=True):
+        occluded = np.array(suggestion["occluded"])
+        points = np.array([p if p is not None else (0.0, 0.0) for p in suggestion["points"]])
+        predicted["suggestion"].append((points, occluded))
+        click = Keyframe(int(t), float(x), float(y), "ENTER")
+        dense, dense_occluded, _ = service.interpolate(video_id, [click], "assist")
+        predicted["one click"].append((np.nan_to_num(dense), dense_occluded))
+        if occluded.all():
+            predicted["accepted"].append((points, occluded))
             out.append({})
             continue
-        keys = keyframes_for(p, o, "assist", flow)
-        out.append(
-            {
-                k.t: k
-                for k in keys
-                if k.kind != "EXIT" or k.t not in {j.t for j in keys if j.kind == "ENTER"}
-            }
+        track = service.accept(suggestion["id"])
+        dense = np.array([p if p is not None else (0.0, 0.0) for p in track["points"]])
+        predicted["accepted"].append((dense, np.array(track["occluded"])))
+        keys = [Keyframe(k["t"], k["x"], k["y"], k["kind"]) for k in track["keyframes"]]
+        enters = {k.t for k in keys if k.kind == "ENTER"}
+        out.append({k.t: k for k in keys if k.kind != "EXIT" or k.t not in enters})
+    query_points = np.column_stack([first, np.zeros((len(first), 2))])[None]
+    metrics = {}
+    for name, pairs in predicted.items():
+        values = compute_tapvid_metrics(
+            query_points,
+            truth.occluded[None],
+            (truth.points * scale)[None],
+            np.stack([o for _, o in pairs])[None],
+            (np.stack([p for p, _ in pairs]) * scale)[None],
+            "first",
         )
-    return out
+        metrics[name] = {
+            "AJ": 100 * float(values["average_jaccard"][0]),
+            "<d_avg": 100 * float(values["average_pts_within_thresh"][0]),
+            "OA": 100 * float(values["occlusion_accuracy"][0]),
+        }
+    return out, metrics
+
+
+def report_prelabels(scores: dict[str, list[dict[str, float]]]) -> None:
+    """The TAP-Vid metrics of the pre-labels, averaged over videos."""
+    print(f"\n{'first queries':14} {'AJ':>6} {'<d_avg':>7} {'OA':>6}   (averaged over videos)")
+    for name, per_video in scores.items():
+        mean = {k: np.mean([v[k] for v in per_video]) for k in ("AJ", "<d_avg", "OA")}
+        print(f"{name:14} {mean['AJ']:6.1f} {mean['<d_avg']:7.1f} {mean['OA']:6.1f}")
+    gain = np.mean([v["AJ"] for v in scores["suggestion"]]) - np.mean(
+        [v["AJ"] for v in scores["one click"]]
+    )
+    print(f"pre-label AJ minus one click propagated on the flow: {gain:+.1f} (target >= +5)")
 
 
 def report(tallies: dict[str, Tally], tolerance: float) -> None:
@@ -452,8 +518,9 @@ def report(tallies: dict[str, Tally], tolerance: float) -> None:
         )
     if PRELABEL in tallies:
         print(
-            f"\nclicks from TAP-Net pre-labels / from scratch (assist): "
-            f"{tallies[PRELABEL].clicks / assist:.2f}x ({tallies[PRELABEL].clicks} vs {assist})"
+            f"\nclicks from accepted pre-labels / from scratch (assist): "
+            f"{tallies[PRELABEL].clicks / assist:.2f}x ({tallies[PRELABEL].clicks} vs {assist}; "
+            f"target <= 0.8)"
         )
     print(
         f"\nclicks linear/assist {linear / assist:.2f}x (target >= 4), "

@@ -33,6 +33,11 @@ FB_ABSOLUTE_PX2 = 0.5
 nothing moves (Sundaram et al.'s constants; ``benchmarks/tapnet_eval.py``'s ``chain+fb``)."""
 
 
+WINDOW_PIXELS = 64 * 64
+"""Pixels of window per point up to which :func:`sample_flow` reads one window around all
+the points rather than each point's own (a 64-px block of the flow store, about)."""
+
+
 @dataclass(frozen=True)
 class FlowTracks:
     """Chained tracks: ``points`` ``[N, T, 2]`` float64 as ``(x, y)``; ``outside``,
@@ -55,8 +60,9 @@ class FlowTracks:
 def sample_flow(field: Any, t: int, xy: np.ndarray) -> np.ndarray:
     """Bilinear flow ``field[t]`` (``field`` ``[n_pairs, H, W, 2]``, numpy basic indexing) at
     points ``xy`` ``[N, 2]`` as ``(x, y)``, clamped to the nearest pixel outside the image.
-    Reads one window, the rows and columns around all the points, so a stored field decodes
-    only the blocks the points need."""
+    Reads one window, the rows and columns around all the points, when that is small, else
+    each point's own 2x2 pixels: a stored field decodes only the blocks the points need, and
+    points spread over a 1080p frame never read (or copy) the whole of it."""
     if len(xy) == 0:
         return np.zeros((0, 2))
     h, w = field.shape[1], field.shape[2]
@@ -65,14 +71,25 @@ def sample_flow(field: Any, t: int, xy: np.ndarray) -> np.ndarray:
     c0 = np.minimum(np.floor(u).astype(int), w - 2)
     r0 = np.minimum(np.floor(v).astype(int), h - 2)
     top, left = r0.min(), c0.min()
-    window = np.asarray(field[t, top : r0.max() + 2, left : c0.max() + 2], np.float64)
     fu, fv = (u - c0)[:, None], (v - r0)[:, None]
-    r, c = r0 - top, c0 - left
+    if (r0.max() + 2 - top) * (c0.max() + 2 - left) <= WINDOW_PIXELS * len(xy):
+        window = np.asarray(field[t, top : r0.max() + 2, left : c0.max() + 2], np.float64)
+        r, c = r0 - top, c0 - left
+        corners = window[r, c], window[r, c + 1], window[r + 1, c], window[r + 1, c + 1]
+    else:
+        own = np.stack(
+            [
+                np.asarray(field[t, r : r + 2, c : c + 2], np.float64)
+                for r, c in zip(r0, c0, strict=True)
+            ]
+        )  # [N, 2, 2, 2]
+        corners = own[:, 0, 0], own[:, 0, 1], own[:, 1, 0], own[:, 1, 1]
+    top_left, top_right, bottom_left, bottom_right = corners
     return (
-        window[r, c] * (1 - fu) * (1 - fv)
-        + window[r, c + 1] * fu * (1 - fv)
-        + window[r + 1, c] * (1 - fu) * fv
-        + window[r + 1, c + 1] * fu * fv
+        top_left * (1 - fu) * (1 - fv)
+        + top_right * fu * (1 - fv)
+        + bottom_left * (1 - fu) * fv
+        + bottom_right * fu * fv
     )
 
 

@@ -1,6 +1,6 @@
 """The media job bodies: ``ingest`` (decode an upload into frames) and ``flow`` (optical flow
 of a ready video), and ``read_frame``, the one reader of stored frames for jobs. The TAP-Net
-kinds, ``prelabel`` and ``score``, live in ``server.jobs.model_jobs``; the table of kinds is
+kinds live in ``server.jobs.model_jobs`` and ``server.jobs.prelabel_jobs``; the table of kinds is
 ``server.jobs.registry``."""
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
-"""The TAP-Net job kinds: ``prelabel`` (suggestions for query points) and ``score``.
+"""The TAP-Net job kind ``score``, and the model's loading and lock that ``prelabel``
+(``server.jobs.prelabel_jobs``) shares.
 
-Both run the model in a worker thread through :class:`model.tapnet.TapNetPredictor`, loaded
+Jobs run the model in a worker thread through :class:`model.tapnet.TapNetPredictor`, loaded
 once per process (the ``model_checkpoint`` setting, default the shipped checkpoint) with
 torch limited to ``model_threads`` threads, and one prediction at a time, so jobs never
 multiply torch's threads. torch is imported on the first such job, not with the server.
@@ -19,7 +20,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
-from server.db.models import ReviewRound, Suggestion, Track, TrackScore, Video
+from server.db.models import ReviewRound, Track, TrackScore, Video
 from server.jobs.context import JobContext
 from server.jobs.media_jobs import read_frame
 from server.services.scores import score_track
@@ -82,42 +83,6 @@ def _predict(
     points[..., 0] = points[..., 0].clip(0, video.width)
     points[..., 1] = points[..., 1].clip(0, video.height)
     return points, occluded, confidence, model.name, model.checkpoint_sha256
-
-
-def run_prelabel(context: JobContext, payload: dict[str, Any]) -> None:
-    """Predict every query point of the payload and store one suggestion each, in the
-    transaction that marks the job done (so a re-run never stores them twice)."""
-    video = _video(context, int(payload["video_id"]))
-    queries = payload["queries"]
-    context.progress(0.0, force=True)
-    txy = np.array([[q["t"], q["x"], q["y"]] for q in queries], dtype=np.float64).reshape(-1, 3)
-    points, occluded, confidence, name, sha = _predict(context, video, txy, (0.0, 0.9))
-    with context.db.write() as session:
-        for i, q in enumerate(queries):
-            session.add(
-                Suggestion(
-                    video_id=video.id,
-                    object_id=q.get("object_id"),
-                    job_id=context.job_id,
-                    query={"t": q["t"], "x": q["x"], "y": q["y"]},
-                    points=[
-                        None if o else [float(p[0]), float(p[1])]
-                        for p, o in zip(points[i], occluded[i], strict=True)
-                    ],
-                    occluded=[bool(o) for o in occluded[i]],
-                    confidence=[round(float(c), 4) for c in confidence[i]],
-                    model=name,
-                    checkpoint_sha256=sha,
-                    status="open",
-                    created_by=payload.get("user_id"),
-                )
-            )
-        context.finish(session)
-        session.commit()
-
-
-def fail_prelabel(context: JobContext, payload: dict[str, Any], error: str) -> None:
-    """Nothing to undo: suggestions are stored with ``done``, in one transaction."""
 
 
 def run_score(context: JobContext, payload: dict[str, Any]) -> None:

@@ -28,6 +28,7 @@ QUEUE_OF = {
     "import": "import",
     "prelabel": "model",
     "score": "model",
+    "accept": "model",
 }
 
 

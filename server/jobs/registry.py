@@ -6,7 +6,7 @@ what makes the bodies known, and nothing imports it but the code that runs jobs
 names the kinds and their queues and imports no body.
 
 Every body is idempotent: killed and run again it stores the same result once (ingest and
-pre-label record their result and ``done`` in one transaction; flow and export start over
+pre-label and accept record their result and ``done`` in one transaction; flow and export start over
 and replace what they wrote; an import's stored summary short-cuts a re-run; a score is
 unique per revision).
 """
@@ -20,8 +20,9 @@ from typing import Any
 from server.jobs.context import JobContext
 from server.jobs.dataset_jobs import fail_export, fail_import, run_export, run_import
 from server.jobs.media_jobs import fail_flow, fail_ingest, run_flow, run_ingest
-from server.jobs.model_jobs import fail_prelabel, fail_score, run_prelabel, run_score
+from server.jobs.model_jobs import fail_score, run_score
 from server.jobs.outbox import QUEUE_OF
+from server.jobs.prelabel_jobs import fail_accept, fail_prelabel, run_accept, run_prelabel
 
 HOUR = 3600.0
 MAX_ATTEMPTS = 3  # runs of one job, counting retries and runs cut off by a dead worker
@@ -46,5 +47,6 @@ KINDS: dict[str, JobKind] = {
     "import": JobKind(run_import, fail_import, time_limit_s=12 * HOUR),
     "prelabel": JobKind(run_prelabel, fail_prelabel, time_limit_s=2 * HOUR),
     "score": JobKind(run_score, fail_score, time_limit_s=1 * HOUR),
+    "accept": JobKind(run_accept, fail_accept, time_limit_s=2 * HOUR),
 }
 assert KINDS.keys() == QUEUE_OF.keys(), "every kind has a queue and a body"

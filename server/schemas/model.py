@@ -1,4 +1,4 @@
-"""TAP-Net bodies (the ``model`` router): pre-label jobs, suggestions, track scores."""
+"""Model bodies (the ``model`` router): pre-label and accept jobs, suggestions, track scores."""
 
 from __future__ import annotations
 
@@ -68,6 +68,11 @@ class AcceptIn(BaseModel):
     tag: str = Field(default="", max_length=200)
     object_id: Id | None = Field(default=None, description="default: the suggestion's object")
     interpolation: InterpolationName = "assist"
+
+
+class AcceptOut(BaseModel):
+    job: JobPublic = Field(description="the accept job; poll GET /api/jobs/{id}")
+    suggestion: SuggestionPublic = Field(description="names the track once the job is done")
 
 
 class TrackScorePublic(BaseModel):

@@ -123,9 +123,10 @@ def create_track(
     data: TrackCreate,
     user: User,
     provenance: dict[str, Any] | None = None,
+    commit: bool = True,
 ) -> Track:
     """Store a new draft track at revision 1 (``provenance``: where it came from, for
-    example the suggestion it was accepted from)."""
+    example the suggestion it was accepted from); without ``commit`` the caller commits."""
     get_video(session, video_id=prepared.video_id, lock="keep")  # deleted meanwhile: 404
     if data.object_id is not None:
         obj = session.get(VideoObject, data.object_id)
@@ -146,7 +147,8 @@ def create_track(
     session.add(track)
     session.flush()
     session.add(revision_of(track, user))
-    session.commit()
+    if commit:
+        session.commit()
     return track
 
 

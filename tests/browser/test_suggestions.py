@@ -1,4 +1,5 @@
-"""TAP-Net suggestions in the annotation view (issue 7, item 5): pre-label, then accept one."""
+"""Model suggestions in the annotation view (issues 7 and 13, item 5): pre-label, then accept
+one (a job the client polls)."""
 
 from __future__ import annotations
 
@@ -26,13 +27,13 @@ def test_prelabel_and_accept_a_suggestion_as_a_track(
     expect(panel).to_contain_text("Suggestions (0)")
     page.get_by_test_id("prelabel").click()
     # The project's M = 3 points in the object's boxes; the job runs the shipped model.
-    expect(page.get_by_test_id("suggestion")).to_have_count(3, timeout=60_000)
+    expect(page.get_by_test_id("suggestion")).to_have_count(3, timeout=120_000)
     expect(panel).to_contain_text("tapnet:tapnet_small")
     assert tracks(live, video["id"]) == []  # suggestions are not tracks
-    page.get_by_test_id("accept-suggestion").first.click()
-    expect(page.get_by_test_id("suggestion")).to_have_count(2)
+    page.get_by_test_id("accept-suggestion").first.click()  # a job, polled
+    expect(page.get_by_test_id("suggestion")).to_have_count(2, timeout=120_000)
     [track] = tracks(live, video["id"])
     expect(panel).to_contain_text(f"is now track {track['id']}")
-    assert track["provenance"]["model"] == "tapnet:tapnet_small"
+    assert track["provenance"]["model"] == "two-stage:tapnet:tapnet_small"
     expect(page.locator(".doc-list li.selected")).to_have_count(1)
     screenshot(page, "suggestions-1400x860")

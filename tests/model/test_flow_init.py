@@ -32,6 +32,13 @@ def test_sample_flow_is_bilinear_between_pixel_centres() -> None:
     assert np.allclose(sample_flow(field, 0, xy), expected)
 
 
+def test_points_far_apart_read_their_own_pixels_and_get_the_same_flow() -> None:
+    field = np.random.default_rng(0).normal(size=(1, 200, 300, 2))
+    xy = np.array([[3.3, 2.7], [296.1, 197.8], [150.5, 99.2], [-1.0, 250.0]])
+    alone = np.concatenate([sample_flow(field, 0, p[None]) for p in xy])  # one small window
+    assert np.allclose(sample_flow(field, 0, xy), alone)  # the window would be the frame
+
+
 def test_constant_translation_is_exact_both_ways() -> None:
     forward, backward = _translation()
     queries = np.array([[0, 3.0, 20.0], [4, 20.25, 10.5], [9, 30.0, 12.0]])

@@ -17,10 +17,12 @@ from sqlalchemy import func, select, update
 
 from model.checkpoint import DEFAULT_CHECKPOINT
 from server.db.models import Job, ReviewRound, Suggestion, TrackScore
+from server.services.prelabels import ACCEPT_TOLERANCE_PX, visibility_of
 from server.services.scores import enqueue_score
 from tests.live import LiveServer
 
 SHA = hashlib.sha256(DEFAULT_CHECKPOINT.read_bytes()).hexdigest()
+MODEL = "two-stage:tapnet:tapnet_small"
 
 
 def call(service: LiveServer, who: str, method: str, url: str, **kw: Any) -> Any:
@@ -70,7 +72,7 @@ def test_prelabels_become_suggestions_and_an_accepted_one_a_track(
     annotator = ok(call(service, "annotator", "GET", "/api/me"))["id"]
     assert len(suggestions) == 2
     for s, q in zip(suggestions, points, strict=True):
-        assert s["model"] == "tapnet:tapnet_small" and s["checkpoint_sha256"] == SHA
+        assert s["model"] == MODEL and s["checkpoint_sha256"] == SHA
         assert s["created_by"] == annotator and s["job_id"] == job["id"]
         assert s["status"] == "open" and s["track_id"] is None and s["query"] == q
         assert len(s["points"]) == len(s["occluded"]) == len(s["confidence"]) == n
@@ -85,27 +87,44 @@ def test_prelabels_become_suggestions_and_an_accepted_one_a_track(
     accept = f"/api/suggestions/{chosen['id']}/accept"
     wrong = call(service, "annotator", "POST", accept, json={"object_id": 999})
     assert wrong.status_code == 422 and "object 999" in wrong.json()["detail"], wrong.text
-    assert ok(call(service, "annotator", "GET", f"/api/videos/{vid}/tracks")) == []
-    with service.db.read() as session:  # nothing half-stored: the suggestion is still open
+    with service.db.read() as session:  # nothing stored: no job, the suggestion still open
         assert session.get(Suggestion, chosen["id"]).status == "open"
-    track = ok(
-        call(service, "annotator", "POST", f"/api/suggestions/{chosen['id']}/accept", json={}),
-        201,
-    )
+        assert session.scalar(select(func.count()).where(Job.kind == "accept")) == 0
+    out = ok(call(service, "annotator", "POST", accept, json={}), 202)
+    assert out["job"]["kind"] == "accept" and out["suggestion"]["id"] == chosen["id"]
+    again = call(service, "annotator", "POST", accept, json={})
+    if again.status_code == 202:  # asked again while it runs: the same job
+        assert again.json()["job"]["id"] == out["job"]["id"]
+    job = wait_job(service, out["job"]["id"])
+    assert (job["status"], job["progress"], job["error"]) == ("done", 1.0, None), job
+    accepted = ok(call(service, "annotator", "GET", f"/api/suggestions/{chosen['id']}"))
+    assert accepted["status"] == "accepted" and accepted["accepted_by"] == annotator
+    track = ok(call(service, "annotator", "GET", f"/api/tracks/{accepted['track_id']}"))
     assert track["provenance"] == {
         "suggestion_id": chosen["id"],
-        "model": "tapnet:tapnet_small",
+        "model": MODEL,
         "checkpoint_sha256": SHA,
     }
     assert (track["state"], track["revision"], track["created_by"]) == ("draft", 1, annotator)
-    assert track["occluded"] == chosen["occluded"]
-    for p, q in zip(track["points"], chosen["points"], strict=True):
-        assert (p is None) == (q is None)
-        if p is not None:
-            assert np.hypot(p[0] - q[0], p[1] - q[1]) <= 1.0 + 1e-6, (p, q)
-    assert len(track["keyframes"]) <= 2 * n
-    again = call(service, "annotator", "POST", f"/api/suggestions/{chosen['id']}/accept", json={})
-    assert again.status_code == 409 and f"as track {track['id']}" in again.json()["detail"]
+    # The tracker's visibility (flickers shorter than MIN_RUN frames ignored) and, where it
+    # sees the point, its positions within the tolerance at 256x256 scale.
+    query_t = chosen["query"]["t"]
+    visible = visibility_of(np.array(chosen["occluded"]), query_t)
+    assert track["occluded"] == (~visible).tolist()
+    scale = np.array([256 / video["width"], 256 / video["height"]])
+    for t, (p, q) in enumerate(zip(track["points"], chosen["points"], strict=True)):
+        if q is not None and p is not None:
+            assert np.hypot(*((np.subtract(p, q)) * scale)) <= ACCEPT_TOLERANCE_PX + 1e-6, t
+    kinds = [k["kind"] for k in track["keyframes"]]
+    assert kinds[0] == "ENTER" and len(kinds) <= n
+    first_enter = track["keyframes"][0]["t"]
+    assert first_enter >= query_t or not chosen["occluded"][first_enter]
+    assert any(
+        (k["t"], k["x"], k["y"]) == (query_t, chosen["query"]["x"], chosen["query"]["y"])
+        for k in track["keyframes"]
+    )  # the clicked point itself
+    done = call(service, "annotator", "POST", accept, json={})
+    assert done.status_code == 409 and f"as track {track['id']}" in done.json()["detail"]
     listed = ok(
         call(
             service,

@@ -39,6 +39,7 @@ SHOWS_NO_TRACKS = {
     ("POST", "/videos/{video_id}/interpolate"): "a preview of the caller's own keyframes",
     ("POST", "/videos/{video_id}/prelabels"): "queues the model on the caller's points",
     ("GET", "/videos/{video_id}/suggestions"): "the model's predictions, not people's tracks",
+    ("GET", "/suggestions/{suggestion_id}"): "a prediction, and the id of the track it became",
     ("POST", "/videos/{video_id}/double"): "a lead marks the video",
     ("DELETE", "/videos/{video_id}/double"): "a lead unmarks the video",
 }
@@ -112,7 +113,6 @@ def test_every_route_that_answers_with_tracks_checks_them() -> None:
     answering = [(m, r) for m, r in operations() if mentions(r.response_model, TrackPublic)]
     assert {(m, r.path) for m, r in answering} >= {
         ("GET", "/videos/{video_id}/tracks"),
-        ("POST", "/suggestions/{suggestion_id}/accept"),
         ("POST", "/tracks/{track_id}/review"),
     }
     for method, route in answering:

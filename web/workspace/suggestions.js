@@ -1,8 +1,8 @@
-// The controller of the open video's TAP-Net suggestions: asks the model for pre-labels
-// (M points in each object's boxes), follows the job, and accepts a suggestion: the server
-// makes it a draft track (sparse keyframes that reproduce the prediction), which joins the
-// track list and is corrected like any other. State in `store.state.suggestions`; the view
-// is views/suggestions.js.
+// The controller of the open video's model suggestions: asks for pre-labels (M points in
+// each object's boxes), follows the job, and accepts a suggestion: a server job makes it a
+// draft track (the few keyframes that reproduce the prediction), followed to its end, and
+// the track joins the track list and is corrected like any other. State in
+// `store.state.suggestions`; the view is views/suggestions.js.
 
 import { poll } from '../lib/poll.js';
 
@@ -13,20 +13,23 @@ export class Suggestions {
   constructor({ store, api, timers = globalThis }) {
     Object.assign(this, { store, api, timers });
     this.jobPoll = null;
+    this.acceptPoll = null;
   }
 
   get state() { return this.store.state.suggestions; }
 
   async open(videoId) {
     this.jobPoll?.cancel();
-    this.store.setSuggestions({ videoId, items: [], status: '' });
+    this.acceptPoll?.cancel();
+    this.store.setSuggestions({ videoId, items: [], status: '', accepting: null });
     await this.refresh();
   }
 
-  /** Stop following a job (the workspace is leaving this video). */
+  /** Stop following the jobs (the workspace is leaving this video). */
   close() {
     this.jobPoll?.cancel();
-    this.store.setSuggestions({ videoId: null });
+    this.acceptPoll?.cancel();
+    this.store.setSuggestions({ videoId: null, accepting: null });
   }
 
   async refresh() {
@@ -74,17 +77,53 @@ export class Suggestions {
   }
 
   async accept(suggestion) {
-    // The server fits keyframes to the prediction along the flow: seconds, not instant.
+    // The server fits keyframes to the prediction in a job (202 + job): follow it.
+    const { videoId } = this.state;
     this.store.setSuggestions({ accepting: suggestion.id,
       status: `accepting suggestion ${suggestion.id}: fitting keyframes…` });
     try {
-      const track = await this.api.request('POST', `/suggestions/${suggestion.id}/accept`, {});
-      this.store.addServerDoc('track', track);
-      this.store.setSuggestions({ accepting: null,
-        status: `suggestion ${suggestion.id} is now track ${track.id}` });
-      await this.refresh();
+      const out = await this.api.request('POST', `/suggestions/${suggestion.id}/accept`, {});
+      this.followAccept(out.job.id, suggestion.id, videoId);
     } catch (err) {
       this.store.setSuggestions({ accepting: null, status: err.detail ?? String(err) });
     }
+  }
+
+  /** Show the accept job's progress; at its end, the track (or why not) and the list. */
+  followAccept(jobId, suggestionId, videoId) {
+    this.acceptPoll?.cancel();
+    const here = () => videoId === this.state.videoId;
+    let job = null;
+    this.acceptPoll = poll(async () => {
+      job = await this.api.request('GET', `/jobs/${jobId}`);
+      if (!here()) return false;
+      const running = job.status === 'queued' || job.status === 'running';
+      if (running) {
+        this.store.setSuggestions({
+          status: `accepting suggestion ${suggestionId}… ${Math.round(job.progress * 100)}%` });
+      }
+      return running;
+    }, { every: POLL_MS, giveUpAfter: MAX_POLL_FAILURES, timers: this.timers });
+    this.acceptPoll.done.then(async (end) => {
+      if (end !== 'stopped' || !here()) return;
+      try {
+        if (job.status !== 'done') throw new Error(`accepting failed: ${job.error}`);
+        const accepted = await this.api.request('GET', `/suggestions/${suggestionId}`);
+        const track = await this.api.request('GET', `/tracks/${accepted.track_id}`);
+        if (!here()) return;
+        this.store.addServerDoc('track', track);
+        this.store.setSuggestions({ accepting: null,
+          status: `suggestion ${suggestionId} is now track ${track.id}` });
+      } catch (err) {
+        if (!here()) return;
+        this.store.setSuggestions({ accepting: null,
+          status: err.detail ?? err.message ?? String(err) });
+      }
+      await this.refresh();
+    }, () => {
+      if (!here()) return;
+      this.store.setSuggestions({ accepting: null, status: `lost track of accept job ${jobId}; `
+        + 'reopen the video to see whether it made the track' });
+    });
   }
 }

@@ -1,10 +1,19 @@
-"""TAP-Net in the service: pre-label jobs, suggestions and accepting them, track scores."""
+"""The model in the service: pre-label jobs, suggestions and accepting them (a job too),
+track scores."""
 
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
 
-from server.api.deps import CreatorOnSuggestion, Db, OnJob, OnVideo, State, VisibleTrack
+from server.api.deps import (
+    CreatorOnSuggestion,
+    Db,
+    OnJob,
+    OnSuggestion,
+    OnVideo,
+    State,
+    VisibleTrack,
+)
 from server.auth import has_role
 from server.db.models import Job
 from server.errors import Forbidden, NotFound
@@ -12,24 +21,25 @@ from server.ids import Id
 from server.schemas.jobs import JobPublic
 from server.schemas.model import (
     AcceptIn,
+    AcceptOut,
     PrelabelIn,
     PrelabelOut,
     SuggestionPublic,
     TrackScorePublic,
 )
-from server.schemas.tracks import TrackPublic
 from server.services import prelabels, scores
 
 router = APIRouter(tags=["model"])
-MODEL_JOBS = ("prelabel", "score")
+MODEL_JOBS = ("prelabel", "accept", "score")
 
 
 @router.post("/videos/{video_id}/prelabels", response_model=PrelabelOut, status_code=202)
 def request_prelabels(
     video_id: Id, body: PrelabelIn, user: OnVideo, db: Db, state: State
 ) -> PrelabelOut:
-    """Queue TAP-Net pre-labels for ``points``, or for points sampled inside the objects'
-    stage-1 boxes; poll ``GET /api/jobs/{id}``, then read ``GET .../suggestions``."""
+    """Queue pre-labels (two-stage tracking on the video's flow) for ``points``, or for
+    points sampled inside the objects' stage-1 boxes; poll ``GET /api/jobs/{id}``, then
+    read ``GET .../suggestions``."""
     with db.write() as session:
         job, queries = prelabels.request_prelabels(session, video_id=video_id, data=body, user=user)
         session.commit()
@@ -40,7 +50,7 @@ def request_prelabels(
 
 @router.get("/jobs/{job_id}", response_model=JobPublic)
 def get_job(job_id: Id, user: OnJob, db: Db) -> JobPublic:
-    """A job's status, progress and error: pre-label and score jobs for everyone, the other
+    """A job's status, progress and error: pre-label, accept and score jobs for everyone, the other
     kinds (ingest, flow, export, import) for leads."""
     with db.read() as session:
         job = session.get(Job, job_id)
@@ -66,21 +76,36 @@ def list_suggestions(
         ]
 
 
-@router.post("/suggestions/{suggestion_id}/accept", response_model=TrackPublic, status_code=201)
+@router.get("/suggestions/{suggestion_id}", response_model=SuggestionPublic)
+def get_suggestion(suggestion_id: Id, _: OnSuggestion, db: Db) -> SuggestionPublic:
+    """One suggestion: once accepted, ``status`` is ``accepted`` and ``track_id`` its track."""
+    with db.read() as session:
+        return SuggestionPublic.model_validate(
+            prelabels.get_suggestion(session, suggestion_id=suggestion_id)
+        )
+
+
+@router.post("/suggestions/{suggestion_id}/accept", response_model=AcceptOut, status_code=202)
 def accept_suggestion(
     suggestion_id: Id, body: AcceptIn, user: CreatorOnSuggestion, db: Db, state: State
-) -> TrackPublic:
-    """Make a draft track of the suggestion: sparse keyframes that reproduce the prediction
-    within about 1 px; the track's ``provenance`` names the suggestion."""
-    with db.read() as session:
-        prepared, create = prelabels.prepare_accept(
-            session, media=state.media, suggestion_id=suggestion_id, data=body
-        )
+) -> AcceptOut:
+    """Queue the job that makes the suggestion a draft track: the few keyframes whose track
+    assist reproduces the prediction within 1 px at 256x256 scale, with
+    ``ENTER``/``EXIT`` where the tracker sees the point appear and disappear. Poll ``GET
+    /api/jobs/{id}``; once it is done, ``GET /api/suggestions/{id}`` names the track (its
+    ``provenance`` names the suggestion). Asked again while the job is queued or running,
+    this answers the same job; 409 once the suggestion is accepted."""
     with db.write() as session:
-        track = prelabels.record_accepted(
-            session, suggestion_id=suggestion_id, prepared=prepared, body=create, user=user
+        job, suggestion = prelabels.request_accept(
+            session, suggestion_id=suggestion_id, data=body, user=user
         )
-        return TrackPublic.model_validate(track)
+        session.commit()
+        out = AcceptOut(
+            job=JobPublic.model_validate(job),
+            suggestion=SuggestionPublic.model_validate(suggestion),
+        )
+    state.workers.wake()
+    return out
 
 
 @router.get("/tracks/{track_id}/score", response_model=TrackScorePublic)

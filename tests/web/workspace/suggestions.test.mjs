@@ -1,6 +1,6 @@
 // workspace/suggestions.js against a fake API: open lists the video's suggestions, a
-// pre-label job is followed to its end, an accepted suggestion becomes a track, and the
-// state the view renders is all in store.state.suggestions.
+// pre-label job is followed to its end, an accept job too and the suggestion becomes a
+// track, and the state the view renders is all in store.state.suggestions.
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
@@ -23,7 +23,10 @@ class FakeApi {
       return job;
     }
     if (path === '/suggestions/1/accept') {
-      this.open = [];
+      return { job: { id: 9, status: 'queued', progress: 0 }, suggestion: suggestion(1) };
+    }
+    if (path === '/suggestions/1') return { ...suggestion(1), status: 'accepted', track_id: 5 };
+    if (path === '/tracks/5') {
       return { id: 5, keyframes: [], interpolation: 'assist', tag: '', state: 'draft',
         revision: 1, points: [], occluded: [] };
     }
@@ -88,13 +91,44 @@ test('leaving the video stops following its job', async () => {
   assert.ok(!api.calls.includes('GET /jobs/9'));
 });
 
-test('accept: in flight, then a track in the store and the list without it', async () => {
-  const { store, topics, suggestions } = setup();
+test('accept: a job followed to its end, then a track in the store and the list without it',
+  async () => {
+    const { store, api, timers, topics, suggestions } = setup();
+    await suggestions.open(3);
+    await suggestions.accept(store.state.suggestions.items[0]);
+    assert.ok(topics.some((s) => s.accepting === 1 && /fitting keyframes/.test(s.status)));
+    assert.ok(api.calls.includes('POST /suggestions/1/accept'));
+    api.jobs.push({ status: 'running', progress: 0.25 }, { status: 'done', progress: 1 });
+    await timers.fire();
+    assert.equal(store.state.suggestions.status, 'accepting suggestion 1… 25%');
+    assert.equal(store.state.suggestions.accepting, 1);
+    api.open = []; // the job has accepted it
+    await timers.fire();
+    assert.equal(store.state.suggestions.accepting, null);
+    assert.equal(store.state.suggestions.status, 'suggestion 1 is now track 5');
+    assert.deepEqual(store.state.suggestions.items, []);
+    assert.equal(store.selected('track').id, 5);
+    assert.equal(timers.scheduled, 0);
+  });
+
+test('a failed accept job says so and the suggestion stays', async () => {
+  const { store, api, timers, suggestions } = setup();
   await suggestions.open(3);
   await suggestions.accept(store.state.suggestions.items[0]);
-  assert.ok(topics.some((s) => s.accepting === 1 && /fitting keyframes/.test(s.status)));
+  api.jobs.push({ status: 'failed', error: 'no flow' });
+  await timers.fire();
   assert.equal(store.state.suggestions.accepting, null);
-  assert.equal(store.state.suggestions.status, 'suggestion 1 is now track 5');
-  assert.deepEqual(store.state.suggestions.items, []);
-  assert.equal(store.selected('track').id, 5);
+  assert.equal(store.state.suggestions.status, 'accepting failed: no flow');
+  assert.deepEqual(store.state.suggestions.items.map((s) => s.id), [1]);
+  assert.ok(!api.calls.includes('GET /tracks/5'));
+});
+
+test('leaving the video stops following its accept job', async () => {
+  const { store, api, timers, suggestions } = setup();
+  await suggestions.open(3);
+  await suggestions.accept(store.state.suggestions.items[0]);
+  suggestions.close();
+  assert.equal(timers.scheduled, 0);
+  assert.equal(store.state.suggestions.accepting, null);
+  assert.ok(!api.calls.includes('GET /jobs/9'));
 });
