@@ -78,6 +78,7 @@ MATRIX: dict[tuple[str, str], str | None] = {
     ("POST", "/api/videos/{video_id}/prelabels"): ANY,
     ("GET", "/api/jobs/{job_id}"): ANY,
     ("GET", "/api/videos/{video_id}/suggestions"): ANY,
+    ("GET", "/api/suggestions/{suggestion_id}"): ANY,
     ("POST", "/api/suggestions/{suggestion_id}/accept"): ANY,
     ("GET", "/api/tracks/{track_id}/score"): ANY,
     ("POST", "/api/videos/{video_id}/double"): LEAD,
