@@ -1,5 +1,6 @@
 """Services: keyword-only functions over a session, one module per resource.
 
-They are the only code that commits, and they raise ``server.errors`` exceptions for
-anything a client did wrong.
+A request's work commits here (routes only call them; job bodies in ``server.jobs`` commit
+their own steps), and they raise ``server.errors`` exceptions for anything a client did wrong.
+Fetching a row by id or answering 404 is ``services.lookup.get_or_404``.
 """

@@ -19,6 +19,7 @@ from server.errors import Conflict, Gone, NotFound, Unprocessable
 from server.jobs.outbox import enqueue
 from server.media import MediaStore
 from server.schemas.exports import ExportCreate
+from server.services.lookup import get_or_404
 from server.services.projects import get_project
 
 
@@ -70,10 +71,7 @@ def create_export(
 
 
 def get_export(session: Session, *, export_id: int) -> Export:
-    export = session.get(Export, export_id)
-    if export is None:
-        raise NotFound(f"export {export_id} does not exist")
-    return export
+    return get_or_404(session, Export, export_id, what="export")
 
 
 def list_exports(session: Session, *, project_id: int) -> list[Export]:

@@ -18,9 +18,10 @@ from sqlalchemy.orm import Session
 from model.tapvid.errors import TapVidFormatError
 from model.tapvid.safe_pickle import ForbiddenGlobal, scan_globals
 from server.db.models import Import, User
-from server.errors import NotFound, Unprocessable
+from server.errors import Unprocessable
 from server.jobs.outbox import enqueue
 from server.media import MediaStore
+from server.services.lookup import get_or_404
 from server.services.projects import get_project
 
 
@@ -101,7 +102,4 @@ def _scan_pickle(upload: Path) -> None:
 
 
 def get_import(session: Session, *, import_id: int) -> Import:
-    row = session.get(Import, import_id)
-    if row is None:
-        raise NotFound(f"import {import_id} does not exist")
-    return row
+    return get_or_404(session, Import, import_id, what="import")

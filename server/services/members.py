@@ -35,6 +35,7 @@ from server.db.models import (
     utcnow,
 )
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
+from server.services.lookup import get_or_404
 from server.services.projects import get_project
 from server.services.tasks import release_held
 
@@ -76,9 +77,7 @@ def project_of(session: Session, *, resource: str, value: int) -> int:
     if resource == "project_id":
         return value
     if resource == "job_id":
-        job = session.get(Job, value)
-        if job is None:
-            raise NotFound(f"job {value} does not exist")
+        job = get_or_404(session, Job, value, what="job")
         subject = next((key for key in _JOB_SUBJECTS if key in job.payload), None)
         if subject is None:
             raise NotFound(f"job {value} belongs to no project")

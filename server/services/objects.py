@@ -13,6 +13,7 @@ from server.auth import has_role
 from server.db.models import Project, Track, User, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.schemas.objects import Box, ObjectCreate, ObjectUpdate
+from server.services.lookup import get_or_404
 from server.services.tracks import check_may_delete, check_may_restore
 from server.services.videos import ready_video
 
@@ -76,12 +77,7 @@ def list_objects(session: Session, *, video_id: int, deleted: bool = False) -> l
 
 
 def _locked(session: Session, object_id: int) -> VideoObject:
-    obj = session.scalars(
-        select(VideoObject).where(VideoObject.id == object_id).with_for_update()
-    ).one_or_none()
-    if obj is None:
-        raise NotFound(f"object {object_id} does not exist")
-    return obj
+    return get_or_404(session, VideoObject, object_id, what="object", lock=True)
 
 
 def _check_live(obj: VideoObject) -> None:

@@ -30,12 +30,13 @@ from sqlalchemy.orm import Session
 from assist.keyframes import Keyframe
 from assist.track import Limits, dense_track
 from server.db.models import Job, Project, Suggestion, Track, User, VideoObject, utcnow
-from server.errors import Conflict, NotFound, Unprocessable
+from server.errors import Conflict, Unprocessable
 from server.jobs.outbox import enqueue
 from server.media import MediaStore
 from server.schemas.model import AcceptIn, PrelabelIn, QueryPoint
 from server.schemas.tracks import TrackCreate
 from server.services import tracks as track_service
+from server.services.lookup import get_or_404
 from server.services.videos import get_video, ready_video
 
 ACCEPT_TOLERANCE_PX = 1.0
@@ -141,10 +142,7 @@ def list_suggestions(session: Session, *, video_id: int, status: str | None) -> 
 
 
 def get_suggestion(session: Session, *, suggestion_id: int) -> Suggestion:
-    suggestion = session.get(Suggestion, suggestion_id)
-    if suggestion is None:
-        raise NotFound(f"suggestion {suggestion_id} does not exist")
-    return suggestion
+    return get_or_404(session, Suggestion, suggestion_id, what="suggestion")
 
 
 def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -257,10 +255,8 @@ def request_accept(
     """Check that the suggestion can become a track and queue the ``accept`` job that fits
     its keyframes (the caller commits). Asked again while that job is queued or running, it
     answers the same job; 409 once the suggestion is accepted or when it sees nothing."""
-    get_suggestion(session, suggestion_id=suggestion_id)
-    suggestion = session.scalars(
-        select(Suggestion).where(Suggestion.id == suggestion_id).with_for_update()
-    ).one()  # two requests at once: the second waits here, then finds the first one's job
+    # two requests at once: the second waits here, then finds the first one's job
+    suggestion = get_or_404(session, Suggestion, suggestion_id, what="suggestion", lock=True)
     if suggestion.status == "accepted":
         raise Conflict(
             f"suggestion {suggestion_id} was accepted already, as track {suggestion.track_id}"
@@ -356,11 +352,7 @@ def record_accepted(
     # The video first, then the suggestion: the order delete_video takes them in (it locks
     # the video, then its cascade the suggestions), so the two never deadlock.
     get_video(session, video_id=prepared.video_id, lock="keep")
-    suggestion = session.scalars(
-        select(Suggestion).where(Suggestion.id == suggestion_id).with_for_update()
-    ).one_or_none()
-    if suggestion is None:
-        raise NotFound(f"suggestion {suggestion_id} does not exist")
+    suggestion = get_or_404(session, Suggestion, suggestion_id, what="suggestion", lock=True)
     if suggestion.status == "accepted":
         raise Conflict(
             f"suggestion {suggestion_id} was accepted already, as track {suggestion.track_id}"

@@ -6,8 +6,9 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server.db.models import Project, ProjectMember, User
-from server.errors import Conflict, NotFound
+from server.errors import Conflict
 from server.schemas.projects import ProjectCreate, ProjectUpdate
+from server.services.lookup import get_or_404
 
 
 def create_project(
@@ -41,9 +42,7 @@ def list_projects(session: Session, *, user_id: int) -> list[tuple[Project, str]
 
 
 def get_project(session: Session, *, project_id: int) -> Project:
-    project = session.get(Project, project_id)
-    if project is None:
-        raise NotFound(f"project {project_id} does not exist")
+    project = get_or_404(session, Project, project_id, what="project")
     return project
 
 

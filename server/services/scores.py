@@ -25,6 +25,7 @@ from sqlalchemy.orm import Session
 from server.db.models import Job, Project, ReviewRound, Task, Track, TrackScore
 from server.errors import NotFound
 from server.jobs.outbox import enqueue
+from server.services.lookup import get_or_404
 
 DISTANCE_PX_AT_256 = 8.0  # a frame is fully suspicious this far off (TAP-Vid's 8 px at 256)
 SUSPICIOUS_AT = 0.5  # frames at least this suspicious are listed
@@ -104,9 +105,7 @@ def score_track(
 def get_score(session: Session, *, track_id: int, revision: int | None) -> TrackScore:
     """The score of ``revision`` of the track (default its current revision); 404 when the
     track or its score does not exist yet."""
-    track = session.get(Track, track_id)
-    if track is None:
-        raise NotFound(f"track {track_id} does not exist")
+    track = get_or_404(session, Track, track_id, what="track")
     wanted = track.revision if revision is None else revision
     score = session.scalars(
         select(TrackScore).where(TrackScore.track_id == track_id, TrackScore.revision == wanted)

@@ -37,8 +37,9 @@ from server.db.models import (
     VideoObject,
     utcnow,
 )
-from server.errors import Conflict, Forbidden, NotFound, Unprocessable
+from server.errors import Conflict, Forbidden, Unprocessable
 from server.services import double, visibility, workflow
+from server.services.lookup import get_or_404
 from server.services.projects import get_project
 from server.services.scores import order_reviews
 
@@ -205,17 +206,11 @@ def _video(session: Session, task: Task) -> Video:
 
 
 def locked_task(session: Session, *, task_id: int) -> Task:
-    task = session.scalars(select(Task).where(Task.id == task_id).with_for_update()).one_or_none()
-    if task is None:
-        raise NotFound(f"task {task_id} does not exist")
-    return task
+    return get_or_404(session, Task, task_id, what="task", lock=True)
 
 
 def get_task(session: Session, *, task_id: int) -> Task:
-    task = session.get(Task, task_id)
-    if task is None:
-        raise NotFound(f"task {task_id} does not exist")
-    return task
+    return get_or_404(session, Task, task_id, what="task")
 
 
 def heartbeat(session: Session, *, task_id: int, user: User) -> Task:

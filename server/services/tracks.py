@@ -28,6 +28,7 @@ from server.db.models import Track, TrackRevision, User, Video, VideoObject, utc
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable
 from server.media import MediaStore
 from server.schemas.tracks import HintsOut, TrackCreate, TrackUpdate
+from server.services.lookup import get_or_404
 from server.services.videos import get_video, ready_video
 
 
@@ -182,9 +183,7 @@ def check_visible_frame(track: Track) -> None:
 
 
 def get_track(session: Session, *, track_id: int) -> Track:
-    track = session.get(Track, track_id)
-    if track is None:
-        raise NotFound(f"track {track_id} does not exist")
+    track = get_or_404(session, Track, track_id, what="track")
     check_live(track)
     return track
 
@@ -199,12 +198,7 @@ def list_tracks(session: Session, *, video_id: int, deleted: bool = False) -> li
 
 
 def _locked(session: Session, track_id: int) -> Track:
-    track = session.scalars(
-        select(Track).where(Track.id == track_id).with_for_update()
-    ).one_or_none()
-    if track is None:
-        raise NotFound(f"track {track_id} does not exist")
-    return track
+    return get_or_404(session, Track, track_id, what="track", lock=True)
 
 
 def check_may_delete(track: Track, user: User) -> None:
@@ -269,8 +263,7 @@ def hints(session: Session, *, media: MediaStore, track_id: int) -> HintsOut:
 
 
 def list_revisions(session: Session, *, track_id: int) -> list[TrackRevision]:
-    if session.get(Track, track_id) is None:  # a deleted track's history stays readable
-        raise NotFound(f"track {track_id} does not exist")
+    get_or_404(session, Track, track_id, what="track")  # a deleted one's history stays readable
     return list(
         session.scalars(
             select(TrackRevision)

@@ -11,8 +11,9 @@ from sqlalchemy.orm import Session
 from server.auth import MAX_LOCKOUT_S, Passwords, lockout_remaining, new_token, token_hash
 from server.db.engine import upsert_insert
 from server.db.models import ROLES, ApiToken, LoginFailure, User, utcnow
-from server.errors import Conflict, NotFound, TooManyRequests, Unauthorized, Unprocessable
+from server.errors import Conflict, TooManyRequests, Unauthorized, Unprocessable
 from server.services import tasks
+from server.services.lookup import get_or_404
 
 
 def create_user(
@@ -175,9 +176,7 @@ def update_user(
                 .with_for_update()
             )
         )
-    user = session.scalar(select(User).where(User.id == user_id).with_for_update())
-    if user is None:
-        raise NotFound(f"user {user_id} does not exist")
+    user = get_or_404(session, User, user_id, what="user", lock=True)
     new_role = role if role is not None else user.role
     new_active = active if active is not None else user.active
     if user.role == "lead" and user.active and (new_role != "lead" or not new_active):

@@ -17,6 +17,7 @@ from server.errors import Conflict, NotFound, error_with_status
 from server.ingest import IngestError, Limits, probe
 from server.jobs.outbox import enqueue
 from server.media import FRAME_MEDIA_TYPES, MediaStore
+from server.services.lookup import get_or_404
 from server.services.projects import get_project
 
 
@@ -91,10 +92,7 @@ _LOCKS: dict[str | None, Any] = {None: None, "keep": {"key_share": True}, "chang
 
 def get_video(session: Session, *, video_id: int, lock: VideoLock | None = None) -> Video:
     """The video, or 404 when there is none (``lock``: see ``VideoLock``)."""
-    video = session.get(Video, video_id, with_for_update=_LOCKS[lock])
-    if video is None:
-        raise NotFound(f"video {video_id} does not exist")
-    return video
+    return get_or_404(session, Video, video_id, what="video", lock=_LOCKS[lock])
 
 
 def ready_video(session: Session, *, video_id: int, lock: VideoLock | None = None) -> Video:

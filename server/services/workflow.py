@@ -38,10 +38,11 @@ from server.db.models import (
     Video,
     utcnow,
 )
-from server.errors import Conflict, Forbidden, NotFound, Unprocessable
+from server.errors import Conflict, Forbidden, Unprocessable
 from server.media import MediaStore
 from server.schemas.tracks import TrackUpdate
 from server.services import tracks as track_service
+from server.services.lookup import get_or_404
 from server.services.scores import enqueue_score
 
 
@@ -74,11 +75,7 @@ def check_holder(task: Task, user: User) -> None:
 
 
 def locked_track(session: Session, *, track_id: int) -> Track:
-    track = session.scalars(
-        select(Track).where(Track.id == track_id).with_for_update()
-    ).one_or_none()
-    if track is None:
-        raise NotFound(f"track {track_id} does not exist")
+    track = get_or_404(session, Track, track_id, what="track", lock=True)
     track_service.check_live(track)
     return track
 

@@ -16,7 +16,7 @@ from server.api.deps import (
 )
 from server.auth import has_role
 from server.db.models import Job
-from server.errors import Forbidden, NotFound
+from server.errors import Forbidden
 from server.ids import Id
 from server.schemas.jobs import JobPublic
 from server.schemas.model import (
@@ -28,6 +28,7 @@ from server.schemas.model import (
     TrackScorePublic,
 )
 from server.services import prelabels, scores
+from server.services.lookup import get_or_404
 
 router = APIRouter(tags=["model"])
 MODEL_JOBS = ("prelabel", "accept", "score")
@@ -53,9 +54,7 @@ def get_job(job_id: Id, user: OnJob, db: Db) -> JobPublic:
     """A job's status, progress and error: pre-label, accept and score jobs for everyone, the other
     kinds (ingest, flow, export, import) for leads."""
     with db.read() as session:
-        job = session.get(Job, job_id)
-        if job is None:
-            raise NotFound(f"job {job_id} does not exist")
+        job = get_or_404(session, Job, job_id, what="job")
         if job.kind not in MODEL_JOBS and not has_role(user.role, "lead"):
             raise Forbidden(f"job {job_id} is a {job.kind} job; only leads see those")
         return JobPublic.model_validate(job)
