@@ -16,7 +16,8 @@ from ``t`` to the next keyframe (only the first after the last keyframe of an op
   nothing corrects it), an ``EXIT`` is proposed on the frame before the first error of
   :data:`OCCLUSION_PX` or more, or else where the flow carried the point out of the image.
 
-Reads two 2x2 windows of flow per visible frame, as :func:`assist.track.propagate` does.
+Reads two 2x2 windows of flow per visible frame (:func:`opticalflow.fields.flow_at`), as
+:func:`assist.track.propagate` does.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from assist.keyframes import Keyframe
+from opticalflow.fields import flow_at
 
 MIN_DOUBT_PX = 1.0  # below this summed error (px) the track is as good as a click
 OCCLUSION_PX = 3.0  # one frame's forward-backward error (px) that means "probably hidden"
@@ -41,21 +43,6 @@ class Hints:
     doubt: list[float | None]
     next_click: int | None
     exits: list[int]
-
-
-def flow_at(field: Any, t: int, x: float, y: float) -> tuple[float, float]:
-    """``field[t]`` (``[H, W, 2]`` per pair) at image point ``(x, y)``: bilinear between
-    pixel centres, the nearest pixel beyond the edge; reads a 2x2 window."""
-    height, width = field.shape[1], field.shape[2]
-    u = min(max(x - 0.5, 0.0), width - 1.0)
-    v = min(max(y - 0.5, 0.0), height - 1.0)
-    c0, r0 = min(int(u), max(width - 2, 0)), min(int(v), max(height - 2, 0))
-    w = np.asarray(field[t, r0 : r0 + 2, c0 : c0 + 2], dtype=np.float64)
-    fu, fv = u - c0, v - r0
-    top = w[0, 0] * (1 - fu) + w[0, -1] * fu
-    bottom = w[-1, 0] * (1 - fu) + w[-1, -1] * fu
-    value = top * (1 - fv) + bottom * fv
-    return float(value[0]), float(value[1])
 
 
 def forward_backward_errors(flow: Any, points: np.ndarray, occluded: np.ndarray) -> np.ndarray:
@@ -76,7 +63,7 @@ def click_hints(
     flow: Any, points: np.ndarray, occluded: np.ndarray, keyframes: list[Keyframe]
 ) -> Hints:
     """The :class:`Hints` of a dense track (``points`` ``[T, 2]``, ``occluded`` ``[T]``)
-    made from ``keyframes`` on ``flow`` (a :class:`assist.track.VideoFlow`)."""
+    made from ``keyframes`` on ``flow`` (a :class:`opticalflow.fields.VideoFlow`)."""
     n = len(points)
     errors = forward_backward_errors(flow, points, occluded)
     keyed = sorted({kf.t for kf in keyframes})

@@ -37,13 +37,14 @@ import time
 from collections import OrderedDict
 from collections.abc import Hashable
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 from scipy.linalg import solveh_banded
 
 from assist.keyframes import Keyframe, segments
 from assist.shortest_path import SearchTooLarge, solve
+from opticalflow.fields import VideoFlow, flow_at
 
 # "imported": a track from a TAP-Vid dataset. Its keyframes sit on every visible frame, so
 # they are its dense track; it is never re-interpolated from the flow (linear where edited).
@@ -78,23 +79,6 @@ class Limits:
     max_gap: int = 600
     max_propagate: int = 600
     seconds: float = 5.0
-
-
-class VideoFlow(Protocol):
-    """A video's flow: ``forward[i]`` maps frame ``i`` to ``i + 1``, ``backward[i]`` frame
-    ``i + 1`` to ``i``; each ``[n_pairs, H, W, 2]`` with ``.shape`` and numpy basic indexing
-    (``[i]`` and ``[i, r0:r1, c0:c1]``). ``assist.flow_store.FlowStore`` is one."""
-
-    forward: Any
-    backward: Any
-
-
-@dataclass(frozen=True)
-class ArrayFlow:
-    """:class:`VideoFlow` over in-memory arrays (tests, benchmarks)."""
-
-    forward: np.ndarray
-    backward: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -329,36 +313,16 @@ def _bilinear(
 def propagate(forward: Any, start: tuple[float, float], t0: int, t1: int) -> np.ndarray:
     """Positions ``[t1 - t0 + 1, 2]`` of the point ``start`` of frame ``t0`` carried along the
     forward flow to frame ``t1``: bilinear flow at the current sub-pixel position,
-    nearest-pixel flow outside the image (the paper's RAFT baseline). Reads a 2x2 window of
-    each frame's flow, and interpolates it in plain floats (:func:`_bilinear_step`: the same
-    operations as :func:`_bilinear`, so the same result, without numpy's per-call cost on
-    one point, which was most of the time of a propagation over hundreds of frames)."""
-    height, width = forward.shape[1], forward.shape[2]
+    nearest-pixel flow outside the image (the paper's RAFT baseline), read with
+    :func:`opticalflow.fields.flow_at`."""
     out = np.empty((t1 - t0 + 1, 2))
     out[0] = start
     x, y = float(out[0, 0]), float(out[0, 1])
     for k, t in enumerate(range(t0, t1), start=1):
-        c0 = min(max(math.floor(x - 0.5), 0), max(width - 2, 0))
-        r0 = min(max(math.floor(y - 0.5), 0), max(height - 2, 0))
-        window = np.asarray(forward[t, r0 : r0 + 2, c0 : c0 + 2], dtype=np.float64).tolist()
-        dx, dy = _bilinear_step(window, x - 0.5 - c0, y - 0.5 - r0)
+        dx, dy = flow_at(forward, t, x, y)
         x, y = x + dx, y + dy
         out[k] = x, y
     return out
-
-
-def _bilinear_step(window: list, u: float, v: float) -> tuple[float, float]:
-    """:func:`_bilinear`'s value for one point: flow ``window`` (nested lists ``[h][w][2]``,
-    h and w at most 2) at ``(u, v)`` in its pixel-centre coordinates, clamped to its edge."""
-    h, w = len(window), len(window[0])
-    u, v = min(max(u, 0.0), w - 1.0), min(max(v, 0.0), h - 1.0)
-    j0, i0 = min(math.floor(u), max(w - 2, 0)), min(math.floor(v), max(h - 2, 0))
-    j1, i1 = min(j0 + 1, w - 1), min(i0 + 1, h - 1)
-    fu, fv = u - j0, v - i0
-    f00, f01, f10, f11 = window[i0][j0], window[i0][j1], window[i1][j0], window[i1][j1]
-    dx = (1 - fv) * ((1 - fu) * f00[0] + fu * f01[0]) + fv * ((1 - fu) * f10[0] + fu * f11[0])
-    dy = (1 - fv) * ((1 - fu) * f00[1] + fu * f01[1]) + fv * ((1 - fu) * f10[1] + fu * f11[1])
-    return dx, dy
 
 
 def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:

@@ -23,14 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from assist.flow import (
+from opticalflow.engines import (
     DEFAULT_ENGINE,
     DIS_PRESETS,
     auto_dis_preset,
     compute_video_flow,
     get_engine,
 )
-from assist.flow_store import FlowStore
+from opticalflow.store import FlowStore
 from scenes.gentle import make_video
 
 RESOLUTIONS = {"256x256": (256, 256), "480p": (480, 854), "1080p": (1080, 1920)}

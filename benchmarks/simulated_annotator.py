@@ -65,12 +65,13 @@ from typing import Any
 import httpx
 import numpy as np
 
-from assist.flow import DEFAULT_ENGINE
-from assist.flow_store import FlowStore
 from assist.hints import click_hints
 from assist.keyframes import Keyframe
-from assist.track import MAX_SOLVE_SECONDS, ArrayFlow, Interpolation, VideoFlow
+from assist.track import MAX_SOLVE_SECONDS, Interpolation
 from model.tapvid import compute_tapvid_metrics
+from opticalflow.engines import DEFAULT_ENGINE
+from opticalflow.fields import ArrayFlow, VideoFlow
+from opticalflow.store import FlowStore
 from scenes.codecs import CODECS, write_video
 from scenes.gentle import make_video as make_gentle
 from scenes.hard import EVAL_SEEDS

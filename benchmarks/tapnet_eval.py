@@ -11,7 +11,7 @@ seen in training. Queries follow TAP-Vid: ``first`` (each track's first visible 
 ``strided`` (every 5th frame where visible); the metrics are
 ``model.tapvid.compute_tapvid_metrics`` averaged over videos.
 
-The baseline is the paper's RAFT baseline with DIS flow (``assist.flow`` default engine):
+The baseline is the paper's RAFT baseline with DIS flow (``opticalflow.engines`` default engine):
 from the query point, step frame by frame along forward flow (and backward flow for frames
 before the query), the flow sampled bilinearly at the current point (nearest pixel outside
 the frame; ``model.flow_init.chain_flow``, the flow stage of the two-stage tracker); a point
@@ -45,8 +45,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from assist.flow import get_engine
-from assist.track import ArrayFlow
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.flow_init import chain_flow
 from model.refiner import load_refiner
@@ -60,6 +58,8 @@ from model.tapvid import (
 )
 from model.training import EVAL_SEED_BASE
 from model.two_stage import TwoStagePredictor
+from opticalflow.engines import get_engine
+from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_video
 from scenes.hard import EVAL_SEEDS
 from scenes.hard import make_video as make_hard

@@ -4,7 +4,7 @@ Two cases from issues 7 and 13: a 24-frame 256x256 clip with 30 queries, and a 2
 1080p video with 30 queries. ``--predictor tapnet`` times ``model.tapnet.TapNetPredictor``
 alone; ``--predictor two-stage`` (default) times ``model.two_stage.TwoStagePredictor``, what
 the service's pre-labels run, on the video's flow as the service stores it: DIS flow of both
-directions in a ``assist.flow_store.FlowStore``, computed once before the timing (as ingest
+directions in a ``opticalflow.store.FlowStore``, computed once before the timing (as ingest
 does; the seconds it took are printed apart) and read by the predictor as it needs it. The
 1080p frames are made on demand (a textured plane translating 3 px per frame, warped from
 one large texture), as a decoder would hand them over, and that time is included. Prints,
@@ -30,11 +30,11 @@ import cv2
 import numpy as np
 import torch
 
-from assist.flow import DEFAULT_ENGINE, compute_video_flow, get_engine
-from assist.flow_store import FlowStore
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.tapnet import TapNetPredictor
 from model.two_stage import TwoStagePredictor
+from opticalflow.engines import DEFAULT_ENGINE, compute_video_flow, get_engine
+from opticalflow.store import FlowStore
 
 
 class TranslatingVideo:

@@ -3,7 +3,8 @@
 From its query frame a point steps frame by frame along the forward flow to the last frame
 and along the backward flow to frame 0, all queries at once (the paper's RAFT baseline).
 Flow is sampled bilinearly between pixel centres, ``(col + 0.5, row + 0.5)`` in the
-project's ``(x, y)`` pixel coordinates, and taken from the nearest pixel outside the image.
+project's ``(x, y)`` pixel coordinates, and taken from the nearest pixel outside the image
+(``opticalflow.fields.sample_flow``).
 
 Every step is checked against the reverse flow at its end (Sundaram, Brox and Keutzer,
 ECCV 2010): with ``w`` the step and ``w'`` the reverse flow where it lands, the flow has lost
@@ -25,17 +26,14 @@ from typing import Any
 
 import numpy as np
 
+from opticalflow.fields import sample_flow
+
 FB_RELATIVE = 0.01
 """Squared forward-backward error allowed per squared motion: a step may come back off by
 about 14 % of its length (``sqrt(2 * 0.01)``), since flow errors grow with the motion."""
 FB_ABSOLUTE_PX2 = 0.5
 """Squared error allowed at any motion, px^2: about 0.7 px, the flow's own noise where
 nothing moves (Sundaram et al.'s constants; ``benchmarks/tapnet_eval.py``'s ``chain+fb``)."""
-
-
-WINDOW_PIXELS = 64 * 64
-"""Pixels of window per point up to which :func:`sample_flow` reads one window around all
-the points rather than each point's own (a 64-px block of the flow store, about)."""
 
 
 @dataclass(frozen=True)
@@ -55,42 +53,6 @@ class FlowTracks:
     def occluded(self) -> np.ndarray:
         """``[N, T]``: outside the image or lost by the flow on that frame."""
         return self.outside | self.inconsistent
-
-
-def sample_flow(field: Any, t: int, xy: np.ndarray) -> np.ndarray:
-    """Bilinear flow ``field[t]`` (``field`` ``[n_pairs, H, W, 2]``, numpy basic indexing) at
-    points ``xy`` ``[N, 2]`` as ``(x, y)``, clamped to the nearest pixel outside the image.
-    Reads one window, the rows and columns around all the points, when that is small, else
-    each point's own 2x2 pixels: a stored field decodes only the blocks the points need, and
-    points spread over a 1080p frame never read (or copy) the whole of it."""
-    if len(xy) == 0:
-        return np.zeros((0, 2))
-    h, w = field.shape[1], field.shape[2]
-    u = np.clip(xy[:, 0] - 0.5, 0, w - 1)
-    v = np.clip(xy[:, 1] - 0.5, 0, h - 1)
-    c0 = np.minimum(np.floor(u).astype(int), w - 2)
-    r0 = np.minimum(np.floor(v).astype(int), h - 2)
-    top, left = r0.min(), c0.min()
-    fu, fv = (u - c0)[:, None], (v - r0)[:, None]
-    if (r0.max() + 2 - top) * (c0.max() + 2 - left) <= WINDOW_PIXELS * len(xy):
-        window = np.asarray(field[t, top : r0.max() + 2, left : c0.max() + 2], np.float64)
-        r, c = r0 - top, c0 - left
-        corners = window[r, c], window[r, c + 1], window[r + 1, c], window[r + 1, c + 1]
-    else:
-        own = np.stack(
-            [
-                np.asarray(field[t, r : r + 2, c : c + 2], np.float64)
-                for r, c in zip(r0, c0, strict=True)
-            ]
-        )  # [N, 2, 2, 2]
-        corners = own[:, 0, 0], own[:, 0, 1], own[:, 1, 0], own[:, 1, 1]
-    top_left, top_right, bottom_left, bottom_right = corners
-    return (
-        top_left * (1 - fu) * (1 - fv)
-        + top_right * fu * (1 - fv)
-        + bottom_left * (1 - fu) * fv
-        + bottom_right * fu * fv
-    )
 
 
 def _check(step: np.ndarray, back: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

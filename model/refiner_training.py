@@ -40,8 +40,6 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from assist.flow import get_engine
-from assist.track import ArrayFlow
 from model.checkpoint import DEFAULT_CHECKPOINT
 from model.config import RefinerConfig
 from model.refiner import Refiner, refiner_loss, save_refiner
@@ -49,6 +47,8 @@ from model.tapnet import TapNetPredictor
 from model.tapvid import compute_tapvid_metrics
 from model.training import learning_rate
 from model.two_stage import Start, TwoStagePredictor
+from opticalflow.engines import get_engine
+from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_video as make_gentle
 from scenes.hard import TRAIN_SEED_BASE, VALIDATION_SEEDS
 from scenes.hard import make_video as make_hard

@@ -21,8 +21,8 @@ from the same initialisation on cached features and flow, and the benchmark read
 match, the initialisation and the refined tracks from one pass.
 
 :class:`TwoStagePredictor` has :class:`model.tapnet.TapNetPredictor`'s contract, plus the
-video's flow (any ``assist.track.VideoFlow``, such as the stored ``FlowStore``); without it,
-the flow is computed here with ``assist.flow``'s engine (held in memory: fine for clips,
+video's flow (any ``opticalflow.fields.VideoFlow``, such as the stored ``FlowStore``); without it,
+the flow is computed here with ``opticalflow.engines``'s engine (held in memory: fine for clips,
 pass the stored flow for long videos).
 """
 
@@ -34,13 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from assist.flow import DEFAULT_ENGINE, get_engine
-from assist.track import ArrayFlow, VideoFlow
 from model.config import RefinerConfig
 from model.cost_volume import sample_query_features
 from model.flow_init import FlowTracks, chain_flow
 from model.refiner import Estimate, Refiner, query_windows, sample_windows
 from model.tapnet import TapNetPredictor
+from opticalflow.engines import DEFAULT_ENGINE, get_engine
+from opticalflow.fields import ArrayFlow, VideoFlow
 
 REFIND_MARGIN = 0.5
 """Cosine similarity (features are unit vectors) by which TAP-Net's match must resemble the
@@ -95,7 +95,7 @@ class TwoStagePredictor:
     Args:
         tapnet: the global stage (features and heads); default the shipped checkpoint.
         refiner: default an untrained one (which returns the first two stages exactly).
-        flow_engine: ``assist.flow`` engine for videos given without flow.
+        flow_engine: ``opticalflow.engines`` engine for videos given without flow.
     """
 
     def __init__(

@@ -16,7 +16,7 @@ from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from assist.flow_store import TILES
+from opticalflow.store import TILES
 from server.api.deps import AppState
 from server.api.docs import install_docs
 from server.api.routes import ROUTERS

@@ -211,7 +211,7 @@ def _changed_meanwhile(connection: Connection, snapshot: _Refs) -> list[str]:
 
 def _check_media(refs: _Refs, root: Path) -> list[str]:
     """What ``refs`` needs that is not under the media folder ``root``."""
-    from assist.flow_store import FlowStore
+    from opticalflow.store import FlowStore
 
     missing = []
     for video_id, (status, flow_status, n_frames, ext, _) in sorted(refs.videos.items()):

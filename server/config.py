@@ -79,7 +79,7 @@ class Settings:
     )
     flow_engine: str = _setting(
         "dis",
-        "Optical flow engine of the track assist (assist.flow: dis, dis-medium, dis-fast, "
+        "Optical flow engine of the track assist (opticalflow.engines: dis, dis-medium, dis-fast, "
         "farneback); 'off' computes no flow, so every track interpolates linearly.",
     )
     flow_tile_cache_mb: int = _setting(

@@ -8,7 +8,7 @@ reach outside it. Layout::
     videos/<id>/frames/000000.jpg   decoded frames, by decode-order index (``.png`` for
                                     imported videos, whose frames are kept losslessly)
     videos/<id>/frames.partial/     frames of an ingest in progress (removed on failure)
-    videos/<id>/flow.zarr/          forward and backward flow (``assist.flow_store``)
+    videos/<id>/flow.zarr/          forward and backward flow (``opticalflow.store``)
     exports/<id>/                   a TAP-Vid export (a pickle, or a zip of shards)
     imports/<id>/                   an uploaded TAP-Vid dataset and its frames being imported
 """

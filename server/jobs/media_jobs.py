@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 from sqlalchemy import update
 
-from assist.flow import compute_video_flow, get_engine
-from assist.flow_store import FlowStore
+from opticalflow.engines import compute_video_flow, get_engine
+from opticalflow.store import FlowStore
 from server.db.models import CANCELLED, Video
 from server.ingest import Limits, decode_to_frames
 from server.jobs.context import JobContext

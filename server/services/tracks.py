@@ -19,10 +19,10 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from assist.flow_store import FlowStore
 from assist.hints import click_hints
 from assist.keyframes import Keyframe, KeyframeError, parse_keyframes
 from assist.track import DenseTrack, GapCache, dense_track
+from opticalflow.store import FlowStore
 from server.auth import has_role
 from server.db.models import Track, TrackRevision, User, Video, VideoObject, utcnow
 from server.errors import Conflict, Forbidden, NotFound, Unprocessable

@@ -4,11 +4,10 @@ the nearer click (computed by hand), and the proposed EXITs."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from assist.hints import click_hints, flow_at, forward_backward_errors
+from assist.hints import click_hints, forward_backward_errors
 from assist.keyframes import Keyframe
-from assist.track import ArrayFlow
+from opticalflow.fields import ArrayFlow
 
 T, H, W = 40, 24, 32
 MOTION = np.array([0.5, 0.25])
@@ -30,13 +29,6 @@ def _track(occluded_from: int | None = None) -> tuple[np.ndarray, np.ndarray]:
 
 def kf(t: int, kind: str = "MOVE") -> Keyframe:
     return Keyframe(t, 0.0, 0.0, kind)  # type: ignore[arg-type]
-
-
-def test_flow_at_is_bilinear_between_pixel_centres() -> None:
-    field = np.zeros((1, 2, 2, 2))
-    field[0, :, 1, 0] = 2.0  # dx = 2 in the right column
-    assert flow_at(field, 0, 1.0, 1.0) == (pytest.approx(1.0), 0.0)  # half way between
-    assert flow_at(field, 0, 0.2, 0.5) == (0.0, 0.0)  # beyond the edge: the nearest pixel
 
 
 def test_consistent_flow_leaves_no_doubt_and_no_hint() -> None:

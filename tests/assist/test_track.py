@@ -7,11 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from assist.flow import compute_video_flow, get_engine
 from assist.keyframes import Keyframe, parse_keyframes
 from assist.shortest_path import solve
 from assist.track import (
-    ArrayFlow,
     GapCache,
     Limits,
     _bilinear,
@@ -19,6 +17,8 @@ from assist.track import (
     interpolate_gap,
     propagate,
 )
+from opticalflow.engines import compute_video_flow, get_engine
+from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_translation_video
 
 W, H, T = 40, 30, 30

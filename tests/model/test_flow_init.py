@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from assist.flow_store import FlowStore
-from model.flow_init import chain_flow, sample_flow
+from model.flow_init import chain_flow
+from opticalflow.store import FlowStore
 
 T, H, W = 10, 32, 48
 SHIFT = np.array([1.5, -0.5])  # px per frame, (dx, dy)
@@ -21,22 +21,6 @@ def _translation() -> tuple[np.ndarray, np.ndarray]:
     """``forward`` / ``backward`` ``[T-1, H, W, 2]`` of a scene moving by ``SHIFT``."""
     forward = np.broadcast_to(SHIFT, (T - 1, H, W, 2)).copy()
     return forward, -forward
-
-
-def test_sample_flow_is_bilinear_between_pixel_centres() -> None:
-    field = np.zeros((1, 4, 5, 2))
-    field[0, :, :, 0] = np.arange(5)[None, :]  # dx = column index
-    field[0, :, :, 1] = 10 * np.arange(4)[:, None]  # dy = 10 * row index
-    xy = np.array([[0.5, 0.5], [2.25, 1.75], [4.5, 3.5], [-3.0, 9.0]])
-    expected = np.array([[0, 0], [1.75, 12.5], [4, 30], [0, 30]])  # the last: nearest pixel
-    assert np.allclose(sample_flow(field, 0, xy), expected)
-
-
-def test_points_far_apart_read_their_own_pixels_and_get_the_same_flow() -> None:
-    field = np.random.default_rng(0).normal(size=(1, 200, 300, 2))
-    xy = np.array([[3.3, 2.7], [296.1, 197.8], [150.5, 99.2], [-1.0, 250.0]])
-    alone = np.concatenate([sample_flow(field, 0, p[None]) for p in xy])  # one small window
-    assert np.allclose(sample_flow(field, 0, xy), alone)  # the window would be the frame
 
 
 def test_constant_translation_is_exact_both_ways() -> None:

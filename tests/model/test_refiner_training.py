@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import torch
 
-from assist.track import ArrayFlow
 from model.refiner import Refiner, load_refiner, refiner_loss
 from model.refiner_training import ClipCache, RefinerTrainConfig, clip_seed, train_refiner
 from model.tapnet import TapNetPredictor
 from model.two_stage import TwoStagePredictor
+from opticalflow.fields import ArrayFlow
 from scenes.hard import make_video as make_hard
 
 CONFIG = RefinerTrainConfig(

@@ -86,9 +86,9 @@ def test_saved_tracks_follow_the_ground_truth_through_the_flow(
 def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
     service: LiveServer, tmp_path: Path
 ) -> None:
-    from assist.flow_store import FlowStore
     from assist.hints import click_hints
     from assist.keyframes import parse_keyframes
+    from opticalflow.store import FlowStore
 
     video = make_video(3, N_FRAMES, SIZE, SIZE, n_objects=2, exiting_objects=1)
     write_video(video, tmp_path / "synthetic.mp4")

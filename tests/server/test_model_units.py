@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from assist.track import ArrayFlow, dense_track
+from assist.track import dense_track
+from opticalflow.fields import ArrayFlow
 from server.services.prelabels import keyframes_for, visibility_of
 from server.services.scores import score_track
 

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 import zarr
 
-from assist.flow_store import FlowStore
+from opticalflow.store import FlowStore
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Video

@@ -13,8 +13,8 @@ import pytest
 import zarr
 from zarr.codecs import BloscCodec, BloscShuffle, BytesCodec, TransposeCodec
 
-from assist.flow import compute_video_flow, get_engine
-from assist.flow_store import (
+from opticalflow.engines import compute_video_flow, get_engine
+from opticalflow.store import (
     DEFAULT_TILE_CACHE_BYTES,
     FORMAT,
     MAX_ERROR,

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from assist.flow import (
+from opticalflow.engines import (
     DEFAULT_ENGINE,
     ENGINES,
     DISFlow,

@@ -77,7 +77,7 @@ from zarr.core.buffer import NDBuffer, default_buffer_prototype
 from zarr.core.sync import sync
 from zarr.registry import register_codec
 
-from assist.flow import Direction
+from opticalflow.engines import Direction
 
 DIRECTIONS: tuple[Direction, ...] = ("forward", "backward")
 

@@ -20,7 +20,7 @@ of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
 
 :func:`compute_video_flow` streams a video's frames through an engine and writes forward
 (``i -> i + 1``) and backward (``i + 1 -> i``) flow for every consecutive pair into a
-:class:`FlowSink` (``assist.flow_store.FlowStore`` is one), holding only two frames and one
+:class:`FlowSink` (``opticalflow.store.FlowStore`` is one), holding only two frames and one
 pair of flow at a time, so memory stays bounded for long 1080p videos.
 """
 
