@@ -32,8 +32,7 @@ export class Heartbeat {
       this.store.setTask(await this.api.heartbeat(taskId));
     } catch (err) {
       if (err.status !== 403 && err.status !== 409) return true; // offline: the next retries
-      this.stop();
-      this.store.setTask(null);
+      this.store.setTask(null); // which stops the beats
       this.store.notify(`Task ${taskId} is no longer yours: ${err.detail}`);
       return false;
     }
