@@ -1,4 +1,5 @@
-// The HTTP API, one method per endpoint. Errors become ApiError with the server's detail.
+// The HTTP API, one method per endpoint. Errors become ApiError with the server's detail
+// (status 0: the server cannot be reached); a 401 on a signed-in request signs out.
 
 export class ApiError extends Error {
   constructor(status, detail) {
@@ -7,6 +8,9 @@ export class ApiError extends Error {
     this.detail = detail;
   }
 }
+
+/** What the user is told about a failed call: the server's detail, else the error itself. */
+export const errorText = (err) => err.detail ?? String(err);
 
 export class Api {
   constructor({ fetchImpl = (...a) => fetch(...a), token = null } = {}) {
@@ -25,20 +29,27 @@ export class Api {
       init.headers['Content-Type'] = 'application/json';
       init.body = JSON.stringify(body);
     }
-    let response;
+    const response = await this.send(path, init);
+    if (response.status === 204) return null;
+    const data = await response.json().catch(() => ({}));
+    if (!response.ok) throw this.refusal(response.status, data);
+    return data;
+  }
+
+  /** fetch `path` under /api; a network failure (not an abort) is ApiError 0. */
+  async send(path, init) {
     try {
-      response = await this.fetch(`/api${path}`, init);
+      return await this.fetch(`/api${path}`, init);
     } catch (err) {
       if (err.name === 'AbortError') throw err;
       throw new ApiError(0, 'the server cannot be reached');
     }
-    if (response.status === 204) return null;
-    const data = await response.json().catch(() => ({}));
-    if (!response.ok) {
-      if (response.status === 401 && this.token) this.onUnauthorized();
-      throw new ApiError(response.status, data.detail ?? `HTTP ${response.status}`);
-    }
-    return data;
+  }
+
+  /** The ApiError of a refused request (its JSON body `data`); a 401 signs out. */
+  refusal(status, data) {
+    if (status === 401 && this.token) this.onUnauthorized();
+    return new ApiError(status, data.detail ?? `HTTP ${status}`);
   }
 
   login(username, password) { return this.request('POST', '/auth/login', { username, password }); }
@@ -103,11 +114,8 @@ export class Api {
   /** A file the API serves (a path under /api) as a Blob: the endpoints need the
    * Authorization header, so a plain link cannot fetch them. */
   async file(path) {
-    const response = await this.fetch(`/api${path}`, { headers: this.headers() });
-    if (!response.ok) {
-      const data = await response.json().catch(() => ({}));
-      throw new ApiError(response.status, data.detail ?? `HTTP ${response.status}`);
-    }
+    const response = await this.send(path, { headers: this.headers() });
+    if (!response.ok) throw this.refusal(response.status, await response.json().catch(() => ({})));
     return response.blob();
   }
 
@@ -159,10 +167,7 @@ export class Api {
         let data = {};
         try { data = JSON.parse(xhr.responseText); } catch { /* not JSON: keep {} */ }
         if (xhr.status >= 200 && xhr.status < 300) resolve(data);
-        else {
-          if (xhr.status === 401 && this.token) this.onUnauthorized();
-          reject(new ApiError(xhr.status, data.detail ?? `HTTP ${xhr.status}`));
-        }
+        else reject(this.refusal(xhr.status, data));
       };
       const form = new FormData();
       for (const [name, value] of Object.entries(fields)) form.append(name, value);

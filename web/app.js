@@ -3,7 +3,7 @@
 // controllers. The pages: login, projects (projects-page.js), the lead's dashboard
 // (dashboard-page.js) and the annotation page (workspace/); router.js shows them by the URL.
 
-import { Api } from './api.js';
+import { Api, errorText } from './api.js';
 import { DashboardPage } from './dashboard-page.js';
 import { $ } from './lib/dom.js';
 import { actionFor } from './lib/shortcuts.js';
@@ -50,7 +50,7 @@ const projectsPage = new ProjectsPage({ store, api, chrome, view: projectsView,
   controls: { nextReview: $('#next-review'), taskButtons: $('#task-buttons'),
     dashboardLink: $('#dashboard-link') } });
 const router = new Router({
-  store, sync, onError: (err) => chrome.toast(err.detail ?? String(err)),
+  store, sync, onError: (err) => chrome.toast(errorText(err)),
   pages: {
     login: { show: (visible) => login.show(visible), open: () => chrome.renderCrumbs([]) },
     projects: projectsPage,
@@ -74,7 +74,7 @@ login.bind('submit', async ({ username, password }) => {
     login.render({});
     location.hash = store.state.afterLogin ?? '#/projects';
   } catch (err) {
-    login.render({ error: err.detail ?? String(err) });
+    login.render({ error: errorText(err) });
   }
 });
 chrome.bind('logout', async () => {

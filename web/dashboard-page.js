@@ -2,6 +2,7 @@
 // (figures and agreement, exports, imports, statistics, tasks, settings and team), turns
 // their events into API calls, and polls exports while one runs. Errors go to a toast.
 
+import { errorText } from './api.js';
 import { poll } from './lib/poll.js';
 import { DashboardView } from './views/dashboard.js';
 import { ExportsView } from './views/exports.js';
@@ -53,7 +54,7 @@ export class DashboardPage {
     try {
       await action();
     } catch (err) {
-      this.chrome.toast(err.detail ?? String(err));
+      this.chrome.toast(errorText(err));
     }
   }
 
@@ -86,7 +87,7 @@ export class DashboardPage {
     this.exportPoll?.cancel();
     if (!this.current(pid) || !await this.showExports(pid)) return;
     this.exportPoll = poll(() => this.showExports(pid), { every: EXPORT_POLL_MS, giveUpAfter: 1 });
-    this.exportPoll.done.catch((err) => this.chrome.toast(err.detail ?? String(err)));
+    this.exportPoll.done.catch((err) => this.chrome.toast(errorText(err)));
   }
 
   /** Render the exports of `pid`; true while one is queued or running there. */
@@ -228,7 +229,7 @@ export class DashboardPage {
       show({ fraction: 1, status: job.status, error: job.error, summary: job.summary });
       if (job.status === 'done') views.imports.reset();
     } catch (err) {
-      show({ status: 'failed', error: err.detail ?? String(err) });
+      show({ status: 'failed', error: errorText(err) });
     }
   }
 }

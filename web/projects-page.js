@@ -3,6 +3,7 @@
 // delete a video, mark one for double annotation), and polls the video list while a
 // video's frames or flow are being made. Errors go to a toast.
 
+import { errorText } from './api.js';
 import { poll } from './lib/poll.js';
 
 const VIDEO_POLL_MS = 1500;
@@ -39,7 +40,8 @@ export class ProjectsPage {
 
   /** Still showing `project`? (The poll and late answers stop when not.) */
   current(project) {
-    return this.store.state.route.name === 'projects' && this.store.state.project?.id === project.id;
+    const { route, project: shown } = this.store.state;
+    return route.name === 'projects' && shown?.id === project.id;
   }
 
   async refreshVideos(project) {
@@ -72,7 +74,7 @@ export class ProjectsPage {
         });
         Object.assign(items[i], { fraction: 1, status: 'done' });
       } catch (err) {
-        Object.assign(items[i], { status: 'failed', error: err.detail ?? String(err) });
+        Object.assign(items[i], { status: 'failed', error: errorText(err) });
       }
       view.renderUploads(items);
       if (this.current(project)) {
@@ -94,7 +96,7 @@ export class ProjectsPage {
       });
       store.notify(`${video.name} is deleted`);
     } catch (err) {
-      this.chrome.toast(err.detail ?? String(err));
+      this.chrome.toast(errorText(err));
     }
     const { project } = store.state;
     if (project) await this.refreshVideos(project);
@@ -106,7 +108,7 @@ export class ProjectsPage {
       this.store.notify(`${video.name}: a double-annotation task with ${marked.queries.length} `
         + 'query points, for someone who has not seen the first round');
     } catch (err) {
-      this.store.notify(err.detail ?? String(err));
+      this.store.notify(errorText(err));
     }
   }
 
@@ -118,7 +120,7 @@ export class ProjectsPage {
         view.clearNewProject();
         location.hash = `#/projects/${made.id}`;
       } catch (err) {
-        this.chrome.toast(err.detail ?? String(err));
+        this.chrome.toast(errorText(err));
       }
     });
     view.bind('upload', (files) => this.upload(this.store.state.project, files));

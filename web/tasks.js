@@ -2,6 +2,8 @@
 // complete it once every edit is saved, or release it back to the queue. The held task is
 // store.state.task; the heartbeat that keeps its lease is workspace/heartbeat.js.
 
+import { errorText } from './api.js';
+
 const KIND_NAMES = { objects: 'objects', points: 'points', review: 'review',
   double: 'double-annotation' };
 
@@ -29,7 +31,7 @@ export class Tasks {
       store.setTask(task);
       this.go(taskHash({ ...task, kind }));
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
   }
 
@@ -46,7 +48,7 @@ export class Tasks {
       store.setTask(null);
       store.notify(`Task ${done.id} done: ${KIND_NAMES[done.kind]} complete`);
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
   }
 
@@ -56,7 +58,7 @@ export class Tasks {
       this.store.setTask(null);
       this.store.notify(`Task ${task.id} is back in the queue`);
     } catch (err) {
-      this.store.notify(err.detail ?? String(err));
+      this.store.notify(errorText(err));
     }
   }
 }

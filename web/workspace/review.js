@@ -3,6 +3,7 @@
 // frames), the verdicts (agree; correct, then send the correction), comments, and what may
 // be edited while a review is open.
 
+import { errorText } from '../api.js';
 import { linearDense } from '../lib/keyframes.js';
 import { mergeModelFrames, nextFrame, suspiciousFrames } from '../lib/suspicious.js';
 
@@ -120,7 +121,7 @@ export class Review {
       store.docSaved('track', doc.key, await this.api.submitTrack(doc.id), 0);
       store.notify(`Track ${doc.id} submitted: another annotator reviews it next`);
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
   }
 
@@ -146,7 +147,7 @@ export class Review {
         outcome: verdictOutcome(body.verdict, out.next_round), suspicious });
       store.setTask(null);
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
   }
 
@@ -179,7 +180,7 @@ export class Review {
       const comment = await this.api.addComment(review.trackId, { t: store.state.t, text });
       store.setReview({ ...store.state.review, comments: withComment(review.comments, comment) });
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
   }
 }

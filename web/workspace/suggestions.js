@@ -4,6 +4,7 @@
 // the track joins the track list and is corrected like any other. State in
 // `store.state.suggestions`; the view is views/suggestions.js.
 
+import { errorText } from '../api.js';
 import { poll } from '../lib/poll.js';
 
 const POLL_MS = 1000;
@@ -46,7 +47,7 @@ export class Suggestions {
       this.store.setSuggestions({ status: `pre-labelling ${out.queries.length} points…` });
       this.follow(out.job.id, videoId);
     } catch (err) {
-      this.store.setSuggestions({ status: err.detail ?? String(err) });
+      this.store.setSuggestions({ status: errorText(err) });
     }
   }
 
@@ -85,7 +86,7 @@ export class Suggestions {
       const out = await this.api.request('POST', `/suggestions/${suggestion.id}/accept`, {});
       this.followAccept(out.job.id, suggestion.id, videoId);
     } catch (err) {
-      this.store.setSuggestions({ accepting: null, status: err.detail ?? String(err) });
+      this.store.setSuggestions({ accepting: null, status: errorText(err) });
     }
   }
 

@@ -3,6 +3,8 @@
 // video's deleted tracks and objects, to restore them). Undoing or redoing an edit makes a
 // new edit of the fields it changed, saved like any other.
 
+import { errorText } from '../api.js';
+
 // What an undo or redo notice calls each kind of edit.
 export const EDIT_NAMES = { click: 'keyframe', exit: 'EXIT', delete: 'keyframe deletion',
   tag: 'tag', interpolation: 'interpolation', retime: 'keyframe move', box: 'box',
@@ -38,7 +40,7 @@ export class Undo {
     try {
       await this.api.deleteTrack(doc.id);
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
       return;
     }
     store.removeDoc('track', doc.key);
@@ -60,7 +62,7 @@ export class Undo {
     try {
       await this.api.deleteObject(obj.id);
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
       return;
     }
     const gone = this.removeObject(obj.key);
@@ -99,7 +101,7 @@ export class Undo {
       }
       store.notify(`${kind} ${id} is back`);
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
     await this.loadDeleted();
   }
@@ -120,7 +122,7 @@ export class Undo {
       done = step.type === 'edit' ? this.travelEdit(step, side)
         : await this.travelDelete(step, side === 'before');
     } catch (err) {
-      store.notify(err.detail ?? String(err));
+      store.notify(errorText(err));
     }
     if (!done) back();
     else if (step.type === 'edit') store.notify(`${verb}: ${EDIT_NAMES[step.op] ?? step.op}`);
