@@ -33,9 +33,6 @@ export function labelledSelect(label, name, options, testid) {
     ...options.map(([value, text]) => h('option', { value }, text))));
 }
 
-/** "1 video", "2 videos". */
-export const plural = (n, noun) => `${n} ${noun}${n === 1 ? '' : 's'}`;
-
 export const PALETTE = ['#4cc9f0', '#f72585', '#b8f35b', '#ffb703', '#c77dff', '#ff6b35',
   '#2ec4b6', '#ff99c8', '#e9ff70', '#90e0ef'];
 

@@ -4,9 +4,9 @@
 // (event unmark, report row). Text goes in as text nodes only.
 
 import { clear, h } from '../lib/dom.js';
+import { orDash, percent } from '../lib/format.js';
 
 const minutes = (s) => `${(s / 60).toFixed(1)} min`;
-const num = (v) => (v === null || v === undefined ? '–' : String(v));
 const done = (c) => `${c.done} / ${c.total}`;
 
 function table(headers, rows, testid = undefined) {
@@ -15,7 +15,7 @@ function table(headers, rows, testid = undefined) {
     h('tbody', {}, ...rows.map((r) => h('tr', {}, ...r.map((x) => h('td', {}, x))))));
 }
 
-const pct = (v) => (v === null || v === undefined ? '–' : `${(100 * v).toFixed(1)}%`);
+const pct = (v) => orDash(v, (f) => percent(f, 1));
 const AGREEMENT = ['occlusion_accuracy', 'pts_within_1', 'pts_within_2', 'pts_within_4',
   'pts_within_8', 'pts_within_16', 'average_pts_within_thresh'];
 
@@ -24,7 +24,7 @@ const AGREEMENT = ['occlusion_accuracy', 'pts_within_1', 'pts_within_2', 'pts_wi
 function agreementSection(report, unmark) {
   if (!report?.videos.length) return [];
   const cells = (m) => AGREEMENT.map((k) => pct(m?.[k]));
-  const rows = report.videos.map((v) => [v.name, v.status, v.second_annotator ?? '–',
+  const rows = report.videos.map((v) => [v.name, v.status, orDash(v.second_annotator),
     String(v.queries), ...cells(v.metrics), h('button', { type: 'button', class: 'link',
       dataset: { testid: 'unmark-double' }, title: 'Undo the mark: the double task and its '
         + 'tracks go; you are asked before work is deleted', onclick: () => unmark(v) },
@@ -63,9 +63,9 @@ export class DashboardView {
         + `reviews ${done(p.review)} · tracks: ${p.tracks.draft} draft, ${p.tracks.in_review} in `
         + `review, ${p.tracks.accepted} accepted`),
       h('p', { class: 'muted' }, `active ${minutes(t.active_seconds)} · ${t.segments} segments, `
-        + `${num(t.clicks_per_segment)} clicks and ${num(t.frames_per_segment)} frames per segment · `
-        + `${num(t.rounds_per_track)} rounds per track · ${num(t.annotators_per_video)} annotators `
-        + 'per video'),
+        + `${orDash(t.clicks_per_segment)} clicks and ${orDash(t.frames_per_segment)} frames `
+        + `per segment · ${orDash(t.rounds_per_track)} rounds per track · `
+        + `${orDash(t.annotators_per_video)} annotators per video`),
       ...(p.double?.total ? [h('p', { class: 'muted' }, `double annotation ${done(p.double)}`)]
         : []),
       h('h3', {}, 'Videos'),
@@ -73,17 +73,17 @@ export class DashboardView {
         'clicks/seg', 'frames/seg', 'rounds/track'], data.videos.map((v) => [v.name, v.stage,
         done(v.tasks.objects), done(v.tasks.points), done(v.tasks.review),
         `${v.tracks.accepted} / ${v.tracks.draft + v.tracks.in_review + v.tracks.accepted}`,
-        num(v.annotators), minutes(v.active_seconds), num(v.clicks_per_segment),
-        num(v.frames_per_segment), num(v.rounds_per_track)]), 'dash-videos'),
+        orDash(v.annotators), minutes(v.active_seconds), orDash(v.clicks_per_segment),
+        orDash(v.frames_per_segment), orDash(v.rounds_per_track)]), 'dash-videos'),
       h('h3', {}, 'People'),
       table(['user', 'objects', 'points', 'review', 'double', 'total', 'tasks done',
         'tracks made', 'revisions saved', 'reviews'], data.users.map((u) => [u.username,
         minutes(u.by_stage.objects), minutes(u.by_stage.points), minutes(u.by_stage.review),
-        minutes(u.by_stage.double ?? 0), minutes(u.active_seconds), num(u.tasks_done),
-        num(u.tracks_created), num(u.revisions_saved), num(u.reviews)]), 'dash-people'),
+        minutes(u.by_stage.double ?? 0), minutes(u.active_seconds), orDash(u.tasks_done),
+        orDash(u.tracks_created), orDash(u.revisions_saved), orDash(u.reviews)]), 'dash-people'),
       h('h3', {}, 'Active time per user, task, video and stage'),
       table(['user', 'task', 'video', 'stage', 'active'], data.time.map((r) => [r.username,
-        r.task_id === null ? '–' : String(r.task_id), names.get(r.video_id) ?? String(r.video_id),
+        orDash(r.task_id), names.get(r.video_id) ?? String(r.video_id),
         r.stage, minutes(r.active_seconds)])),
       ...agreementSection(agreement, (v) => this.handlers.unmark?.(v)));
   }

@@ -3,16 +3,16 @@
 // summary, a download button (event download, export) and a delete button (event remove,
 // export). Text goes in as text nodes only.
 
-import { clear, h, labelledSelect, plural, progressBar } from '../lib/dom.js';
+import { clear, h, labelledSelect, progressBar } from '../lib/dom.js';
+import { dateTime, orDash, plural } from '../lib/format.js';
 
 /** The TAP-Vid dataset formats the server writes and reads. */
 export const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
 
-function size(bytes) {
-  if (bytes === undefined || bytes === null) return '–';
-  const mib = bytes / 2 ** 20;
+const size = (bytes) => orDash(bytes, (b) => {
+  const mib = b / 2 ** 20;
   return mib >= 1024 ? `${(mib / 1024).toFixed(2)} GiB` : `${mib.toFixed(1)} MiB`;
-}
+});
 
 const select = (name, options, label) => labelledSelect(label, name, options, `export-${name}`);
 
@@ -69,7 +69,7 @@ export class ExportsView {
       const status = removed ? h('span', { class: 'muted', title: e.removed_at },
         'file removed') : progressBar(e.status, e.progress, e.status, e.error);
       return h('tr', { dataset: { testid: 'export-row', status: e.status } },
-        h('td', {}, String(e.id)), h('td', {}, new Date(e.created_at).toLocaleString()),
+        h('td', {}, String(e.id)), h('td', {}, dateTime(e.created_at)),
         h('td', {}, e.format), h('td', {}, String(e.resolution)), h('td', {}, e.tracks),
         h('td', {}, status), h('td', {}, contents(e)), h('td', {}, size(e.summary?.bytes)),
         actions);

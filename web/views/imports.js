@@ -3,7 +3,8 @@
 // format, trackState}); then the upload's and the import job's progress (renderStatus).
 // Pickles run code when read: the server takes them from leads only. Text nodes only.
 
-import { clear, h, labelledSelect, plural, progressBar } from '../lib/dom.js';
+import { clear, h, labelledSelect, progressBar } from '../lib/dom.js';
+import { plural } from '../lib/format.js';
 import { FORMATS } from './exports.js';
 
 export class ImportsView {

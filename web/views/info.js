@@ -2,6 +2,7 @@
 // Events: seek t, delete t.
 
 import { clear, h } from '../lib/dom.js';
+import { percent } from '../lib/format.js';
 
 export class InfoView {
   constructor(root) {
@@ -20,7 +21,7 @@ export class InfoView {
       ['frames', `${video.n_frames} @ ${fps(video.fps)} fps`
         + (video.stated_fps ? ` (by its timestamps; the file says ${fps(video.stated_fps)})` : '')],
       ['flow', video.flow_status === 'running'
-        ? `running ${Math.round(video.flow_progress * 100)}%` : video.flow_status],
+        ? `running ${percent(video.flow_progress)}` : video.flow_status],
       ['frame', `${t} / ${video.n_frames - 1}`],
     ];
     if (track) {

@@ -1,6 +1,8 @@
 // Play panel, frame text and scrubber (with the cached frames drawn above it).
 // Events: seek t, step delta, play, first, last, speed, stepSize, display changes, fit.
 
+import { percent } from '../lib/format.js';
+
 export class PlayerView {
   constructor(root) {
     this.root = root;
@@ -55,7 +57,7 @@ export class PlayerView {
   }
 
   renderZoom(zoom) {
-    this.el.zoom.textContent = zoom > 1.001 ? `${Math.round(zoom * 100)}% · fit` : 'fit';
+    this.el.zoom.textContent = zoom > 1.001 ? `${percent(zoom)} · fit` : 'fit';
   }
 
   /** Cached frames as a thin bar above the scrubber. */

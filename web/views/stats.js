@@ -2,7 +2,8 @@
 // on request (event show, 'accepted' | 'all'), a table of the distributions the paper
 // reports and the histograms as an image. Text goes in as text nodes only.
 
-import { clear, h, plural } from '../lib/dom.js';
+import { clear, h } from '../lib/dom.js';
+import { orDash, plural } from '../lib/format.js';
 
 const ROWS = [
   ['points_per_video', 'points per video', (v) => v.toFixed(1)],
@@ -11,8 +12,6 @@ const ROWS = [
   ['occluded_fraction', 'occluded fraction per track', (v) => v.toFixed(3)],
   ['clusters_per_video', 'trajectory clusters per video', (v) => v.toFixed(1)],
 ];
-
-const fmt = (f, v) => (v === null || v === undefined ? '–' : f(v));
 
 export class StatsView {
   constructor(root) {
@@ -37,7 +36,7 @@ export class StatsView {
     const rows = ROWS.map(([key, label, f]) => {
       const d = stats[key];
       return h('tr', {}, h('td', {}, label), h('td', {}, String(d.count)),
-        ...[d.mean, d.median, d.min, d.max].map((v) => h('td', {}, fmt(f, v))));
+        ...[d.mean, d.median, d.min, d.max].map((v) => h('td', {}, orDash(v, f))));
     });
     clear(this.body).append(
       h('p', { class: 'muted' }, `${stats.tracks} tracks: ${plural(stats.videos, 'video')}, `

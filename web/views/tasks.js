@@ -4,10 +4,9 @@
 // null). Text goes in as text nodes only.
 
 import { clear, h } from '../lib/dom.js';
+import { dateTime, orDash } from '../lib/format.js';
 
 const QUEUE = '';
-
-function when(iso) { return iso ? new Date(iso).toLocaleString() : '–'; }
 
 function what(task) {
   if (task.kind === 'review') return `track ${task.track_id}, round ${task.round}`;
@@ -60,7 +59,7 @@ export class TasksView {
       return h('tr', { dataset: { testid: 'task-row', task: String(t.id), state: t.state } },
         h('td', {}, String(t.id)), h('td', {}, t.kind),
         h('td', {}, this.videoNames.get(t.video_id) ?? String(t.video_id)), h('td', {}, what(t)),
-        h('td', {}, state), h('td', {}, t.assignee ?? '–'), h('td', {}, when(t.lease_expires_at)),
+        h('td', {}, state), h('td', {}, orDash(t.assignee)), h('td', {}, dateTime(t.lease_expires_at)),
         h('td', {}, choice));
     });
     this.body.append(h('table', { class: 'dash' }, h('thead', {}, h('tr', {}, ...head)),

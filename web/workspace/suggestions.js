@@ -5,6 +5,7 @@
 // `store.state.suggestions`; the view is views/suggestions.js.
 
 import { errorText } from '../api.js';
+import { percent } from '../lib/format.js';
 import { poll } from '../lib/poll.js';
 
 const POLL_MS = 1000;
@@ -61,7 +62,7 @@ export class Suggestions {
       if (!here()) return false;
       const running = job.status === 'queued' || job.status === 'running';
       if (running) {
-        this.store.setSuggestions({ status: `pre-labelling… ${Math.round(job.progress * 100)}%` });
+        this.store.setSuggestions({ status: `pre-labelling… ${percent(job.progress)}` });
       }
       return running;
     }, { every: POLL_MS, giveUpAfter: MAX_POLL_FAILURES, timers: this.timers });
