@@ -120,7 +120,10 @@ def test_a_reviewed_track_asks_before_it_is_deleted(
     expect(page.locator("#doc-list li")).to_have_count(1)
     assert len(tracks(live, video["id"])) == 1
     page.get_by_test_id("track-remove").click()
-    expect(page.locator("#doc-list li")).to_have_text("No tracks: press NEW.")
+    # The lead's list then shows the track among the deleted ones, to restore it: the rows
+    # the list had an instant before (only "No tracks") are not a state to wait for.
+    expect(page.get_by_test_id("deleted-row")).to_have_count(1)
+    expect(page.locator("#doc-list li").first).to_have_text("No tracks: press NEW.")
     assert tracks(live, video["id"]) == [] and "reviewed" in questions[0]
 
 
