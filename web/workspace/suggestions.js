@@ -55,26 +55,15 @@ export class Suggestions {
   /** Show the pre-label job's progress; at its end, its outcome and the new suggestions. */
   follow(jobId, videoId) {
     this.jobPoll?.cancel();
-    const here = () => videoId === this.state.videoId;
-    let job = null;
-    this.jobPoll = poll(async () => {
-      job = await this.api.request('GET', `/jobs/${jobId}`);
-      if (!here()) return false;
-      const running = job.status === 'queued' || job.status === 'running';
-      if (running) {
-        this.store.setSuggestions({ status: `pre-labelling… ${percent(job.progress)}` });
-      }
-      return running;
-    }, { every: POLL_MS, giveUpAfter: MAX_POLL_FAILURES, timers: this.timers });
-    this.jobPoll.done.then(async (end) => {
-      if (end !== 'stopped' || !here()) return;
-      this.store.setSuggestions({ status: job.status === 'done' ? ''
-        : `pre-labels failed: ${job.error}` });
-      await this.refresh();
-    }, () => {
-      if (!here()) return;
-      this.store.setSuggestions({ status: `lost track of pre-label job ${jobId}; reopen the `
-        + 'video to see its results' });
+    this.jobPoll = this.followJob(jobId, videoId, {
+      progress: (job) => `pre-labelling… ${percent(job.progress)}`,
+      end: async (job) => {
+        this.store.setSuggestions({ status: job.status === 'done' ? ''
+          : `pre-labels failed: ${job.error}` });
+        await this.refresh();
+      },
+      lost: () => this.store.setSuggestions({ status: `lost track of pre-label job ${jobId}; `
+        + 'reopen the video to see its results' }),
     });
   }
 
@@ -94,38 +83,46 @@ export class Suggestions {
   /** Show the accept job's progress; at its end, the track (or why not) and the list. */
   followAccept(jobId, suggestionId, videoId) {
     this.acceptPoll?.cancel();
+    this.acceptPoll = this.followJob(jobId, videoId, {
+      progress: (job) => `accepting suggestion ${suggestionId}… ${percent(job.progress)}`,
+      end: async (job, here) => {
+        let status;
+        try {
+          if (job.status !== 'done') throw new Error(`accepting failed: ${job.error}`);
+          const accepted = await this.api.request('GET', `/suggestions/${suggestionId}`);
+          const track = await this.api.request('GET', `/tracks/${accepted.track_id}`);
+          if (!here()) return;
+          this.store.addServerDoc('track', track);
+          status = `suggestion ${suggestionId} is now track ${track.id}`;
+        } catch (err) {
+          if (!here()) return;
+          status = err.detail ?? err.message;
+        }
+        this.store.setSuggestions({ accepting: null, status });
+        await this.refresh();
+      },
+      lost: () => this.store.setSuggestions({ accepting: null,
+        status: `lost track of accept job ${jobId}; reopen the video to see whether it made `
+          + 'the track' }),
+    });
+  }
+
+  /** Poll job `jobId` of video `videoId`: its status line from `progress(job)` while it runs,
+   * then `end(job, here)` once it has ended, or `lost()` when it can no longer be read; none
+   * of them once the video is left (`here()` says whether it still is open). */
+  followJob(jobId, videoId, { progress, end, lost }) {
     const here = () => videoId === this.state.videoId;
     let job = null;
-    this.acceptPoll = poll(async () => {
+    const jobPoll = poll(async () => {
       job = await this.api.request('GET', `/jobs/${jobId}`);
       if (!here()) return false;
       const running = job.status === 'queued' || job.status === 'running';
-      if (running) {
-        this.store.setSuggestions({
-          status: `accepting suggestion ${suggestionId}… ${Math.round(job.progress * 100)}%` });
-      }
+      if (running) this.store.setSuggestions({ status: progress(job) });
       return running;
     }, { every: POLL_MS, giveUpAfter: MAX_POLL_FAILURES, timers: this.timers });
-    this.acceptPoll.done.then(async (end) => {
-      if (end !== 'stopped' || !here()) return;
-      try {
-        if (job.status !== 'done') throw new Error(`accepting failed: ${job.error}`);
-        const accepted = await this.api.request('GET', `/suggestions/${suggestionId}`);
-        const track = await this.api.request('GET', `/tracks/${accepted.track_id}`);
-        if (!here()) return;
-        this.store.addServerDoc('track', track);
-        this.store.setSuggestions({ accepting: null,
-          status: `suggestion ${suggestionId} is now track ${track.id}` });
-      } catch (err) {
-        if (!here()) return;
-        this.store.setSuggestions({ accepting: null,
-          status: err.detail ?? err.message ?? String(err) });
-      }
-      await this.refresh();
-    }, () => {
-      if (!here()) return;
-      this.store.setSuggestions({ accepting: null, status: `lost track of accept job ${jobId}; `
-        + 'reopen the video to see whether it made the track' });
-    });
+    jobPoll.done.then(async (how) => {
+      if (how === 'stopped' && here()) await end(job, here);
+    }, () => { if (here()) lost(); });
+    return jobPoll;
   }
 }
