@@ -4,13 +4,16 @@ Two kinds of file, both ``torch.save`` dicts with a ``"config"`` (``TapNetConfig
 
 - a **weights** file (``save_weights``): ``"model"`` the state dict, float16 by default (the
   shipped checkpoint), plus free-form ``"meta"`` (step, validation metrics, ...);
-- a **training state** file (``model.training``): weights in float32 with the optimiser and
-  schedule, for resuming; :func:`load_model` reads its network too (to start another run
-  from it, or to evaluate it).
+- a **training state** file (``last.pt`` of a run of ``model.training`` or
+  ``model.refiner_training``): weights in float32 with the optimiser, the step, the best
+  validation score and the run's config, for resuming (:func:`save_training_state`,
+  :func:`resume_training_state`); :func:`load_model` reads a TAP-Net run's network too (to
+  start another run from it, or to evaluate it).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -50,3 +53,39 @@ def load_model(
         {k: v.float() if v.is_floating_point() else v for k, v in saved["model"].items()}
     )
     return model.to(device).eval(), meta
+
+
+def save_training_state(
+    path: Path,
+    model: torch.nn.Module,
+    optimiser: torch.optim.Optimizer,
+    *,
+    step: int,
+    best: float,
+    train_config: dict[str, Any],
+) -> None:
+    """Write a run's training state to ``path`` through a temporary file renamed over it, so
+    that an interruption while saving leaves the previous state whole."""
+    state = {
+        "model": model.state_dict(),
+        "optimiser": optimiser.state_dict(),
+        "step": step,
+        "best": best,
+        "train_config": train_config,
+    }
+    partial = path.with_suffix(".tmp")
+    torch.save(state, partial)
+    partial.rename(path)
+
+
+def resume_training_state(
+    path: Path, model: torch.nn.Module, optimiser: torch.optim.Optimizer, device: torch.device
+) -> tuple[int, float]:
+    """Load the state at ``path`` into ``model`` and ``optimiser`` and return its ``(step,
+    best)``; ``(0, -inf)`` and nothing loaded when there is no state yet."""
+    if not path.exists():
+        return 0, -math.inf
+    state = torch.load(path, map_location=device, weights_only=False)
+    model.load_state_dict(state["model"])
+    optimiser.load_state_dict(state["optimiser"])
+    return state["step"], state["best"]

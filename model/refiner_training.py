@@ -30,7 +30,6 @@ queries) improves; its ``meta`` holds the initialisation's own figure for compar
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -40,7 +39,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from model.checkpoint import DEFAULT_CHECKPOINT
+from model.checkpoint import DEFAULT_CHECKPOINT, resume_training_state, save_training_state
 from model.config import RefinerConfig
 from model.refiner import Refiner, refiner_loss, save_refiner
 from model.tapnet import TapNetPredictor
@@ -259,27 +258,16 @@ def train_refiner(
         betas=config.betas,
         weight_decay=config.weight_decay,
     )
-    step, best = 0, -math.inf
     last_path, best_path = out_dir / "last.pt", out_dir / "best.pt"
-    if last_path.exists():
-        state = torch.load(last_path, map_location=tapnet.device, weights_only=False)
-        refiner.load_state_dict(state["model"])
-        optimiser.load_state_dict(state["optimiser"])
-        step, best = state["step"], state["best"]
+    step, best = resume_training_state(last_path, refiner, optimiser, tapnet.device)
     cache = ClipCache(cache_dir, tracker, config)
     validation = make_validation(cache, config)
     train_config = asdict(config) | {"refiner": refiner_config.to_dict()}
 
     def save_state() -> None:
-        state = {
-            "model": refiner.state_dict(),
-            "optimiser": optimiser.state_dict(),
-            "step": step,
-            "best": best,
-            "train_config": train_config,
-        }
-        torch.save(state, last_path.with_suffix(".tmp"))
-        last_path.with_suffix(".tmp").rename(last_path)
+        save_training_state(
+            last_path, refiner, optimiser, step=step, best=best, train_config=train_config
+        )
 
     end = config.steps if stop_at is None else min(stop_at, config.steps)
     started = saved_at = time.monotonic()

@@ -44,7 +44,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from model.checkpoint import load_model, save_weights
+from model.checkpoint import load_model, resume_training_state, save_training_state, save_weights
 from model.config import TapNetConfig
 from model.losses import tapnet_loss
 from model.network import TapNet
@@ -256,13 +256,8 @@ def train(
         betas=config.betas,
         weight_decay=config.weight_decay,
     )
-    step, best = 0, -math.inf
     last_path, best_path = out_dir / "last.pt", out_dir / "best.pt"
-    if last_path.exists():
-        state = torch.load(last_path, map_location=dev, weights_only=False)
-        model.load_state_dict(state["model"])
-        optimiser.load_state_dict(state["optimiser"])
-        step, best = state["step"], state["best"]
+    step, best = resume_training_state(last_path, model, optimiser, dev)
     validation = [
         make_clip(
             render_scene(VALIDATION_SEED_BASE + i, config), config, False, np.random.default_rng(i)
@@ -272,15 +267,8 @@ def train(
     scenes: dict[int, Scene] = {}  # video seed -> scene, for the steps that reuse it
 
     def save_state() -> None:
-        torch.save(
-            {
-                "model": model.state_dict(),
-                "optimiser": optimiser.state_dict(),
-                "step": step,
-                "best": best,
-                "train_config": asdict(config),
-            },
-            last_path,
+        save_training_state(
+            last_path, model, optimiser, step=step, best=best, train_config=asdict(config)
         )
 
     model.train()
