@@ -12,6 +12,18 @@ export class ApiError extends Error {
 /** What the user is told about a failed call: the server's detail, else the error itself. */
 export const errorText = (err) => err.detail ?? String(err);
 
+/** `call(false)`; when the server refuses it (409) because work would go with it unless
+ * discard=true, `call(true)` once `ask(detail)` says yes, else the refusal stands. */
+export async function discardIfAsked(call, ask) {
+  try {
+    return await call(false);
+  } catch (err) {
+    const wouldDiscard = err.status === 409 && err.detail.includes('discard=true');
+    if (!wouldDiscard || !ask(err.detail)) throw err;
+    return call(true);
+  }
+}
+
 export class Api {
   constructor({ fetchImpl = (...a) => fetch(...a), token = null } = {}) {
     this.fetch = fetchImpl;

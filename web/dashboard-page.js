@@ -2,8 +2,9 @@
 // (figures and agreement, exports, imports, statistics, tasks, settings and team), turns
 // their events into API calls, and polls exports while one runs. Errors go to a toast.
 
-import { errorText } from './api.js';
+import { discardIfAsked, errorText } from './api.js';
 import { poll } from './lib/poll.js';
+import { jobRunning } from './lib/status.js';
 import { DashboardView } from './views/dashboard.js';
 import { ExportsView } from './views/exports.js';
 import { ImportsView } from './views/imports.js';
@@ -95,7 +96,7 @@ export class DashboardPage {
     if (!this.current(pid)) return false;
     const list = await this.api.exports(pid);
     this.views.exports.render(list);
-    return list.some((e) => e.status === 'queued' || e.status === 'running');
+    return list.some((e) => jobRunning(e.status));
   }
 
   /** Every user, for an account with the lead role (the team table); else null. */
@@ -122,11 +123,9 @@ export class DashboardPage {
       () => api.dashboardCsv(this.pid, table), `project-${this.pid}-${table}.csv`)));
     views.dashboard.bind('unmark', (video) => this.attempt(async () => {
       if (!window.confirm(`Unmark ${video.name} for double annotation?`)) return;
-      await api.unmarkDouble(video.video_id).catch(async (err) => {
-        // 409: the second annotation holds work (or is complete); delete it only when asked.
-        if (err.status !== 409 || !window.confirm(`${err.detail}\n\nDelete it?`)) throw err;
-        await api.unmarkDouble(video.video_id, true);
-      });
+      // The second annotation holds work (or is complete): delete it only when asked.
+      await discardIfAsked((discard) => api.unmarkDouble(video.video_id, discard),
+        (detail) => window.confirm(`${detail}\n\nDelete it?`));
       store.notify(`${video.name} is no longer marked for double annotation`);
       await this.open({ pid: this.pid });
     }));
@@ -217,7 +216,7 @@ export class DashboardPage {
     try {
       let job = await api.uploadImport(this.pid, file, { format, trackState },
         (fraction) => show({ fraction }));
-      const running = () => job.status === 'queued' || job.status === 'running';
+      const running = () => jobRunning(job.status);
       if (running()) {
         show({ phase: 'import', fraction: job.progress });
         await poll(async () => {

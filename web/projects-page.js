@@ -3,14 +3,15 @@
 // delete a video, mark one for double annotation), and polls the video list while a
 // video's frames or flow are being made. Errors go to a toast.
 
-import { errorText } from './api.js';
+import { discardIfAsked, errorText } from './api.js';
 import { poll } from './lib/poll.js';
+import { settled } from './lib/status.js';
 
 const VIDEO_POLL_MS = 1500;
 
 /** Is a video still being ingested, or its flow computed? */
-export const busy = (videos) => videos.some((v) => !['ready', 'failed'].includes(v.status)
-  || !['ready', 'failed'].includes(v.flow_status));
+export const busy = (videos) => videos.some((v) => !settled(v.status)
+  || !settled(v.flow_status));
 
 export class ProjectsPage {
   /** `view`: the ProjectsView; `controls`: the task buttons and the dashboard link. */
@@ -88,12 +89,9 @@ export class ProjectsPage {
     const { api, store } = this;
     if (!window.confirm(`Delete ${video.name} and its frames?`)) return;
     try {
-      await api.deleteVideo(video.id).catch(async (err) => {
-        // 409 with annotations on it: they go too only when the lead says so again.
-        const annotated = err.status === 409 && err.detail.includes('discard=true');
-        if (!annotated || !window.confirm(`${err.detail}\n\nDelete it anyway?`)) throw err;
-        await api.deleteVideo(video.id, true);
-      });
+      // With annotations on it, they go too only when the lead says so again.
+      await discardIfAsked((discard) => api.deleteVideo(video.id, discard),
+        (detail) => window.confirm(`${detail}\n\nDelete it anyway?`));
       store.notify(`${video.name} is deleted`);
     } catch (err) {
       this.chrome.toast(errorText(err));

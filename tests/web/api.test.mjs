@@ -1,9 +1,10 @@
 // api.js against a fake fetch: answers, refusals with the server's detail, a 401 that signs
-// out, a server that cannot be reached, aborts passed on, and what the user is told.
+// out, a server that cannot be reached, aborts passed on, what the user is told, and asking
+// before work is discarded.
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
-import { Api, ApiError, errorText } from '../../web/api.js';
+import { Api, ApiError, discardIfAsked, errorText } from '../../web/api.js';
 
 /** A fetch that answers each call with the next of `answers` ({status, body} or an Error). */
 function fakeFetch(answers) {
@@ -65,4 +66,24 @@ test('the user is told the server\'s detail, else the error itself', () => {
   assert.equal(errorText(new ApiError(409, 'in review')), 'in review');
   assert.equal(errorText(new Error('track 3 is not a track of this video')),
     'Error: track 3 is not a track of this video');
+});
+
+test('work is discarded only when the server says it would be and the user says yes', async () => {
+  const wouldLose = new ApiError(409, '3 tracks are on it; pass discard=true to delete them');
+  const calls = [];
+  const call = (answers) => async (discard) => {
+    calls.push(discard);
+    const answer = answers.shift();
+    if (answer instanceof Error) throw answer;
+    return answer;
+  };
+  assert.equal(await discardIfAsked(call(['gone']), () => assert.fail('asked')), 'gone');
+  const asked = [];
+  assert.equal(await discardIfAsked(call([wouldLose, 'discarded']),
+    (detail) => { asked.push(detail); return true; }), 'discarded');
+  assert.deepEqual(asked, [wouldLose.detail]);
+  await assert.rejects(discardIfAsked(call([wouldLose]), () => false), wouldLose);
+  const computing = new ApiError(409, 'its flow is being computed');
+  await assert.rejects(discardIfAsked(call([computing]), () => assert.fail('asked')), computing);
+  assert.deepEqual(calls, [false, false, true, false, false]);
 });

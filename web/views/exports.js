@@ -5,6 +5,7 @@
 
 import { clear, h, labelledSelect, progressBar } from '../lib/dom.js';
 import { dateTime, orDash, plural } from '../lib/format.js';
+import { jobRunning } from '../lib/status.js';
 
 /** The TAP-Vid dataset formats the server writes and reads. */
 export const FORMATS = ['tapvid-davis', 'tapvid-kinetics', 'tapvid-rgb-stacking'];
@@ -61,7 +62,7 @@ export class ExportsView {
         actions.append(h('button', { type: 'button', dataset: { testid: 'export-download' },
           onclick: () => this.handlers.download?.(e) }, 'Download'));
       }
-      if (e.status === 'done' || e.status === 'failed') {
+      if (!jobRunning(e.status)) { // done or failed
         actions.append(h('button', { type: 'button', class: 'link',
           dataset: { testid: 'export-delete' }, onclick: () => this.handlers.remove?.(e) },
         'delete'));

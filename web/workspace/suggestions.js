@@ -7,6 +7,7 @@
 import { errorText } from '../api.js';
 import { percent } from '../lib/format.js';
 import { poll } from '../lib/poll.js';
+import { jobRunning } from '../lib/status.js';
 
 const POLL_MS = 1000;
 const MAX_POLL_FAILURES = 10; // consecutive failed polls before giving up
@@ -116,7 +117,7 @@ export class Suggestions {
     const jobPoll = poll(async () => {
       job = await this.api.request('GET', `/jobs/${jobId}`);
       if (!here()) return false;
-      const running = job.status === 'queued' || job.status === 'running';
+      const running = jobRunning(job.status);
       if (running) this.store.setSuggestions({ status: progress(job) });
       return running;
     }, { every: POLL_MS, giveUpAfter: MAX_POLL_FAILURES, timers: this.timers });

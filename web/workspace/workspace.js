@@ -4,6 +4,7 @@
 // them: playback.js, editing.js, undo.js, review.js, hints.js, heartbeat.js, suggestions.js.
 
 import { poll } from '../lib/poll.js';
+import { settled } from '../lib/status.js';
 import { Editing, boxInfo } from './editing.js';
 import { Heartbeat } from './heartbeat.js';
 import { Hints } from './hints.js';
@@ -13,9 +14,6 @@ import { listTracks, sceneOf } from './scene.js';
 import { Undo } from './undo.js';
 
 const FLOW_POLL_MS = 3000;
-
-/** Is the flow of `video` as done as it will be (ready, or failed)? */
-export const flowSettled = (video) => ['ready', 'failed'].includes(video.flow_status);
 
 export class Workspace {
   /** `root`: the annotation page; `views`: chrome, frame, player, list, timeline, info. */
@@ -94,12 +92,12 @@ export class Workspace {
   followFlow() {
     this.flowPoll?.cancel();
     const { video } = this.store.state;
-    if (!video || flowSettled(video)) return;
+    if (!video || settled(video.flow_status)) return;
     this.flowPoll = poll(async () => {
       const fresh = await this.api.video(video.id);
       if (this.store.state.video?.id !== video.id) return false;
       this.store.setVideoInfo(fresh);
-      return !flowSettled(fresh);
+      return !settled(fresh.flow_status);
     }, { every: FLOW_POLL_MS });
   }
 

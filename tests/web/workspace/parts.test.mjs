@@ -12,7 +12,6 @@ import { Review, authorOf, isReadOnly, previousRevision, verdictOutcome, withCom
   from '../../../web/workspace/review.js';
 import { listTracks, sceneOf } from '../../../web/workspace/scene.js';
 import { EDIT_NAMES, objectDeletionQuestion } from '../../../web/workspace/undo.js';
-import { flowSettled } from '../../../web/workspace/workspace.js';
 
 test('playback: the frame interval and the keyframe before or after a frame', () => {
   assert.equal(frameInterval(25, 1), 40);
@@ -109,9 +108,4 @@ test('scene and list: colours, labels, selection and the box at t', () => {
   assert.deepEqual(scene.objects[0].box, { box: [0, 0, 4, 4], drawn: true });
   assert.equal(scene.compare, null);
   assert.deepEqual(listTracks(store.state.docs).map((t) => t.objectLabel), ['ball', undefined]);
-});
-
-test('the flow is settled once ready or failed', () => {
-  assert.equal(flowSettled({ flow_status: 'running' }), false);
-  assert.equal(flowSettled({ flow_status: 'failed' }), true);
 });
