@@ -43,6 +43,7 @@ from __future__ import annotations
 import asyncio
 import math
 import threading
+import uuid
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
@@ -76,6 +77,7 @@ from zarr.core.array_spec import ArraySpec
 from zarr.core.buffer import NDBuffer, default_buffer_prototype
 from zarr.core.sync import sync
 from zarr.registry import register_codec
+from zarr.storage import StorePath
 
 from opticalflow.engines import Direction
 
@@ -221,6 +223,9 @@ TILES = TileCache(DEFAULT_TILE_CACHE_BYTES)
 
 Block = tuple[int, int]
 """``(row, col)`` of a block in a frame pair's grid of blocks."""
+Location = str | Path | Store | StorePath
+"""Where a store is: a local folder, or a zarr store (``zarr.storage.ObjectStore`` for S3 and
+the like: a block is then a range request) or a place in one."""
 
 
 class FlowArray:
@@ -535,7 +540,8 @@ _PROTOTYPE = default_buffer_prototype()
 
 
 class FlowStore:
-    """A video's forward and backward flow on disk (see the module docstring).
+    """A video's forward and backward flow, in a folder or any zarr store (see the module
+    docstring).
 
     ``forward[i]`` maps frame ``i`` to ``i + 1``, ``backward[i]`` frame ``i + 1`` to ``i``.
     Create with :meth:`create`, fill with :meth:`write`, finish with :meth:`mark_complete`;
@@ -548,15 +554,18 @@ class FlowStore:
             raise ValueError(f"not a version-{VERSION} flow store: {attrs.get('format')!r}")
         self._group = group
         self._arrays: dict[Direction, zarr.Array] = {d: group[d] for d in DIRECTIONS}  # type: ignore[misc]
-        self.forward = FlowArray(self._arrays["forward"], _tile_name(group, "forward"))
-        self.backward = FlowArray(self._arrays["backward"], _tile_name(group, "backward"))
+        self.identity = _identity(group)
+        """Changes whenever the store is written anew (None while incomplete): a cache key."""
+        names = {d: None if self.identity is None else (self.identity, d) for d in DIRECTIONS}
+        self.forward = FlowArray(self._arrays["forward"], names["forward"])
+        self.backward = FlowArray(self._arrays["backward"], names["backward"])
         self.n_pairs, self.height, self.width, _ = self.forward.shape
         self._written: dict[Direction, set[int]] = {d: set() for d in DIRECTIONS}
 
     @classmethod
     def create(
         cls,
-        path: str | Path,
+        path: Location,
         n_pairs: int,
         height: int,
         width: int,
@@ -571,7 +580,7 @@ class FlowStore:
         if n_pairs < 1 or height < 1 or width < 1 or block < 1:
             raise ValueError("n_pairs, height, width and block must be positive")
         shard = (1, math.ceil(height / block) * block, math.ceil(width / block) * block, 2)
-        group = zarr.open_group(str(path), mode="w" if overwrite else "w-", zarr_format=3)
+        group = zarr.open_group(_where(path), mode="w" if overwrite else "w-", zarr_format=3)
         for direction in DIRECTIONS:
             group.create_array(
                 direction,
@@ -586,15 +595,21 @@ class FlowStore:
                 dimension_names=("pair", "row", "col", "component"),
             )
         group.attrs.update(
-            {"format": FORMAT, "version": VERSION, "scale": SCALE, "complete": False}
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "scale": SCALE,
+                "complete": False,
+                "store_id": uuid.uuid4().hex,
+            }
         )
         return cls(group)
 
     @classmethod
-    def open(cls, path: str | Path, require_complete: bool = True) -> FlowStore:
+    def open(cls, path: Location, require_complete: bool = True) -> FlowStore:
         """Open a store for reading; an incomplete one raises unless ``require_complete`` is
         false (for inspecting what a crashed writer left)."""
-        store = cls(zarr.open_group(str(path), mode="r", zarr_format=3))
+        store = cls(zarr.open_group(_where(path), mode="r", zarr_format=3))
         if require_complete and not store.complete:
             raise IncompleteFlowStoreError(f"flow store {path} was never completed")
         return store
@@ -632,14 +647,25 @@ class FlowStore:
         return sum(int(array.nbytes_stored()) for array in self._arrays.values())
 
 
-def _tile_name(group: zarr.Group, direction: Direction) -> Hashable:
-    """The name of a complete store's tiles in :data:`TILES`: its location and when it was
-    completed (a store written anew gets a new name); None (no caching) while incomplete."""
+def _where(path: Location) -> str | Store | StorePath:
+    """What zarr opens: a local folder by its path, or any zarr store (an object store's:
+    ``zarr.storage.ObjectStore``) or place in one."""
+    return str(path) if isinstance(path, str | Path) else path
+
+
+def _identity(group: zarr.Group) -> Hashable:
+    """A complete store's name, for the caches of what was read from it: where it is and
+    which writing of it this is (its ``store_id``, new at every :meth:`FlowStore.create`; for
+    a local store from before that attribute, when it was completed); None while incomplete
+    or where neither is known (nothing is cached then)."""
     if not group.attrs.get("complete", False):
         return None
     store = group.store
+    written = group.attrs.get("store_id")
+    if written is not None:
+        return (str(store), group.path, written)
     root = getattr(store, "root", None)
     if root is None:
         return None
     metadata = Path(root) / group.path / "zarr.json"
-    return (str(metadata), metadata.stat().st_mtime_ns, direction)
+    return (str(metadata), metadata.stat().st_mtime_ns)

@@ -25,7 +25,7 @@ from server.config import Settings
 from server.db.engine import Database
 from server.errors import install_error_handlers
 from server.jobs.worker import Workers
-from server.media import MediaStore
+from server.media import MediaStore, open_media
 
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 JSON_BODY_LIMIT = 32 * 2**20
@@ -42,11 +42,14 @@ SECURITY_HEADERS = [
 
 
 def open_storage(settings: Settings) -> tuple[Database, MediaStore]:
-    """The migrated database and the media store that ``settings`` name."""
+    """The migrated database and the media store that ``settings`` name (checked: a bucket
+    that cannot be reached is a ValueError that says so)."""
     settings.data_dir.mkdir(parents=True, exist_ok=True)
+    media = open_media(settings)
+    media.check()
     db = Database(settings.sqlalchemy_url)
     db.migrate()
-    return db, MediaStore(settings.media_root)
+    return db, media
 
 
 def create_app(settings: Settings, *, run_workers: bool = True) -> FastAPI:

@@ -48,6 +48,10 @@ references are read in a ``REPEATABLE READ`` transaction whose snapshot is expor
 (not on PATH, or ``--no-pg-dump``) the backup holds the media only, and the operator dumps
 the database (docs/team.md, "Backups").
 
+With media on S3 (``TAPVID_MEDIA_URL``) both refuse, saying so: the bucket is backed up with
+the storage's own tools and the database with pg_dump, the database first for the reason
+above (docs/team.md, "Media on S3").
+
 ``restore`` fills an empty data directory (and an empty database) from a backup: it
 refuses a non-empty one, as it would otherwise mix two states. It checks the manifest,
 puts the database back (copies the SQLite file; on PostgreSQL runs pg_restore into an
@@ -375,6 +379,7 @@ def _sqlite_snapshot(live: sqlite3.Connection, target: Path) -> None:
 def backup(settings: Settings, output: Path, *, use_pg_dump: bool = True) -> Report:
     """Back up the database and media store that ``settings`` name into the new or empty
     folder ``output``, while the server runs (see the module docstring)."""
+    _refuse_object_storage(settings, "backup")
     url = settings.sqlalchemy_url
     kind = _kind(url)
     head, _ = _migrations()
@@ -538,9 +543,22 @@ def _refuse_unless_empty(folder: Path, what: str) -> None:
         )
 
 
+def _refuse_object_storage(settings: Settings, what: str) -> None:
+    """Backups copy a media folder: with media on S3 (``TAPVID_MEDIA_URL``) the bucket is
+    backed up with the storage's own tools, and the database with pg_dump."""
+    if settings.media_url:
+        raise BackupError(
+            f"{what} copies the media folder, and the media are in object storage "
+            f"(TAPVID_MEDIA_URL={settings.media_url}): back up the database with pg_dump and "
+            "the bucket with the storage's own tools (versioning or replication, or "
+            "'aws s3 sync'), the database first; see docs/team.md, \"Media on S3\""
+        )
+
+
 def restore(settings: Settings, source: Path) -> Report:
     """Restore the backup folder ``source`` into the empty data directory (and, on
     PostgreSQL, the empty database) that ``settings`` name."""
+    _refuse_object_storage(settings, "restore")
     manifest = read_manifest(source)
     url = settings.sqlalchemy_url
     kind = _kind(url)

@@ -27,6 +27,19 @@ class Settings:
         "PostgreSQL: postgresql+psycopg://user@host/db",
     )
     media_dir: Path | None = _setting(None, "Storage root for frames and flow (DATA_DIR/media).")
+    media_url: str = _setting(
+        "",
+        "Where the media (sources, frames, flow, exports, imports) live: empty means the local "
+        "folder above; s3://BUCKET/PREFIX means S3-compatible object storage, with "
+        "TAPVID_S3_ENDPOINT_URL and the standard AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY and "
+        "AWS_DEFAULT_REGION variables. DATA_DIR then holds only uploads being received and "
+        'jobs\' working files (DATA_DIR/scratch); docs/team.md, "Media on S3".',
+    )
+    s3_endpoint_url: str = _setting(
+        "",
+        "The S3 API of TAPVID_MEDIA_URL=s3://... when it is not AWS (SeaweedFS, MinIO, Ceph, "
+        "...): http(s)://HOST:PORT; empty means AWS S3.",
+    )
     max_upload_mb: int = _setting(2048, "Largest accepted upload, in MiB (413 above it).")
     max_frame_height: int = _setting(1080, "Frames taller than this are scaled down on ingest.")
     max_frame_megapixels: float = _setting(

@@ -1,4 +1,6 @@
-"""Shared fixtures: a migrated database per test on SQLite and PostgreSQL, a live server.
+"""Shared fixtures: a migrated database per test on SQLite and PostgreSQL, a live server, and
+a real S3 server (SeaweedFS, ``tests/s3.py``) for the session, started by the first test
+that takes ``s3``.
 
 Every test that takes ``database_url`` (directly or through ``service``) runs twice: on a
 fresh SQLite file and on a fresh PostgreSQL database at ``TAPVID_TEST_POSTGRES_URL``
@@ -19,6 +21,7 @@ from sqlalchemy.engine import make_url
 
 from server.config import Settings
 from tests.live import LiveServer
+from tests.s3 import S3Server, seaweedfs
 
 POSTGRES_URL = os.environ.get(
     "TAPVID_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"
@@ -43,6 +46,12 @@ def _postgres_database() -> Iterator[str]:
         with admin.connect() as connection:
             connection.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
         admin.dispose()
+
+
+@pytest.fixture(scope="session")
+def s3(tmp_path_factory: pytest.TempPathFactory) -> Iterator[S3Server]:
+    """SeaweedFS's S3 on loopback for the whole session (skips outside CI without it)."""
+    yield from seaweedfs(tmp_path_factory.mktemp("seaweedfs"))
 
 
 @pytest.fixture(params=["sqlite", "postgresql"])

@@ -21,7 +21,6 @@ Only the newest ``exports_keep`` finished exports of a project keep their files
 from __future__ import annotations
 
 import os
-import shutil
 import zipfile
 from collections import Counter
 from collections.abc import Callable, Iterator
@@ -29,7 +28,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -39,7 +37,7 @@ from model.tapvid.formats import Format
 from model.tapvid.writers import Resolution
 from server.db.engine import Database
 from server.db.models import DoubleTrack, Export, Job, Track, Video, utcnow
-from server.media import MediaStore
+from server.media import MediaStore, decode_frame
 from server.schemas.exports import TrackSelection
 
 FrameProgress = Callable[[int, int], None]  # (frames done, frames in all)
@@ -161,12 +159,8 @@ def read_frames(
     media: MediaStore, video: SelectedVideo, on_frame: Callable[[], None]
 ) -> Iterator[np.ndarray]:
     """The stored frames of ``video`` as RGB uint8 ``[H, W, 3]``, one at a time."""
-    for t in range(video.n_frames):
-        path = media.frame_path(video.id, t, video.frame_ext)
-        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise FileNotFoundError(f"video {video.id}: frame {t} is missing from the media store")
-        yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    for t, data in enumerate(media.read_frames(video.id, video.n_frames, video.frame_ext)):
+        yield decode_frame(data, f"video {video.id}: frame {t}")
         on_frame()
 
 
@@ -251,5 +245,5 @@ def prune_exports(
         export.removed_at = utcnow()
     session.commit()
     for export in pruned:
-        shutil.rmtree(media.export_dir(export.id), ignore_errors=True)
+        media.remove_export(export.id)
     return [export.id for export in pruned]

@@ -17,7 +17,6 @@ the upload, queueing the job) is ``server.services.imports``.
 
 from __future__ import annotations
 
-import os
 import shutil
 import zipfile
 from collections.abc import Callable
@@ -210,7 +209,8 @@ def _stage(
 def _store(
     db: Database, media: MediaStore, row: Import, staged: list[_Staged], fps: float
 ) -> dict[str, Any]:
-    """Create the videos and tracks of ``staged`` in one transaction; move their frames in."""
+    """Create the videos and tracks of ``staged`` in one transaction; move their frames in
+    (with media on S3: upload them, in the transaction, as a video's source is)."""
     base = {"import_id": row.id, "format": row.format, "source": row.filename}
     moved: list[int] = []
     try:
@@ -237,9 +237,8 @@ def _store(
                 session.add(video)
                 session.flush()
                 media.remove_video(video.id)  # nothing stale from an id used before
-                media.video_dir(video.id).mkdir(parents=True)
-                os.replace(item.frames, media.frames_dir(video.id))
                 moved.append(video.id)
+                media.store_frames(video.id, item.frames)
                 enqueue(session, "flow", {"video_id": video.id})
                 new_tracks = [
                     Track(
@@ -301,20 +300,20 @@ def import_dataset(
             raise RuntimeError(f"import {import_id} no longer exists")
     if row.summary is not None:  # stored already, by a run that a crash interrupted later
         return row.summary
-    folder = media.import_dir(import_id)
-    staging = folder / "staging"
-    shutil.rmtree(staging, ignore_errors=True)
     fmt: Format = row.format  # type: ignore[assignment]
-    try:
-        source = _source(folder, fmt, settings.max_upload_mb * 2**20)
-        staged = _stage(source, fmt, staging, settings, on_progress)
-        summary = _store(db, media, row, staged, settings.image_fps)
-    except TapVidFormatError as exc:  # name the upload, not the path in the media store
-        message = str(exc)
-        for path in (folder / "source.pkl", folder / "shards"):
-            message = message.replace(str(path), row.filename)
-        raise DatasetError(message) from exc
-    except DatasetError as exc:
-        raise DatasetError(f"{row.filename}: {exc.message}") from exc
-    shutil.rmtree(folder, ignore_errors=True)  # the frames are stored; the pickle goes
+    with media.fetch_import(import_id) as folder:  # with media on S3: a downloaded copy
+        staging = folder / "staging"
+        shutil.rmtree(staging, ignore_errors=True)
+        try:
+            source = _source(folder, fmt, settings.max_upload_mb * 2**20)
+            staged = _stage(source, fmt, staging, settings, on_progress)
+            summary = _store(db, media, row, staged, settings.image_fps)
+        except TapVidFormatError as exc:  # name the upload, not the path in the media store
+            message = str(exc)
+            for path in (folder / "source.pkl", folder / "shards"):
+                message = message.replace(str(path), row.filename)
+            raise DatasetError(message) from exc
+        except DatasetError as exc:
+            raise DatasetError(f"{row.filename}: {exc.message}") from exc
+    media.remove_import(import_id)  # the frames are stored; the pickle goes
     return summary

@@ -23,27 +23,25 @@ def run_export(context: JobContext, payload: dict[str, Any]) -> None:
         export = session.get(Export, export_id)
         if export is None:
             raise RuntimeError(f"export {export_id} no longer exists")
-    folder = context.media.export_dir(export_id)
-    shutil.rmtree(folder, ignore_errors=True)
-    folder.mkdir(parents=True)
-    target = folder / export.filename
     kinetics = export.format == "tapvid-kinetics"
-    summary = write_export(
-        context.db,
-        context.media,
-        project_id=export.project_id,
-        fmt=export.format,  # type: ignore[arg-type]
-        resolution=256 if export.resolution == "256" else "native",
-        tracks=export.tracks,  # type: ignore[arg-type]
-        video_ids=export.video_ids,
-        shards=export.shards,
-        output=folder / "shards" if kinetics else target,
-        on_progress=lambda done, total: context.progress(0.99 * done / total),
-    )
-    if kinetics:
-        zip_shards(folder / "shards", target)
-        shutil.rmtree(folder / "shards")
-    summary["bytes"] = target.stat().st_size
+    with context.media.writing_export(export_id) as folder:  # S3: uploaded at the end
+        target = folder / export.filename
+        summary = write_export(
+            context.db,
+            context.media,
+            project_id=export.project_id,
+            fmt=export.format,  # type: ignore[arg-type]
+            resolution=256 if export.resolution == "256" else "native",
+            tracks=export.tracks,  # type: ignore[arg-type]
+            video_ids=export.video_ids,
+            shards=export.shards,
+            output=folder / "shards" if kinetics else target,
+            on_progress=lambda done, total: context.progress(0.99 * done / total),
+        )
+        if kinetics:
+            zip_shards(folder / "shards", target)
+            shutil.rmtree(folder / "shards")
+        summary["bytes"] = target.stat().st_size
     with context.db.write() as session:
         session.execute(update(Export).where(Export.id == export_id).values(summary=summary))
         session.commit()
@@ -57,7 +55,7 @@ def run_export(context: JobContext, payload: dict[str, Any]) -> None:
 
 
 def fail_export(context: JobContext, payload: dict[str, Any], error: str) -> None:
-    shutil.rmtree(context.media.export_dir(int(payload["export_id"])), ignore_errors=True)
+    context.media.remove_export(int(payload["export_id"]))
 
 
 def run_import(context: JobContext, payload: dict[str, Any]) -> None:
@@ -72,4 +70,4 @@ def run_import(context: JobContext, payload: dict[str, Any]) -> None:
 
 
 def fail_import(context: JobContext, payload: dict[str, Any], error: str) -> None:
-    shutil.rmtree(context.media.import_dir(int(payload["import_id"])), ignore_errors=True)
+    context.media.remove_import(int(payload["import_id"]))

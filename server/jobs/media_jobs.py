@@ -5,12 +5,10 @@ kinds live in ``server.jobs.model_jobs`` and ``server.jobs.prelabel_jobs``; the 
 
 from __future__ import annotations
 
-import shutil
 import time
 from collections.abc import Iterator
 from typing import Any
 
-import cv2
 import numpy as np
 from sqlalchemy import update
 
@@ -20,7 +18,7 @@ from server.db.models import CANCELLED, Video
 from server.ingest import Limits, decode_to_frames
 from server.jobs.context import JobContext
 from server.jobs.outbox import enqueue
-from server.media import MediaStore
+from server.media import MediaStore, decode_frame
 
 FLOW_PROGRESS_INTERVAL = 0.25  # s between stored flow_progress updates
 FLOW_OFF = "optical flow is switched off (TAPVID_FLOW_ENGINE=off)"
@@ -63,9 +61,6 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
     if not started:
         raise IngestCancelled(video_id)
     context.progress(0.0, force=True)  # the first check-in: stops here if it must
-    source = context.media.source_path(video_id)
-    if source is None:
-        raise FileNotFoundError("the uploaded file is missing from the media store")
 
     def progress(fraction: float) -> None:
         if not _set_video(context, video_id, only=decoding, progress=fraction):
@@ -73,16 +68,21 @@ def run_ingest(context: JobContext, payload: dict[str, Any]) -> None:
         context.progress(fraction, force=True)
 
     settings = context.settings
-    result = decode_to_frames(
-        source,
-        context.media.frames_dir(video_id),
-        max_height=settings.max_frame_height,
-        max_frames=settings.max_frames,
-        jpeg_quality=settings.jpeg_quality,
-        image_fps=settings.image_fps,
-        limits=Limits.from_settings(settings),
-        on_progress=progress,
-    )
+    media = context.media
+    with (  # with media on S3: the source downloaded, the frames uploaded (at 99 %) after
+        media.fetch_source(video_id) as source,
+        media.writing_frames(video_id, on_progress=lambda _: progress(0.99)) as frames,
+    ):
+        result = decode_to_frames(
+            source,
+            frames,
+            max_height=settings.max_frame_height,
+            max_frames=settings.max_frames,
+            jpeg_quality=settings.jpeg_quality,
+            image_fps=settings.image_fps,
+            limits=Limits.from_settings(settings),
+            on_progress=progress,
+        )
     flow_off = settings.flow_engine == "off"
     with context.db.write() as session:  # ready, its flow queued and done: one transaction
         found = session.execute(
@@ -129,16 +129,17 @@ def fail_ingest(context: JobContext, payload: dict[str, Any], error: str) -> Non
 
 def read_frame(media: MediaStore, video_id: int, t: int, ext: str) -> np.ndarray:
     """Stored frame ``t`` of a video as RGB ``[H, W, 3]`` uint8."""
-    image = cv2.imread(str(media.frame_path(video_id, t, ext)), cv2.IMREAD_COLOR)
-    if image is None:
-        raise FileNotFoundError(f"frame {t} of video {video_id} is missing or unreadable")
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    try:
+        data = media.read_frame(video_id, t, ext)
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f"frame {t} of video {video_id} is missing") from exc
+    return decode_frame(data, f"frame {t} of video {video_id}")
 
 
 def _frames(context: JobContext, video_id: int, n_frames: int, ext: str) -> Iterator[np.ndarray]:
-    """The stored frames of a video as RGB, one at a time."""
-    for t in range(n_frames):
-        yield read_frame(context.media, video_id, t, ext)
+    """The stored frames of a video as RGB, one at a time (read ahead where media are on S3)."""
+    for t, data in enumerate(context.media.read_frames(video_id, n_frames, ext)):
+        yield decode_frame(data, f"frame {t} of video {video_id}")
 
 
 def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
@@ -172,7 +173,7 @@ def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
 
     if n_frames > 1:  # a single frame has no pairs: nothing to follow
         store = FlowStore.create(
-            context.media.flow_path(video_id), n_frames - 1, height, width, overwrite=True
+            context.media.flow_location(video_id), n_frames - 1, height, width, overwrite=True
         )
         frames = _frames(context, video_id, n_frames, ext)
         compute_video_flow(frames, engine, store, on_progress=progress)
@@ -181,5 +182,5 @@ def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
 
 def fail_flow(context: JobContext, payload: dict[str, Any], error: str) -> None:
     video_id = int(payload["video_id"])
-    shutil.rmtree(context.media.flow_path(video_id), ignore_errors=True)
+    context.media.remove_flow(video_id)
     _set_video(context, video_id, flow_status="failed", flow_error=error)

@@ -8,16 +8,13 @@ job.
 
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
-
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server.db.models import Export, User, Video
 from server.errors import Conflict, Gone, NotFound, Unprocessable
 from server.jobs.outbox import enqueue
-from server.media import MediaStore
+from server.media import MediaStore, StoredFile
 from server.schemas.exports import ExportCreate
 from server.services.lookup import get_or_404
 from server.services.projects import get_project
@@ -93,10 +90,10 @@ def delete_export(session: Session, *, media: MediaStore, export_id: int) -> Non
         raise Conflict(f"export {export_id} is {job.status}; delete it once it is done or failed")
     session.delete(export)
     session.commit()
-    shutil.rmtree(media.export_dir(export_id), ignore_errors=True)
+    media.remove_export(export_id)
 
 
-def export_file(session: Session, *, media: MediaStore, export_id: int) -> Path:
+def export_file(session: Session, *, media: MediaStore, export_id: int) -> StoredFile:
     """The finished export's file; 409 while it runs or when it failed, 410 once retention
     (``server.datasets.export.prune_exports``) deleted it."""
     export = get_export(session, export_id=export_id)
@@ -115,7 +112,7 @@ def export_file(session: Session, *, media: MediaStore, export_id: int) -> Path:
             f"export {export_id} is not finished yet ({job.status}, {job.progress:.0%}); "
             f"poll GET /api/exports/{export_id}"
         )
-    path = media.export_dir(export_id) / export.filename
-    if not path.exists():
+    stored = media.export_file(export_id, export.filename)
+    if stored is None:
         raise NotFound(f"the file of export {export_id} is no longer stored")
-    return path
+    return stored

@@ -8,7 +8,6 @@ job.
 
 from __future__ import annotations
 
-import os
 import shutil
 import zipfile
 from pathlib import Path
@@ -58,15 +57,12 @@ def create_import(
         )
         session.add(row)
         session.flush()
-        folder = media.import_dir(row.id)
-        shutil.rmtree(folder, ignore_errors=True)
-        folder.mkdir(parents=True)
-        os.replace(upload, folder / name)
+        media.store_import(row.id, upload, name)  # with media on S3: uploaded, as a video's
         row.job_id = enqueue(session, "import", {"import_id": row.id}).id
         try:
             session.commit()
         except BaseException:
-            shutil.rmtree(folder, ignore_errors=True)
+            media.remove_import(row.id)
             raise
         return row
     finally:

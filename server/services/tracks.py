@@ -4,8 +4,9 @@ Every save validates the keyframes against the video, recomputes the dense track
 ``assist.track.dense_track`` (the one place interpolation lives) on the video's stored flow
 once its ``flow`` job has made it ready, and appends a revision. The flow store is opened per
 request: that reads only its metadata (1.5 ms for a 48-frame video), small beside a solve.
-Solved gaps are kept in a process-wide :class:`GapCache` keyed by the flow store (its path
-and when it was written), so a save re-solves only the gaps next to the keyframes it changed.
+Solved gaps are kept in a process-wide :class:`GapCache` keyed by the flow store (where it
+is and which writing of it: ``FlowStore.identity``), so a save re-solves only the gaps next
+to the keyframes it changed.
 An edit names the revision it was based on; a stale one is a 409 and changes nothing.
 A delete keeps the row and its revisions (``deleted_at``) so that it can be restored.
 """
@@ -69,9 +70,8 @@ def video_flow(media: MediaStore, video: Video) -> tuple[FlowStore | None, tuple
     that changes whenever that flow is written anew."""
     if video.flow_status != "ready" or (video.n_frames or 0) < 2:
         return None, None
-    path = media.flow_path(video.id)
-    store = FlowStore.open(path)
-    return store, (str(path), (path / "zarr.json").stat().st_mtime_ns)
+    store = FlowStore.open(media.flow_location(video.id))
+    return store, store.identity
 
 
 def prepare(

@@ -3,8 +3,7 @@ and deleting one (a lead's wrong upload; with its annotations only when asked)."
 
 from __future__ import annotations
 
-import os
-import shutil
+from dataclasses import dataclass
 from pathlib import Path, PurePath
 from typing import Any, Literal
 
@@ -53,15 +52,14 @@ def add_video(
         )
         session.add(video)
         session.flush()
-        folder = media.video_dir(video.id)
-        shutil.rmtree(folder, ignore_errors=True)  # left by a crash after deleting this id
-        folder.mkdir(parents=True)
-        os.replace(upload, folder / f"source{_suffix(filename, info.kind)}")
+        # Replaces what a crash after deleting this id left. With media on S3 this uploads
+        # the file, in the transaction: the job that needs it is sent once that commits.
+        media.store_source(video.id, upload, _suffix(filename, info.kind))
         job = enqueue(session, "ingest", {"video_id": video.id})
         try:
             session.commit()
         except BaseException:
-            shutil.rmtree(folder, ignore_errors=True)
+            media.remove_video(video.id)
             raise
         return video, job
     finally:
@@ -103,13 +101,36 @@ def ready_video(session: Session, *, video_id: int, lock: VideoLock | None = Non
     return video
 
 
-def frame_file(session: Session, *, media: MediaStore, video_id: int, t: int) -> tuple[Path, str]:
-    """Frame ``t``'s file and its media type (JPEG, or PNG for imported videos)."""
+@dataclass(frozen=True)
+class Frame:
+    """Frame ``t`` of a ready video: its stored type (``ext``), media type and ETag."""
+
+    video_id: int
+    t: int
+    ext: str
+    media_type: str
+    etag: str
+
+    def read(self, media: MediaStore) -> bytes:
+        """The frame's file; 404 when the media store has lost it."""
+        try:
+            return media.read_frame(self.video_id, self.t, self.ext)
+        except FileNotFoundError as exc:
+            raise NotFound(
+                f"frame {self.t} of video {self.video_id} is missing from the media store"
+            ) from exc
+
+
+def frame(session: Session, *, video_id: int, t: int) -> Frame:
+    """Frame ``t`` of the video (JPEG, or PNG for imported videos). Its ETag names the video
+    row (id and creation time: an id may be given again after a delete) and the frame; a
+    ready video's frames never change, so it needs no look at the media store."""
     video = ready_video(session, video_id=video_id)
     assert video.n_frames is not None
     if not 0 <= t < video.n_frames:
         raise NotFound(f"frame {t} is outside video {video_id} (0..{video.n_frames - 1})")
-    return media.frame_path(video_id, t, video.frame_ext), FRAME_MEDIA_TYPES[video.frame_ext]
+    etag = f'"v{video_id}-{video.created_at:%Y%m%d%H%M%S%f}-f{t}"'
+    return Frame(video_id, t, video.frame_ext, FRAME_MEDIA_TYPES[video.frame_ext], etag)
 
 
 def delete_video(

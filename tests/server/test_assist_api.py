@@ -107,7 +107,7 @@ def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
     got, stored = hints.json(), track.json()
     assert got["note"] is None and len(got["doubt"]) == N_FRAMES
     assert got["doubt"][0] == got["doubt"][20] == 0.0  # a click has no doubt
-    flow = FlowStore.open(service.app.state.tapvid.media.flow_path(video_id))
+    flow = FlowStore.open(service.app.state.tapvid.media.flow_location(video_id))
     points = np.array([p if p else (np.nan, np.nan) for p in stored["points"]], float)
     expected = click_hints(
         flow,

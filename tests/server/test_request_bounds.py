@@ -29,7 +29,7 @@ from opticalflow.store import FlowStore
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import Video
-from server.media import MediaStore
+from server.media import LocalMedia
 from tests.server.cli_server import (
     CLI,
     add_lead_and_project,
@@ -61,7 +61,8 @@ def _long_video(database_url: str, data_dir: Path) -> int:
         session.commit()
         video_id = video.id
     db.dispose()
-    path = MediaStore(Settings.from_env(env={}, data_dir=data_dir).media_root).flow_path(video_id)
+    media = LocalMedia(Settings.from_env(env={}, data_dir=data_dir).media_root)
+    path = media.flow_location(video_id)
     store = FlowStore.create(path, N_FRAMES - 1, HEIGHT, WIDTH)
     field = _smooth_field()
     store.write("forward", 0, field)

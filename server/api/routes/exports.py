@@ -2,7 +2,7 @@
 file (with the bearer token, or by a short-lived link a browser can follow), delete one."""
 
 from fastapi import APIRouter, Request, Response
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, StreamingResponse
 
 from server.api.deps import (
     Db,
@@ -84,17 +84,25 @@ def get_export(export_id: Id, _: LeadOnExport, db: Db) -> ExportPublic:
 )
 def download_export(
     export_id: Id, request: Request, state: State, db: Db, key: str | None = None
-) -> FileResponse:
+) -> Response:
     """The finished export: a pickle, or for ``tapvid-kinetics`` a zip of the shards. Send
-    the bearer token, or ``key`` from ``POST /api/exports/{id}/link``."""
+    the bearer token, or ``key`` from ``POST /api/exports/{id}/link``. With media on S3 the
+    API streams it from the bucket."""
     with db.read() as session:
-        project_id = exports.get_export(session, export_id=export_id).project_id
+        export = exports.get_export(session, export_id=export_id)
+        filename, project_id = export.filename, export.project_id
         user = _downloader(request, state, export_id, key)
         members.member(session, user=user, project_id=project_id, role="lead")
         visibility.check_sees_project(session, user=user, project_id=project_id)
-        path = exports.export_file(session, media=state.media, export_id=export_id)
-    media_type = "application/zip" if path.suffix == ".zip" else "application/octet-stream"
-    return FileResponse(path, media_type=media_type, filename=path.name)
+        stored = exports.export_file(session, media=state.media, export_id=export_id)
+    media_type = "application/zip" if filename.endswith(".zip") else "application/octet-stream"
+    if stored.path is not None:
+        return FileResponse(stored.path, media_type=media_type, filename=filename)
+    headers = {
+        "Content-Length": str(stored.size),
+        "Content-Disposition": f'attachment; filename="{filename}"',
+    }
+    return StreamingResponse(stored.chunks(), media_type=media_type, headers=headers)
 
 
 @router.delete("/exports/{export_id}", status_code=204)

@@ -4,7 +4,6 @@ deletion (lead)."""
 from typing import Annotated
 
 from fastapi import APIRouter, File, Request, Response, UploadFile
-from fastapi.responses import FileResponse
 
 from server.api.deps import Db, InProject, LeadOfProject, LeadOnVideo, OnVideo, State
 from server.api.uploads import receive_upload
@@ -83,7 +82,7 @@ def get_video(video_id: Id, _: OnVideo, db: Db) -> VideoPublic:
 
 @router.get(
     "/videos/{video_id}/frames/{t}",
-    response_class=FileResponse,
+    response_class=Response,
     responses={
         200: {"content": {"image/jpeg": {}, "image/png": {}}},
         304: {"description": "Not modified"},
@@ -91,12 +90,11 @@ def get_video(video_id: Id, _: OnVideo, db: Db) -> VideoPublic:
 )
 def get_frame(video_id: Id, t: int, request: Request, _: OnVideo, state: State, db: Db) -> Response:
     """Frame ``t`` (decode order, from 0) at the stored resolution; immutable. JPEG, or PNG
-    for videos imported from TAP-Vid datasets (their frames are kept losslessly)."""
+    for videos imported from TAP-Vid datasets (their frames are kept losslessly). Served by
+    the API wherever the media are (a folder, or S3)."""
     with db.read() as session:
-        path, media_type = videos.frame_file(session, media=state.media, video_id=video_id, t=t)
-    stat = path.stat()
-    etag = f'"v{video_id}-f{t}-{stat.st_size}-{stat.st_mtime_ns}"'
-    headers = {"ETag": etag, "Cache-Control": "private, max-age=31536000, immutable"}
-    if request.headers.get("If-None-Match") == etag:
+        frame = videos.frame(session, video_id=video_id, t=t)
+    headers = {"ETag": frame.etag, "Cache-Control": "private, max-age=31536000, immutable"}
+    if request.headers.get("If-None-Match") == frame.etag:
         return Response(status_code=304, headers=headers)
-    return FileResponse(path, media_type=media_type, headers=headers)
+    return Response(frame.read(state.media), media_type=frame.media_type, headers=headers)
