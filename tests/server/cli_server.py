@@ -1,6 +1,6 @@
 """The real server as a subprocess, for tests that kill or fork it: the environment, a free
-port, a lead and a project made with the CLI, start-up until ``/api/health`` answers, and a
-lead's bearer headers."""
+port, a lead and a project made with the CLI, start-up until ``/api/health`` answers, a
+lead's bearer headers, and uploading and polling a video over HTTP."""
 
 from __future__ import annotations
 
@@ -9,12 +9,15 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar
 
 import httpx
 
 CLI = [sys.executable, "-m", "server.cli"]
 LEAD, LEAD_PASSWORD = "boss", "boss-password"
+T = TypeVar("T")
 
 
 def cli_env(database_url: str, **extra: str) -> dict[str, str]:
@@ -66,3 +69,29 @@ def lead_headers(url: str) -> dict[str, str]:
         f"{url}/api/auth/login", json={"username": LEAD, "password": LEAD_PASSWORD}
     ).json()["token"]
     return {"Authorization": f"Bearer {token}"}
+
+
+def upload_video(url: str, headers: dict[str, str], path: Path) -> int:
+    """Upload ``path`` into project 1 (202); its video id."""
+    with path.open("rb") as handle:
+        response = httpx.post(
+            f"{url}/api/projects/1/videos",
+            headers=headers,
+            files={"file": (path.name, handle)},
+            timeout=60,
+        )
+    assert response.status_code == 202, response.text
+    return response.json()["id"]
+
+
+def video_state(url: str, headers: dict[str, str], video_id: int) -> dict[str, Any]:
+    return httpx.get(f"{url}/api/videos/{video_id}", headers=headers).json()
+
+
+def until(condition: Callable[[], T], what: str, timeout: float = 90) -> T:
+    """Poll ``condition`` until it returns something true, and return that."""
+    deadline = time.monotonic() + timeout
+    while not (value := condition()):
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+    return value

@@ -282,6 +282,18 @@ def test_refusals_leave_everything_as_it_was(
     assert not (tmp_path / "fresh").exists()
 
 
+def test_with_media_on_s3_backup_and_restore_refuse_and_say_what_to_do(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = _sqlite_data(tmp_path, monkeypatch, "data")
+    monkeypatch.setenv("TAPVID_MEDIA_URL", "s3://bucket/team")
+    for args in (["backup", "--output", str(tmp_path / "out")], ["restore", str(tmp_path)]):
+        assert main([*args, *data]) == 2
+        err = capsys.readouterr().err
+        assert "TAPVID_MEDIA_URL=s3://bucket/team" in err and "pg_dump" in err, err
+    assert not (tmp_path / "out").exists() and not (tmp_path / "data").exists()
+
+
 def test_missing_media_is_a_warning_and_an_older_backup_is_migrated(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
