@@ -264,6 +264,22 @@ def train_refiner(
     validation = make_validation(cache, config)
     train_config = asdict(config) | {"refiner": refiner_config.to_dict()}
 
+    def save_best(score: float, initial: float) -> None:
+        meta = {
+            "step": step,
+            "validation_aj": score,
+            "initialisation_aj": initial,
+            "train_config": train_config,
+        }
+        save_refiner(refiner, best_path, meta)
+
+    if step == 0 and not best_path.exists():
+        # The untrained refiner returns its initialisation: the best starts there, so a run
+        # that never improves on it leaves no refiner worse than none.
+        refiner.eval()
+        best, initial = validate(tracker, validation)
+        save_best(best, initial)
+
     def save_state() -> None:
         save_training_state(
             last_path, refiner, optimiser, step=step, best=best, train_config=train_config
@@ -311,13 +327,7 @@ def train_refiner(
             )
             if score > best:
                 best = score
-                meta = {
-                    "step": step,
-                    "validation_aj": score,
-                    "initialisation_aj": initial,
-                    "train_config": train_config,
-                }
-                save_refiner(refiner, best_path, meta)
+                save_best(score, initial)
         if time.monotonic() - saved_at > 60 * config.checkpoint_minutes:
             save_state()
             saved_at = time.monotonic()

@@ -1,7 +1,7 @@
 """Refiner training (``model.refiner_training``) on tiny clips of both scene sets with the
 shipped TAP-Net: the cache holds the tracker's own initialisation, a short run lowers the
-loss on its clips, and a run stopped and resumed ends exactly where an uninterrupted one
-does."""
+loss on its clips, a run stopped and resumed ends exactly where an uninterrupted one does,
+and the best checkpoint is never worse on validation than the untrained refiner."""
 
 from __future__ import annotations
 
@@ -101,3 +101,5 @@ def test_a_short_run_lowers_the_loss_and_resuming_gives_the_same_weights(
     cache = ClipCache(cache_dir, tracker, CONFIG)
     assert _loss(straight, cache) < 0.95 * _loss(Refiner(straight.config), cache)
     assert (tmp_path / "straight" / "best.pt").exists()
+    _, best = load_refiner(tmp_path / "straight" / "best.pt")
+    assert best["validation_aj"] >= best["initialisation_aj"]  # never worse than no refiner
