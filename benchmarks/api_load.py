@@ -7,55 +7,54 @@ revision it last saw. Then it reads every track back and counts lost writes (the
 revision or keyframes differ from the annotator's last successful save) and conflicts
 (409s, which should be zero when everyone edits their own track). Prints requests/s and
 p50/p99 latency of the saves per database, and separately how long it took all annotators to
-log in and open their track at the same moment (the saves start after that).
+log in and open their track at the same moment (the saves start after that), and the CPU
+time per save of the serving processes and of the database's backends in the saving phase
+(from ``/proc``: what a save costs whatever else the machine runs).
 ``--processes N`` serves PostgreSQL with ``serve --processes N``. The load
 generator runs on the same machine as the server. Flow is switched off, so this measures the
 API and storage path (saves interpolate linearly), not the assist's compute.
 
+On PostgreSQL every command and the server get a data dir of their own
+(``benchmarks/deployment.py``), sharing the media through a folder, or through S3 with
+``--media-url s3://BUCKET/PREFIX`` (``TAPVID_S3_ENDPOINT_URL`` and ``AWS_*`` from the
+environment).
+
     .venv/bin/python benchmarks/api_load.py --annotators 100 --interval 2 --duration 30
+    .venv/bin/python benchmarks/api_load.py --annotators 300 --databases postgresql \
+        --processes 2 --media-url s3://tapvid-bench/media
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
-import os
 import random
-import socket
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
-import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import httpx
-from sqlalchemy import create_engine, text
+from deployment import (
+    LEAD,
+    PASSWORD,
+    Deployment,
+    cpu_between,
+    lead_headers,
+    postgres_backends,
+    postgres_database,
+    process_cpu,
+)
 
 from scenes.gentle import make_video
 from scenes.render import write_video
-
-CLI = [sys.executable, "-m", "server.cli"]
-POSTGRES = os.environ.get(
-    "TAPVID_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"
-)
-
-
-def _port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def _run(args: list[str], env: dict[str, str]) -> None:
-    subprocess.run([*CLI, *args], env=env, check=True, capture_output=True)
 
 
 async def _start_annotator(client: httpx.AsyncClient, i: int, video: dict) -> dict:
     """Log annotator ``i`` in and create its track; return its state for the load phase."""
     token = (
-        await client.post("/api/auth/login", json={"username": f"a{i}", "password": "load-test-pw"})
+        await client.post("/api/auth/login", json={"username": f"a{i}", "password": PASSWORD})
     ).json()["token"]
     headers = {"Authorization": f"Bearer {token}"}
     rng = random.Random(i)
@@ -70,6 +69,7 @@ async def _start_annotator(client: httpx.AsyncClient, i: int, video: dict) -> di
     response = await client.post(
         f"/api/videos/{video['id']}/tracks", json={"keyframes": keyframes}, headers=headers
     )
+    response.raise_for_status()
     track = response.json()
     return {
         "headers": headers,
@@ -116,7 +116,10 @@ async def _annotator(
     stats["expected"][me["track"]] = (me["revision"], keyframes)
 
 
-async def _load(url: str, video: dict, args: argparse.Namespace) -> dict:
+async def _load(
+    url: str, video: dict, args: argparse.Namespace, cpu: Callable[[], dict[str, dict]]
+) -> dict:
+    """The login burst, then the saving phase, whose CPU time ``cpu`` readings bracket."""
     stats: dict = {"latency": [], "saved": 0, "conflicts": 0, "errors": 0, "expected": {}}
     limits = httpx.Limits(max_connections=args.annotators + 10)
     async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as client:
@@ -125,16 +128,17 @@ async def _load(url: str, video: dict, args: argparse.Namespace) -> dict:
             *(_start_annotator(client, i, video) for i in range(args.annotators))
         )
         stats["warmup"] = time.monotonic() - start
+        before = cpu()
         start = time.monotonic()
         until = start + args.duration
         await asyncio.gather(
             *(_annotator(client, me, video, args.interval, until, stats) for me in annotators)
         )
         elapsed = time.monotonic() - start
+        after = cpu()
+        stats["cpu_s"] = {k: cpu_between(before[k], after[k]) for k in after}
         token = (
-            await client.post(
-                "/api/auth/login", json={"username": "boss", "password": "load-test-pw"}
-            )
+            await client.post("/api/auth/login", json={"username": LEAD, "password": PASSWORD})
         ).json()["token"]
         lost = 0
         for track_id, (revision, keyframes) in stats["expected"].items():
@@ -152,49 +156,42 @@ async def _load(url: str, video: dict, args: argparse.Namespace) -> dict:
     return stats
 
 
-def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: Path) -> dict:
-    with tempfile.TemporaryDirectory() as data:
-        env = {
-            **os.environ,
-            "TAPVID_DATA_DIR": data,
-            "TAPVID_DATABASE_URL": url_for_db,
-            "TAPVID_ARGON2_TIME_COST": "1",
-            "TAPVID_ARGON2_MEMORY_KIB": "8192",
-            # The storage and API path alone: without flow every save interpolates linearly.
-            # What the assist's solve costs per save is benchmarks/assist_speed.py's business.
-            "TAPVID_FLOW_ENGINE": "off",
-        }
-        _run(["user", "add", "boss", "--role", "lead", "--password", "load-test-pw"], env)
-        _run(["project", "create", "Load"], env)
-        _run(["video", "add", "--project", "1", str(video_path)], env)
-        port = _port()
-        processes = args.processes if db_name == "postgresql" else 1  # SQLite: one writer
-        server = subprocess.Popen(
-            [*CLI, "serve", "--port", str(port), "--processes", str(processes)], env=env
+def _bench(db_name: str, database_url: str, args: argparse.Namespace, video_path: Path) -> dict:
+    with tempfile.TemporaryDirectory() as folder:
+        # The storage and API path alone: without flow every save interpolates linearly.
+        # What the assist's solve costs per save is benchmarks/assist_speed.py's business.
+        deployment = Deployment(
+            Path(folder), database_url=database_url, media_url=args.media_url, flow_engine="off"
         )
-        url = f"http://127.0.0.1:{port}"
+        deployment.cli("user", "add", LEAD, "--role", "lead", "--password", PASSWORD)
+        deployment.cli("project", "create", "Load")
+        deployment.cli("video", "add", "--project", "1", str(video_path))
+        processes = args.processes if db_name == "postgresql" else 1  # SQLite: one writer
         try:
-            for _ in range(300):
-                try:
-                    if httpx.get(f"{url}/api/health").status_code == 200:
-                        break
-                except httpx.TransportError:
-                    time.sleep(0.1)
-            boss = httpx.post(
-                f"{url}/api/auth/login", json={"username": "boss", "password": "load-test-pw"}
-            )
-            headers = {"Authorization": f"Bearer {boss.json()['token']}"}
+            url = deployment.start_api(processes=processes, no_workers=False)
+            headers = lead_headers(url)
             for i in range(args.annotators):
                 httpx.post(
                     f"{url}/api/users",
-                    json={"username": f"a{i}", "password": "load-test-pw", "role": "annotator"},
+                    json={"username": f"a{i}", "password": PASSWORD, "role": "annotator"},
+                    headers=headers,
+                ).raise_for_status()
+                httpx.post(  # a member of the project, as annotator
+                    f"{url}/api/projects/1/members",
+                    json={"username": f"a{i}", "role": "annotator"},
                     headers=headers,
                 ).raise_for_status()
             video = httpx.get(f"{url}/api/videos/1", headers=headers).json()
-            stats = asyncio.run(_load(url, video, args))
+
+            def cpu() -> dict[str, dict]:  # the servers, and the database's backends
+                return {
+                    "api": process_cpu(deployment.pids("serve")),
+                    "db": process_cpu(postgres_backends(database_url) if database_url else []),
+                }
+
+            stats = asyncio.run(_load(url, video, args, cpu))
         finally:
-            server.terminate()
-            server.wait(30)
+            deployment.close()
     latency = sorted(stats["latency"])
     return {
         "database": f"{db_name} x{processes}" if processes > 1 else db_name,
@@ -207,6 +204,8 @@ def _bench(db_name: str, url_for_db: str, args: argparse.Namespace, video_path: 
         "errors": stats["errors"],
         "lost": stats["lost"],
         "warmup_s": stats["warmup"],
+        "api_ms": 1000 * stats["cpu_s"]["api"] / max(1, len(latency)),
+        "db_ms": 1000 * stats["cpu_s"]["db"] / max(1, len(latency)),
     }
 
 
@@ -223,6 +222,7 @@ def main() -> None:
         default=1,
         help="serving processes for PostgreSQL (serve --processes)",
     )
+    parser.add_argument("--media-url", default="", help="s3://BUCKET/PREFIX (else a folder)")
     args = parser.parse_args()
     results = []
     with tempfile.TemporaryDirectory() as folder:
@@ -232,31 +232,24 @@ def main() -> None:
             if name == "sqlite":
                 results.append(_bench("sqlite", "", args, video_path))
                 continue
-            admin = create_engine(POSTGRES, isolation_level="AUTOCOMMIT")
-            db = f"tapvid_load_{uuid.uuid4().hex[:8]}"
-            with admin.connect() as connection:
-                connection.execute(text(f'CREATE DATABASE "{db}"'))
-            try:
-                results.append(
-                    _bench("postgresql", POSTGRES.rsplit("/", 1)[0] + f"/{db}", args, video_path)
-                )
-            finally:
-                with admin.connect() as connection:
-                    connection.execute(text(f'DROP DATABASE IF EXISTS "{db}" WITH (FORCE)'))
-                admin.dispose()
+            with postgres_database() as database_url:
+                results.append(_bench("postgresql", database_url, args, video_path))
     print(
         f"{args.annotators} annotators, one save each every {args.interval:g} s, "
-        f"{args.duration:g} s, {args.frames}-frame video"
+        f"{args.duration:g} s, {args.frames}-frame video; media: "
+        f"{args.media_url or 'a folder'}"
     )
     print(
-        f"{'database':12s} {'requests':>8s} {'req/s':>7s} {'p50 ms':>7s} {'p99 ms':>7s} "
-        f"{'saved':>6s} {'409s':>5s} {'errors':>6s} {'lost':>5s}"
+        f"{'database':13s} {'requests':>8s} {'req/s':>7s} {'p50 ms':>7s} {'p99 ms':>7s} "
+        f"{'saved':>6s} {'409s':>5s} {'errors':>6s} {'lost':>5s} {'burst s':>7s} "
+        f"{'API CPU ms/save':>15s} {'DB CPU ms/save':>14s}"
     )
     for r in results:
         print(
-            f"{r['database']:12s} {r['requests']:8d} {r['rps']:7.1f} {r['p50_ms']:7.1f} "
+            f"{r['database']:13s} {r['requests']:8d} {r['rps']:7.1f} {r['p50_ms']:7.1f} "
             f"{r['p99_ms']:7.1f} {r['saved']:6d} {r['conflicts']:5d} {r['errors']:6d} "
-            f"{r['lost']:5d} {r['warmup_s']:12.2f}"
+            f"{r['lost']:5d} {r['warmup_s']:7.2f} "
+            f"{r['api_ms']:15.2f} {r['db_ms']:14.2f}"
         )
 
 
