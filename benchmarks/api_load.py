@@ -53,10 +53,12 @@ from scenes.render import write_video
 
 async def _start_annotator(client: httpx.AsyncClient, i: int, video: dict) -> dict:
     """Log annotator ``i`` in and create its track; return its state for the load phase."""
-    token = (
-        await client.post("/api/auth/login", json={"username": f"a{i}", "password": PASSWORD})
-    ).json()["token"]
-    headers = {"Authorization": f"Bearer {token}"}
+    response = await client.post(
+        "/api/auth/login", json={"username": f"a{i}", "password": PASSWORD}
+    )
+    if response.status_code != 200:
+        raise RuntimeError(f"login of a{i}: {response.status_code} {response.text[:300]}")
+    headers = {"Authorization": f"Bearer {response.json()['token']}"}
     rng = random.Random(i)
     keyframes = [
         {
@@ -160,8 +162,14 @@ def _bench(db_name: str, database_url: str, args: argparse.Namespace, video_path
     with tempfile.TemporaryDirectory() as folder:
         # The storage and API path alone: without flow every save interpolates linearly.
         # What the assist's solve costs per save is benchmarks/assist_speed.py's business.
+        # Every annotator logs in from this one address, which the login throttle counts
+        # together (each attempt counts until it succeeds): give the address room for all.
         deployment = Deployment(
-            Path(folder), database_url=database_url, media_url=args.media_url, flow_engine="off"
+            Path(folder),
+            database_url=database_url,
+            media_url=args.media_url,
+            flow_engine="off",
+            login_free_failures=str(max(5, args.annotators)),
         )
         deployment.cli("user", "add", LEAD, "--role", "lead", "--password", PASSWORD)
         deployment.cli("project", "create", "Load")
