@@ -1,6 +1,7 @@
 """The media job bodies: ``ingest`` (decode an upload into frames) and ``flow`` (optical flow
 of a ready video), and ``read_frame``, the one reader of stored frames for jobs. The TAP-Net
-kinds live in ``server.jobs.model_jobs`` and ``server.jobs.prelabel_jobs``; the table of kinds is
+kinds live in ``server.jobs.prelabel_jobs`` (with the model's loading in
+``server.jobs.model_jobs``), the score in ``server.jobs.score_jobs``; the table of kinds is
 ``server.jobs.registry``."""
 
 from __future__ import annotations

@@ -20,9 +20,9 @@ from typing import Any
 from server.jobs.context import JobContext
 from server.jobs.dataset_jobs import fail_export, fail_import, run_export, run_import
 from server.jobs.media_jobs import fail_flow, fail_ingest, run_flow, run_ingest
-from server.jobs.model_jobs import fail_score, run_score
 from server.jobs.outbox import QUEUE_OF
 from server.jobs.prelabel_jobs import fail_accept, fail_prelabel, run_accept, run_prelabel
+from server.jobs.score_jobs import fail_score, run_score
 
 HOUR = 3600.0
 MAX_ATTEMPTS = 3  # runs of one job, counting retries and runs cut off by a dead worker

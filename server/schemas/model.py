@@ -76,12 +76,16 @@ class AcceptOut(BaseModel):
 
 
 class TrackScorePublic(BaseModel):
-    """The model's disagreement with one submitted revision of a track.
+    """What the video's flow and frames say against one submitted revision of a track
+    (``services.scores``).
 
-    ``score`` is in [0, 1], higher is more suspicious: the mean over frames where either side
-    sees the point of ``min(1, distance / 8 px at 256x256)``, counting 1 where one side says
-    occluded and the other not. ``suspicious_frames`` are the frames worth a look, most
-    suspicious first; ``per_frame_distance`` is in image pixels, ``None`` unless both see it.
+    ``score`` is in [0, 1], higher is more suspicious: the mean suspicion of the track's
+    three worst frames, a frame fully suspicious 8 px (at 256x256) off where the flow from
+    the track's other frames puts the point, or marked hidden where the flow carries the
+    point on, looking the same, for 3 frames. ``suspicious_frames`` are the frames worth a
+    look, one per problem, most suspicious first; ``per_frame_distance`` is in image
+    pixels, ``None`` where the point is marked hidden or the flow reaches no frame there.
+    ``model`` names the evidence (``evidence:flow``); ``checkpoint_sha256`` is ``None``.
     """
 
     model_config = ConfigDict(from_attributes=True)

@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from server.schemas.users import Role
 
 # How claim_next orders a project's review tasks: by submit time, or most suspicious first by
-# the TAP-Net score of the submitted revision (unscored ones after the scored, by submit time).
+# the review score of the submitted revision (unscored ones after the scored, by submit time).
 ReviewOrder = Literal["submitted", "model_score"]
 
 

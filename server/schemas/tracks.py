@@ -53,7 +53,7 @@ class TrackPublic(BaseModel):
     provenance: dict[str, Any] | None = None
     score: float | None = Field(
         default=None,
-        description="TAP-Net score of this revision (GET /api/tracks/{id}/score); null until then",
+        description="Review score of this revision (GET /api/tracks/{id}/score); null until then",
     )
     created_by: int | None
     updated_by: int | None

@@ -17,6 +17,7 @@ from sqlalchemy import func, select, update
 
 from model.checkpoint import DEFAULT_CHECKPOINT
 from server.db.models import Job, ReviewRound, Suggestion, TrackScore
+from server.services import scores
 from server.services.prelabels import ACCEPT_TOLERANCE_PX, visibility_of
 from server.services.scores import enqueue_score
 from tests.live import LiveServer
@@ -285,13 +286,15 @@ def test_a_submitted_track_is_scored_and_reviews_can_go_most_suspicious_first(
         ok(call(service, "reviewer", "GET", f"/api/tracks/{older['id']}"))["score"]
         == score["score"]
     )
-    assert (score["model"], score["checkpoint_sha256"]) == ("tapnet:tapnet_small", SHA)
+    # Made from the video's frames and, the flow being off in these tests, flow of its own.
+    assert (score["model"], score["checkpoint_sha256"]) == (f"{scores.MODEL}@256", None)
     assert 0.0 <= score["score"] <= 1.0 and len(score["per_frame_distance"]) == n
     for t, d in enumerate(score["per_frame_distance"]):
         assert d is None or (d >= 0 and older["points"][t] is not None), t
     assert all(isinstance(t, int) and 0 <= t < n for t in score["suspicious_frames"])
-    # Frame 0 holds the query itself: a distance there, unless the model calls it occluded.
-    assert score["per_frame_distance"][0] is not None or 0 in score["suspicious_frames"]
+    # The track follows the bright square (2 px a frame) to frame 10, then leaves it for the
+    # still gradient, faster: the flow from the frames before disagrees from there on.
+    assert score["score"] >= 0.5 and score["suspicious_frames"][0] > 10
     assert (
         call(
             service, "reviewer", "GET", f"/api/tracks/{older['id']}/score", params={"revision": 2}

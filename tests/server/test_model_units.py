@@ -1,4 +1,5 @@
-"""The pure parts of pre-labels and scores: keyframes that reproduce a suggestion, the score."""
+"""The pure parts of pre-labels: keyframes that reproduce a suggestion, the tracker's visibility
+(the score's are in ``test_evidence.py``)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import numpy as np
 from assist.track import dense_track
 from opticalflow.fields import ArrayFlow
 from server.services.prelabels import keyframes_for, visibility_of
-from server.services.scores import score_track
 
 
 def test_keyframes_for_a_straight_line_are_its_two_ends() -> None:
@@ -56,17 +56,3 @@ def test_the_trackers_visibility_ignores_flickers_and_keeps_the_query_frame() ->
     # visible frame at 14 is dropped; leading and trailing occlusions stay.
     assert np.flatnonzero(visible).tolist() == list(range(3, 10))
     assert visibility_of(np.ones(6, bool), query_t=2).tolist() == [0, 0, 1, 0, 0, 0]
-
-
-def test_the_score_counts_distance_and_occlusion_disagreement() -> None:
-    predicted = np.array([[10.0, 10.0], [12.0, 10.0], [14.0, 10.0], [0.0, 0.0], [0.0, 0.0]])
-    predicted_occluded = np.array([False, False, False, True, True])
-    # Frame 0 agrees, frame 1 is 1 px off (2 px at 256 for a 128-px frame), frame 2 is 8 px
-    # off (fully suspicious), frame 3 the annotator sees what the model calls occluded, and
-    # frame 4 both call occluded (not counted).
-    annotated = [[10.0, 10.0], [13.0, 10.0], [14.0, 18.0], [5.0, 5.0], None]
-    result = score_track(annotated, predicted, predicted_occluded, 128, 128)
-    assert result["per_frame_distance"] == [0.0, 1.0, 8.0, None, None]
-    assert result["occlusion_disagreement"] == [3]
-    assert result["score"] == (0 + 0.25 + 1 + 1) / 4
-    assert result["suspicious_frames"] == [2, 3]
