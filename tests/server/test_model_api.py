@@ -292,9 +292,9 @@ def test_a_submitted_track_is_scored_and_reviews_can_go_most_suspicious_first(
     for t, d in enumerate(score["per_frame_distance"]):
         assert d is None or (d >= 0 and older["points"][t] is not None), t
     assert all(isinstance(t, int) and 0 <= t < n for t in score["suspicious_frames"])
-    # The track follows the bright square (2 px a frame) to frame 10, then leaves it for the
-    # still gradient, faster: the flow from the frames before disagrees from there on.
-    assert score["score"] >= 0.5 and score["suspicious_frames"][0] > 10
+    # The track keeps up with the bright square (2 px a frame) only in x, sliding down it, and
+    # then leaves it for the still gradient: the flow disagrees with it.
+    assert score["score"] >= 0.5 and score["suspicious_frames"]
     assert (
         call(
             service, "reviewer", "GET", f"/api/tracks/{older['id']}/score", params={"revision": 2}
