@@ -181,8 +181,13 @@ def test_a_keyframe_dragged_on_the_timeline_moves_to_that_frame(
         assert made.status_code == 201, made.text
     sign_in(page, live)
     open_video(page, video)
-    strip = page.get_by_test_id("timeline-strip").first.bounding_box()
-    assert strip is not None
+    # Measured in one step in the page: the timeline is drawn anew on every render (the
+    # track's hints arriving, say), and a strip found and then measured may be gone by then.
+    strip = page.evaluate(
+        "() => { const r = document.querySelector('[data-testid=timeline-strip]')"
+        ".getBoundingClientRect(); return { x: r.x, y: r.y, width: r.width, height: r.height }; }"
+    )
+    assert strip["width"] > 0 and strip["height"] > 0
     n = video["n_frames"]
 
     def at(t: float) -> tuple[float, float]:

@@ -1,7 +1,9 @@
 // One strip per track: visible spans, occluded spans, keyframes, the current frame, and on
 // the reviewed track its suspicious frames (orange marks below), and on the selected track
 // where to click next (yellow, above) and proposed EXITs (red, below). A keyframe can be dragged
-// along its strip. Events: select key, seek t, retime {key, from, to}.
+// along its strip; a render asked for meanwhile (the flow's progress, hints arriving) waits for
+// the release, since redrawing the strips would drop the drag. Events: select key, seek t,
+// retime {key, from, to}.
 
 import { clear, colorOf, h } from '../lib/dom.js';
 
@@ -9,11 +11,16 @@ export class TimelineView {
   constructor(root) {
     this.root = root;
     this.handlers = {};
+    this.dragging = false;
+    this.deferred = null; // the last render asked for while a keyframe was being dragged
   }
 
   bind(event, handler) { this.handlers[event] = handler; }
 
-  render({ tracks, selected, t, n, suspicious = null, hints = null }) {
+  render(state) {
+    if (this.dragging) { this.deferred = state; return; }
+    this.deferred = null;
+    const { tracks, selected, t, n, suspicious = null, hints = null } = state;
     clear(this.root);
     for (const tr of tracks) {
       const marks = suspicious?.key === tr.key ? suspicious.frames : null;
@@ -37,20 +44,30 @@ export class TimelineView {
         // On a keyframe: a drag moves it; a click without moving seeks to it. Selecting
         // redraws the strips, so it waits for the release.
         canvas.setPointerCapture(e.pointerId);
+        this.dragging = true;
         let to = from;
         const move = (ev) => {
           to = frameAt(ev.clientX);
           const moved = tr.keyframes.map((kf) => (kf.t === from ? { ...kf, t: to } : kf));
           strip(canvas, { ...tr, keyframes: moved }, t, n, marks, hinted);
         };
-        const up = () => {
+        const end = (released) => {
           canvas.removeEventListener('pointermove', move);
-          this.handlers.select?.(tr.key);
-          if (to === from) this.handlers.seek?.(from);
-          else this.handlers.retime?.({ key: tr.key, from, to });
+          canvas.removeEventListener('pointerup', up);
+          canvas.removeEventListener('pointercancel', cancel);
+          this.dragging = false;
+          if (released) {
+            this.handlers.select?.(tr.key);
+            if (to === from) this.handlers.seek?.(from);
+            else this.handlers.retime?.({ key: tr.key, from, to });
+          }
+          if (this.deferred) this.render(this.deferred);
         };
+        const up = () => end(true);
+        const cancel = () => end(false);
         canvas.addEventListener('pointermove', move);
-        canvas.addEventListener('pointerup', up, { once: true });
+        canvas.addEventListener('pointerup', up);
+        canvas.addEventListener('pointercancel', cancel);
       });
       this.root.append(row);
       requestAnimationFrame(() => strip(canvas, tr, t, n, marks, hinted));
