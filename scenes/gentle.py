@@ -27,8 +27,7 @@ from scenes.render import (
     SyntheticVideo,
     Warp,
     apply_homography,
-    linear,
-    rotation,
+    shaken_cameras,
     smooth_curve,
     sprite_homographies,
     translation,
@@ -147,18 +146,7 @@ def _camera(
     tilt = smooth_curve(rng, n, 25, 2) * 1e-4 / k * motion
     jitter = smooth_curve(rng, n, 0.8, 3) * shake
     centre = np.array([width / 2, height / 2])
-    cams, steady = np.empty((2, n, 3, 3))
-    for t in range(n):
-        perspective = np.eye(3)
-        perspective[2, :2] = tilt[t]
-        lens = linear(np.eye(2) * zoom[t]) @ perspective @ translation(*-(centre + pan[t]))
-        steady[t] = translation(*centre) @ rotation(roll[t]) @ lens
-        cams[t] = (
-            translation(*(centre + jitter[t, :2] * 1.5 * k))
-            @ rotation(roll[t] + jitter[t, 2] * 0.002)
-            @ lens
-        )
-    return cams, steady
+    return shaken_cameras(centre, pan, roll, zoom, tilt, jitter, shake_px=1.5 * k, shake_roll=0.002)
 
 
 def _background(

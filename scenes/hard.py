@@ -59,8 +59,7 @@ from scenes.render import (
     SyntheticVideo,
     Warp,
     apply_homography,
-    linear,
-    rotation,
+    shaken_cameras,
     smooth_curve,
     sprite_homographies,
     translation,
@@ -136,18 +135,7 @@ def _camera(
     tilt = smooth_curve(rng, n, 25 * frames, 2) * 1.5e-4 / k * motion
     jitter = smooth_curve(rng, n, 0.8 * frames, 3) * opt.shake
     centre = np.array([width / 2, height / 2])
-    cams, steady = np.empty((2, n, 3, 3))
-    for j in range(n):
-        perspective = np.eye(3)
-        perspective[2, :2] = tilt[j]
-        lens = linear(np.eye(2) * zoom[j]) @ perspective @ translation(*-(centre + pan[j]))
-        steady[j] = translation(*centre) @ rotation(roll[j]) @ lens
-        cams[j] = (
-            translation(*(centre + jitter[j, :2] * 1.5 * k))
-            @ rotation(roll[j] + jitter[j, 2] * 0.003)
-            @ lens
-        )
-    return cams, steady
+    return shaken_cameras(centre, pan, roll, zoom, tilt, jitter, shake_px=1.5 * k, shake_roll=0.003)
 
 
 def _background(

@@ -92,6 +92,35 @@ def linear(a: np.ndarray) -> np.ndarray:
     return h
 
 
+def shaken_cameras(
+    centre: np.ndarray,
+    pan: np.ndarray,
+    roll: np.ndarray,
+    zoom: np.ndarray,
+    tilt: np.ndarray,
+    jitter: np.ndarray,
+    *,
+    shake_px: float,
+    shake_roll: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(cams, steady)``, each ``[T, 3, 3]`` world -> image: the steady camera pans by
+    ``pan[t]``, rolls by ``roll[t]`` about the image ``centre``, zooms by ``zoom[t]`` and
+    tilts slightly (``tilt[t]``, the perspective row); the real one is the steady one shaken
+    by ``jitter[t, :2] * shake_px`` pixels and ``jitter[t, 2] * shake_roll`` radians."""
+    cams, steady = np.empty((2, len(pan), 3, 3))
+    for t in range(len(pan)):
+        perspective = np.eye(3)
+        perspective[2, :2] = tilt[t]
+        lens = linear(np.eye(2) * zoom[t]) @ perspective @ translation(*-(centre + pan[t]))
+        steady[t] = translation(*centre) @ rotation(roll[t]) @ lens
+        cams[t] = (
+            translation(*(centre + jitter[t, :2] * shake_px))
+            @ rotation(roll[t] + jitter[t, 2] * shake_roll)
+            @ lens
+        )
+    return cams, steady
+
+
 def sprite_homographies(
     cams: np.ndarray,
     world: np.ndarray,

@@ -4,8 +4,6 @@ on one tiny batch lower its loss; a weights file loads back as the same refiner.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import pytest
 import torch
 import torch.nn.functional as F
@@ -25,13 +23,7 @@ CONFIG = RefinerConfig(feature_channels=16, resolution=64, radius=2, width=16, i
 B, N, T = 2, 5, 6
 
 
-@pytest.fixture(autouse=True)
-def one_thread() -> Iterator[None]:
-    """One torch thread: on a shared two-core machine a second one makes these 25x slower."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _batch(seed: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

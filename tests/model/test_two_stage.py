@@ -26,13 +26,7 @@ SIZE, FRAMES, TRACKS = 128, 16, 20
 CAP_PX = 16  # errors are capped here, so a few lost points do not decide the comparison
 
 
-@pytest.fixture(autouse=True)
-def one_thread() -> Iterator[None]:
-    """One torch thread: on a shared two-core machine a second one is much slower."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")
