@@ -125,8 +125,9 @@ def suspicion(evidence: Evidence) -> np.ndarray:
 def score_track(evidence: Evidence) -> dict[str, Any]:
     """The score of a track from its :class:`Evidence`: ``score`` the mean of its
     :data:`WORST` highest frame suspicions (0 when no frame has any), ``suspicious_frames``
-    those of at least :data:`SUSPICIOUS_AT`, most suspicious first (at most
-    :data:`MAX_SUSPICIOUS_FRAMES`), ``per_frame_distance`` how far (image pixels) the
+    those of at least :data:`SUSPICIOUS_AT`, most suspicious first, each more than
+    :data:`APART` frames from every frame listed before it, so that one problem is listed
+    once (at most :data:`MAX_SUSPICIOUS_FRAMES`), ``per_frame_distance`` how far (image pixels) the
     annotation is from where the flow puts the point, ``occlusion_disagreement`` the
     occluded frames where the point looks seen."""
     value = suspicion(evidence)
