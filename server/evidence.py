@@ -180,7 +180,8 @@ def chain_offsets(
     point and follows it is a piece of its own, and is measured against the rest, not the
     rest against it. Frames no trusted chain reaches are measured against the trusted ones
     and their own piece; where an untrusted piece begins or ends inside a stretch, its
-    frame there gets at least the miss of the one-frame chains across the cut."""
+    frame there and the frame across the cut get at least the miss of the one-frame chains
+    across it (where the wrong piece is the longer one, the frame across the cut is its)."""
     n = len(points)
     visible = ~occluded
     trusted = np.zeros(n, bool)
@@ -215,9 +216,8 @@ def chain_offsets(
         if before[-1] != t - 1 or (trusted[t - 1] and trusted[t]):
             continue  # not a cut inside a stretch, or one the rest agrees with
         miss = _cut(chains, t, points, scale)
-        for u in (t - 1, t):
-            if not trusted[u] and not np.isnan(miss):
-                offset[u] = np.fmax(offset[u], miss)
+        if not np.isnan(miss):
+            offset[t - 1 : t + 1] = np.fmax(offset[t - 1 : t + 1], miss)
     return offset, reach, chained
 
 

@@ -87,7 +87,8 @@ def test_the_offset_is_where_the_annotation_leaves_the_flow() -> None:
 def test_a_stretch_on_another_point_is_measured_against_the_rest() -> None:
     """Frames 4-14 follow a point 3 px away (12 px at 256): they are the wrong ones, not
     the longer rest of the stretch, even where the chains into the rest come mostly from
-    them."""
+    them; the frames on the other side of each cut, 3 and 15, get the cut's miss too (which
+    piece is wrong can be a guess: the jump is between them)."""
     points, occluded = true_track(), np.zeros(N, bool)
     jumped = points.copy()
     jumped[4:15] += [3.0, 0.0]
@@ -95,8 +96,8 @@ def test_a_stretch_on_another_point_is_measured_against_the_rest() -> None:
     found = evidence.pieces(chains, jumped, occluded, SCALE)
     assert [(p[0], p[-1]) for p in found] == [(0, 3), (4, 14), (15, 29)]
     offset, _, _ = evidence.chain_offsets(chains, jumped, occluded, SCALE)
-    np.testing.assert_allclose(offset[4:15], 12.0, atol=1e-6)
-    assert np.nanmax(np.r_[offset[:4], offset[15:]]) < 1e-6
+    np.testing.assert_allclose(offset[3:16], 12.0, atol=1e-6)
+    assert np.nanmax(np.r_[offset[:3], offset[16:]]) < 1e-6
 
 
 def test_an_enter_too_late_is_seen_by_the_flow_and_the_look() -> None:
