@@ -137,7 +137,7 @@ def member(resource: str, role: str = "annotator"):  # noqa: ANN201 - a dependen
 
 
 # The dependencies that apply the blind-annotation policy, by what they check ("track",
-# "video", "project"): tests/server/test_visibility.py walks the routes for them.
+# "video", "project"): tests/server/api/test_visibility.py walks the routes for them.
 VISIBILITY: dict[Callable[..., Member], str] = {}
 
 

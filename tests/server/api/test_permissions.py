@@ -17,7 +17,7 @@ import numpy as np
 
 from server.db.models import Job, Suggestion
 from tests.live import LiveServer
-from tests.server.test_exports_api import wait_job
+from tests.server.api.test_exports_api import wait_job
 
 ANY, LEAD, PUBLIC = "annotator", "lead", None
 MATRIX: dict[tuple[str, str], str | None] = {

@@ -60,8 +60,8 @@ def test_downgrade_to_base_then_upgrade_head_leaves_a_working_schema(
 def test_downgrades_remove_second_tracks_and_keep_everything_else(
     service: LiveServer, video: dict
 ) -> None:
-    from tests.server.test_double_api import A1
-    from tests.server.test_workflow_api import call, claim, new_track, ok
+    from tests.server.api.calls import call, claim, new_track, ok
+    from tests.server.api.test_double_api import A1
 
     first = new_track(service, "annotator", video["id"], keyframes=A1)
     ok(call(service, "lead", "POST", f"/api/videos/{video['id']}/double"), 201)

@@ -23,7 +23,7 @@ from server.services.projects import create_project
 from server.services.tracks import create_track, prepare
 from server.services.users import create_user
 from tests.media_samples import make_frames, write_png_zip
-from tests.server.test_exports_api import TRACKS
+from tests.server.api.test_exports_api import TRACKS
 
 
 def _project_with_tracks(settings: Settings, tmp_path: Path) -> int:

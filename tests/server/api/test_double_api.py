@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from tests.live import LiveServer
-from tests.server.test_workflow_api import add_user, call, claim, new_track, ok
+from tests.server.api.calls import add_user, call, claim, new_track, ok
 
 A1 = [
     {"t": 0, "x": 10.0, "y": 10.0, "kind": "ENTER"},

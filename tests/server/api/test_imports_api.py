@@ -15,7 +15,7 @@ import numpy as np
 
 from server.config import Settings
 from tests.live import LiveServer
-from tests.server.test_exports_api import wait_job
+from tests.server.api.test_exports_api import wait_job
 
 
 def _record(**changes: Any) -> dict[str, Any]:

@@ -18,12 +18,12 @@ from server.config import Settings
 from tests.live import LiveServer
 from tests.media_samples import make_frames, write_png_zip
 from tests.s3 import S3Server
-from tests.server.test_assist_api import wait_flow
-from tests.server.test_exports_api import EXPORTED, add_tracks, export, import_file, wait_job
+from tests.server.api.test_assist_api import wait_flow
+from tests.server.api.test_exports_api import EXPORTED, add_tracks, export, import_file, wait_job
 
 N_FRAMES, SIZE = 32, 128
 pytestmark = pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)  # PostgreSQL
-# with S3: tests/server/test_s3_processes.py
+# with S3: tests/server/jobs/test_workers_redis.py
 
 
 @pytest.fixture

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from model.tapvid import read_dataset
 from tests.live import LiveServer
-from tests.server.test_exports_api import export
-from tests.server.test_workflow_api import TRACK, add_user, call, claim, new_track, ok, settings
+from tests.server.api.calls import TRACK, add_user, call, claim, new_track, ok, settings
+from tests.server.api.test_exports_api import export
 
 
 def _ids(service: LiveServer, who: str, url: str, **params: object) -> list[int]:
