@@ -5,6 +5,7 @@ lead's bearer headers, and uploading and polling a video over HTTP."""
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -95,3 +96,15 @@ def until(condition: Callable[[], T], what: str, timeout: float = 90) -> T:
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         time.sleep(0.1)
     return value
+
+
+def stop_processes(processes: list[subprocess.Popen]) -> None:
+    """SIGTERM every process still running, then wait for each (30 s) and kill what is left."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGTERM)
+    for process in processes:
+        try:
+            process.wait(30)
+        except subprocess.TimeoutExpired:
+            process.kill()

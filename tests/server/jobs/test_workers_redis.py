@@ -30,6 +30,7 @@ from tests.server.cli_server import (
     free_port,
     lead_headers,
     start_server,
+    stop_processes,
     until,
     upload_video,
     video_state,
@@ -102,14 +103,7 @@ def test_the_api_and_workers_on_postgresql_and_redis(
         frames = data_dir / "media" / "videos" / str(long) / "frames"
         assert len(list(frames.glob("*.jpg"))) == 400
     finally:
-        for process in [api, *workers]:
-            if process.poll() is None:
-                process.send_signal(signal.SIGTERM)
-        for process in [api, *workers]:
-            try:
-                process.wait(30)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        stop_processes([api, *workers])
         db.dispose()
 
 
@@ -197,12 +191,5 @@ def test_an_api_and_two_workers_share_only_postgresql_redis_and_s3(
         assert list((survivor / "scratch" / "work").iterdir()) == []
         assert not (survivor / "media").exists()
     finally:
-        for process in [api, *workers]:
-            if process.poll() is None:
-                process.send_signal(signal.SIGTERM)
-        for process in [api, *workers]:
-            try:
-                process.wait(30)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        stop_processes([api, *workers])
         db.dispose()
