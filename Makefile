@@ -27,6 +27,6 @@ lint: install
 # The client's node tests: every *.test.mjs under tests/web/, its subfolders too, named one
 # by one (Node 21 and later run a folder argument as a module instead of searching it).
 test: install chromium lint
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile --durations=20
 	@if ls tests/web/*.test.mjs >/dev/null 2>&1; then \
 		node --test $$(find tests/web -name '*.test.mjs' | sort); fi
