@@ -27,6 +27,7 @@ from scenes.render import (
     SyntheticVideo,
     Warp,
     apply_homography,
+    blob_alpha,
     shaken_cameras,
     smooth_curve,
     sprite_homographies,
@@ -171,16 +172,7 @@ def _sprite(rng: np.random.Generator, diameter: float) -> tuple[np.ndarray, np.n
     # The most textured of a few random crops: flat sprites teach a tracker nothing.
     crops = [_crop(rng, picture, (side, side), rng.uniform(0.25, 0.6)) for _ in range(4)]
     texture = max(crops, key=lambda c: float(cv2.Laplacian(c.mean(axis=2), cv2.CV_32F).var()))
-    # Star-convex outline r(theta) with a few random harmonics, antialiased over ~1 px.
-    harmonics = np.arange(2, 6)
-    weights = rng.uniform(-0.25, 0.25, len(harmonics)) / harmonics
-    phases = rng.uniform(0, 2 * np.pi, len(harmonics))
-    c = side / 2
-    yy, xx = np.mgrid[0:side, 0:side] + 0.5
-    theta = np.arctan2(yy - c, xx - c)
-    shape = 1 + (weights * np.cos(harmonics * theta[..., None] + phases)).sum(axis=-1)
-    radius = shape * (diameter / 2) / (1 + np.abs(weights).sum())
-    alpha = np.clip(radius - np.hypot(xx - c, yy - c) + 0.5, 0.0, 1.0).astype(np.float32)
+    alpha = blob_alpha(rng, side, diameter, 0.25)
     return texture, alpha
 
 

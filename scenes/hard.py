@@ -59,6 +59,7 @@ from scenes.render import (
     SyntheticVideo,
     Warp,
     apply_homography,
+    blob_alpha,
     shaken_cameras,
     smooth_curve,
     sprite_homographies,
@@ -156,15 +157,7 @@ def _sprite(rng: np.random.Generator, diameter: float, scale: float) -> tuple[np
     antialiased over ~1 px)."""
     side = int(np.ceil(diameter)) + 4
     texture = photo_like(rng, side, side, scale * rng.uniform(0.5, 1.0))
-    harmonics = np.arange(2, 6)
-    weights = rng.uniform(-0.3, 0.3, len(harmonics)) / harmonics
-    phases = rng.uniform(0, 2 * np.pi, len(harmonics))
-    c = side / 2
-    yy, xx = np.mgrid[0:side, 0:side] + 0.5
-    theta = np.arctan2(yy - c, xx - c)
-    shape = 1 + (weights * np.cos(harmonics * theta[..., None] + phases)).sum(axis=-1)
-    radius = shape * (diameter / 2) / (1 + np.abs(weights).sum())
-    alpha = np.clip(radius - np.hypot(xx - c, yy - c) + 0.5, 0.0, 1.0).astype(np.float32)
+    alpha = blob_alpha(rng, side, diameter, 0.3)
     return texture, alpha
 
 

@@ -121,6 +121,21 @@ def shaken_cameras(
     return cams, steady
 
 
+def blob_alpha(rng: np.random.Generator, side: int, diameter: float, wobble: float) -> np.ndarray:
+    """``[side, side]`` float32 alpha of a star-convex blob of about ``diameter`` px centred
+    in the square: ``r(theta)`` with harmonics 2-5 of random phase and of relative amplitude
+    up to ``wobble`` / harmonic, antialiased over ~1 px."""
+    harmonics = np.arange(2, 6)
+    weights = rng.uniform(-wobble, wobble, len(harmonics)) / harmonics
+    phases = rng.uniform(0, 2 * np.pi, len(harmonics))
+    c = side / 2
+    yy, xx = np.mgrid[0:side, 0:side] + 0.5
+    theta = np.arctan2(yy - c, xx - c)
+    shape = 1 + (weights * np.cos(harmonics * theta[..., None] + phases)).sum(axis=-1)
+    radius = shape * (diameter / 2) / (1 + np.abs(weights).sum())
+    return np.clip(radius - np.hypot(xx - c, yy - c) + 0.5, 0.0, 1.0).astype(np.float32)
+
+
 def sprite_homographies(
     cams: np.ndarray,
     world: np.ndarray,
