@@ -15,7 +15,9 @@ assist engine can grow here without its callers changing. Rules (DESIGN.md, "Tra
   simulated-annotator measurements that chose it);
 - a flow gap whose exact search runs past :data:`MAX_SOLVE_SECONDS` (clicks far from where
   the flow leads) takes the best path near the flow instead (``SearchTooLarge``), and
-  ``DenseTrack.note`` names the gap, so that no gap keeps a save waiting long;
+  ``DenseTrack.note`` names the gap, so that no gap keeps a save waiting long; with a
+  :class:`GapCache` that answer is kept and the exact search goes on in the background
+  (:data:`FINISH_SECONDS`), so the next save of the same keyframes is both quick and exact;
 - after the last keyframe of a segment without ``EXIT``: with flow, the point follows the
   forward flow to the end of the video (:func:`propagate`), occluded on frames where it lies
   outside the image; without flow it is held where it was clicked;
@@ -26,16 +28,18 @@ assist engine can grow here without its callers changing. Rules (DESIGN.md, "Tra
 
 Without flow every mode falls back to linear and ``DenseTrack.note`` says so. A
 :class:`GapCache` keeps solved gaps and propagations, so a save re-solves only the gaps whose
-keyframes changed.
+keyframes changed, and finishes the searches a save had to cut short.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import queue
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -64,6 +68,14 @@ run there, 2.0: 154, unweighted 155), confirmed on the evaluation seeds (docs/be
 MAX_SOLVE_SECONDS = 0.5
 """How long one gap's exact search may run before the gap takes the best path near the flow
 (a search step already under way finishes first; see ``benchmarks/assist_speed.py``)."""
+FINISH_SECONDS = 30.0
+"""How long the background search of a gap a save cut short may run (:class:`GapCache`)."""
+MAX_PENDING = 256
+"""Gaps waiting for their background search in one :class:`GapCache`; beyond that a cut gap
+is not kept, and the next save searches it again within :data:`MAX_SOLVE_SECONDS`."""
+
+log = logging.getLogger(__name__)
+Gap = tuple[np.ndarray, "str | None"]
 
 
 @dataclass(frozen=True)
@@ -109,26 +121,79 @@ class DenseTrack:
 
 class GapCache:
     """Gaps already interpolated, keyed by the flow they were solved on and their two
-    keyframes; least recently used ones are dropped beyond ``max_gaps``. Thread-safe."""
+    keyframes; least recently used ones are dropped beyond ``max_gaps``. Thread-safe.
 
-    def __init__(self, max_gaps: int = 4096) -> None:
+    A gap a save had to cut short (:func:`dense_track`) is kept as it was answered while
+    one background thread searches it again for up to :data:`FINISH_SECONDS` and then
+    replaces it, so a later save of the same keyframes gets the exact path at once. At most
+    ``max_pending`` gaps wait for that (``0``: no background search, cut gaps not kept)."""
+
+    def __init__(self, max_gaps: int = 4096, max_pending: int = MAX_PENDING) -> None:
         self.max_gaps = max_gaps
-        self._gaps: OrderedDict[Hashable, tuple[np.ndarray, str | None]] = OrderedDict()
+        self.max_pending = max_pending
+        self._gaps: OrderedDict[Hashable, Gap] = OrderedDict()
         self._lock = threading.Lock()
+        self._jobs: queue.SimpleQueue[tuple[Hashable, Callable[[], Gap]]] = queue.SimpleQueue()
+        self._pending: set[Hashable] = set()
+        self._worker: threading.Thread | None = None
 
-    def get(self, key: Hashable) -> tuple[np.ndarray, str | None] | None:
+    def get(self, key: Hashable) -> Gap | None:
         with self._lock:
             found = self._gaps.get(key)
             if found is not None:
                 self._gaps.move_to_end(key)
             return found
 
-    def put(self, key: Hashable, gap: tuple[np.ndarray, str | None]) -> None:
+    def put(self, key: Hashable, gap: Gap) -> None:
         with self._lock:
-            self._gaps[key] = gap
-            self._gaps.move_to_end(key)
-            while len(self._gaps) > self.max_gaps:
-                self._gaps.popitem(last=False)
+            self._keep(key, gap)
+
+    def finish_later(self, key: Hashable, gap: Gap, search: Callable[[], Gap]) -> bool:
+        """Keep ``gap`` (a cut-short answer) under ``key`` and run ``search`` in the
+        background to replace it; ``False`` (nothing kept) when ``max_pending`` gaps are
+        already waiting."""
+        with self._lock:
+            if key in self._pending:
+                return True
+            if len(self._pending) >= self.max_pending:
+                return False
+            self._pending.add(key)
+            self._keep(key, gap)
+            self._jobs.put((key, search))
+            if self._worker is None or not self._worker.is_alive():
+                self._worker = threading.Thread(target=self._finish, name="gap-search", daemon=True)
+                self._worker.start()
+        return True
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Wait until no background search is pending or running; ``False`` on timeout."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            with self._lock:
+                if not self._pending:
+                    return True
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            time.sleep(0.01)
+
+    def _finish(self) -> None:
+        while True:
+            key, search = self._jobs.get()
+            try:
+                found = search()
+                with self._lock:
+                    self._keep(key, found)
+            except Exception:  # the flow went away, say: the kept answer stays
+                log.exception("background search of gap %r failed", key)
+            finally:
+                with self._lock:
+                    self._pending.discard(key)
+
+    def _keep(self, key: Hashable, gap: Gap) -> None:  # with the lock held
+        self._gaps[key] = gap
+        self._gaps.move_to_end(key)
+        while len(self._gaps) > self.max_gaps:
+            self._gaps.popitem(last=False)
 
 
 def dense_track(
@@ -145,10 +210,11 @@ def dense_track(
 
     ``flow`` is the video's flow (``n_frames - 1`` pairs), or ``None`` when it is not ready:
     then every mode interpolates linearly and a non-linear request says so in ``note``.
-    With a ``cache`` and a ``flow_key`` that names this flow, solved gaps are reused (only
-    exact ones: a gap cut off at :data:`MAX_SOLVE_SECONDS` is solved again next time), and
-    so are propagations. ``limits`` bound the work (:class:`Limits`); ``note`` says where
-    they changed the track.
+    With a ``cache`` and a ``flow_key`` that names this flow, solved gaps are reused, and
+    so are propagations; a flow gap cut short (at :data:`MAX_SOLVE_SECONDS`, or a straight
+    line once ``limits.seconds`` have passed) is kept too, while the cache searches it again
+    in the background (:meth:`GapCache.finish_later`). ``limits`` bound the work
+    (:class:`Limits`); ``note`` says where they changed the track.
     """
     points = np.full((n_frames, 2), np.nan)
     occluded = np.ones(n_frames, dtype=bool)
@@ -163,9 +229,13 @@ def dense_track(
             key = (flow_key, method, a.t, a.x, a.y, b.t, b.x, b.y)
             gap = store.get(key) if store is not None else None
             if gap is None:
-                gap = _bounded_gap(a, b, method, flow, limits, deadline)
-                if store is not None and gap[1] is None:  # a cut gap is solved again next time
+                gap, short = _bounded_gap(a, b, method, flow, limits, deadline)
+                if store is not None and not short:
                     store.put(key, gap)
+                elif store is not None:
+                    kept = (gap[0], f"{gap[1]} (the full search goes on; a later save uses it)")
+                    if store.finish_later(key, kept, _search(a, b, method, flow)):
+                        gap = kept
             points[a.t : b.t + 1] = gap[0]
             if gap[1] is not None:
                 notes.append(gap[1])
@@ -211,23 +281,33 @@ def _bounded_gap(
     flow: VideoFlow | None,
     limits: Limits,
     deadline: float,
-) -> tuple[np.ndarray, str | None]:
+) -> tuple[Gap, bool]:
     """:func:`interpolate_gap` within ``limits``: a straight line, with a note saying why,
-    for a flow gap longer than ``limits.max_gap`` or once ``deadline`` has passed."""
+    for a flow gap longer than ``limits.max_gap`` or once ``deadline`` has passed. Also says
+    whether the gap was cut short for time (a longer search may do better)."""
     flow_gap = method in ("assist", "paper") and b.t - a.t >= MIN_FLOW_GAP
     if flow_gap and b.t - a.t > limits.max_gap:
-        return _linear(a, b), (
+        return (_linear(a, b), (
             f"frames {a.t}-{b.t}: the keyframes are more than {limits.max_gap} frames apart, "
             "so the track between them is a straight line; add a keyframe in between to "
             "follow the motion"
-        )
+        )), False  # fmt: skip
     left = deadline - time.perf_counter()
     if flow_gap and left <= 0:
-        return _linear(a, b), (
+        return (_linear(a, b), (
             f"frames {a.t}-{b.t}: a straight line for now, since this save had already "
             f"taken {limits.seconds:g} s; save again to follow the motion here"
-        )
-    return interpolate_gap(a, b, method, flow, min(MAX_SOLVE_SECONDS, max(left, 0.0)))
+        )), True  # fmt: skip
+    gap = interpolate_gap(a, b, method, flow, min(MAX_SOLVE_SECONDS, max(left, 0.0)))
+    return gap, gap[1] is not None
+
+
+def _search(
+    a: Keyframe, b: Keyframe, method: Interpolation, flow: VideoFlow | None
+) -> Callable[[], Gap]:
+    """The background search of a gap cut short: :data:`FINISH_SECONDS` instead of
+    :data:`MAX_SOLVE_SECONDS`."""
+    return lambda: interpolate_gap(a, b, method, flow, FINISH_SECONDS)
 
 
 def interpolate_gap(

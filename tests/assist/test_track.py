@@ -260,22 +260,63 @@ def test_points_json_refuses_a_visible_frame_without_a_position() -> None:
         track.points_json()
 
 
-def test_a_gap_cut_off_is_not_cached_and_methods_are_kept_apart(
+def test_a_gap_cut_off_is_kept_and_finished_in_the_background(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     import assist.track
 
     flow = uniform_flow(0.0, 0.0)
     raw = keys(kf(0, 2, 2, "ENTER"), kf(20, 38, 28, "EXIT"))
+    exact = dense_track(raw, T, "paper", flow)
+    assert exact.note is None
     cache = GapCache()
-    monkeypatch.setattr(assist.track, "MAX_SOLVE_SECONDS", 0.0)  # every search is cut off
+    monkeypatch.setattr(assist.track, "MAX_SOLVE_SECONDS", 0.0)  # every save's search is cut
+    monkeypatch.setattr(assist.track, "FINISH_SECONDS", 0.0)
     cut = dense_track(raw, T, "paper", flow, cache=cache, flow_key="v")
-    assert cut.note is not None and "cut off" in cut.note
-    monkeypatch.undo()
-    exact = dense_track(raw, T, "paper", flow, cache=cache, flow_key="v")
-    assert exact.note is None  # solved again, not taken from the cache
-    refined = dense_track(raw, T, "assist", flow, cache=cache, flow_key="v")
+    assert "cut off" in (cut.note or "") and "the full search goes on" in cut.note
+    assert not np.array_equal(cut.points, exact.points)
+    assert cache.wait_idle(timeout=30)
+    # The background search was cut too (FINISH_SECONDS 0): its answer is kept, and says so.
+    again = dense_track(raw, T, "paper", flow, cache=cache, flow_key="v")
+    assert "cut off" in (again.note or "") and "goes on" not in again.note
+    monkeypatch.setattr(assist.track, "FINISH_SECONDS", 30.0)
+    fresh = GapCache()
+    dense_track(raw, T, "paper", flow, cache=fresh, flow_key="v")
+    assert fresh.wait_idle(timeout=30)
+    finished = dense_track(raw, T, "paper", flow, cache=fresh, flow_key="v")
+    assert finished.note is None  # the next save gets the exact path from the cache at once
+    np.testing.assert_array_equal(finished.points, exact.points)
+    refined = dense_track(raw, T, "assist", flow, cache=fresh, flow_key="v")
     assert refined.method == "assist" and not np.array_equal(refined.points, exact.points)
+
+
+def test_without_room_for_a_background_search_a_cut_gap_is_searched_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import assist.track
+
+    flow = uniform_flow(0.0, 0.0)
+    raw = keys(kf(0, 2, 2, "ENTER"), kf(20, 38, 28, "EXIT"))
+    cache = GapCache(max_pending=0)
+    monkeypatch.setattr(assist.track, "MAX_SOLVE_SECONDS", 0.0)
+    cut = dense_track(raw, T, "paper", flow, cache=cache, flow_key="v")
+    assert "cut off" in (cut.note or "") and "goes on" not in cut.note
+    monkeypatch.undo()
+    assert dense_track(raw, T, "paper", flow, cache=cache, flow_key="v").note is None
+
+
+def test_a_straight_line_for_want_of_time_is_followed_up_in_the_background() -> None:
+    flow = uniform_flow(0.5, 0.25)
+    gap = keys(kf(0, 5, 5, "ENTER"), kf(20, 15, 10, "MOVE"))
+    cache = GapCache()
+    hurried = dense_track(gap, T, "paper", flow, cache=cache, flow_key="v",
+                          limits=Limits(seconds=0.0))  # fmt: skip
+    assert "save again" in (hurried.note or "") and "goes on" in hurried.note
+    assert cache.wait_idle(timeout=30)
+    later = dense_track(gap, T, "paper", flow, cache=cache, flow_key="v",
+                        limits=Limits(seconds=0.0))  # fmt: skip
+    assert later.note is None
+    np.testing.assert_array_equal(later.points, dense_track(gap, T, "paper", flow).points)
 
 
 def test_limits_bound_long_gaps_propagation_and_time() -> None:
@@ -292,8 +333,9 @@ def test_limits_bound_long_gaps_propagation_and_time() -> None:
     uncapped = dense_track(gap, T, "assist", flow)
     assert uncapped.note is None
     np.testing.assert_allclose(uncapped.points[-1], [15 + 0.5 * 9, 10 + 0.25 * 9])
-    # With no time left, every flow gap that is not cached is a straight line, and says so.
-    cache = GapCache()
+    # With no time left, every flow gap that is not cached is a straight line, and says so
+    # (and, with no background search, is solved on the next save).
+    cache = GapCache(max_pending=0)
     hurried = dense_track(gap, T, "paper", flow, cache=cache, flow_key="v",
                           limits=Limits(seconds=0.0))  # fmt: skip
     assert "save again" in (hurried.note or "")
