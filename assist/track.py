@@ -33,8 +33,10 @@ keyframes changed, and finishes the searches a save had to cut short.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import os
 import queue
 import threading
 import time
@@ -70,6 +72,9 @@ MAX_SOLVE_SECONDS = 0.5
 (a search step already under way finishes first; see ``benchmarks/assist_speed.py``)."""
 FINISH_SECONDS = 30.0
 """How long the background search of a gap a save cut short may run (:class:`GapCache`)."""
+BACKGROUND_NICE = 10
+"""The background search's thread runs this much nicer than the thread that started it
+(where the OS allows), so that the saves it follows up take the CPU first."""
 MAX_PENDING = 256
 """Gaps waiting for their background search in one :class:`GapCache`; beyond that a cut gap
 is not kept, and the next save searches it again within :data:`MAX_SOLVE_SECONDS`."""
@@ -177,6 +182,10 @@ class GapCache:
             time.sleep(0.01)
 
     def _finish(self) -> None:
+        with contextlib.suppress(OSError, AttributeError):  # Linux: the thread's own nice value
+            me = threading.get_native_id()
+            nice = os.getpriority(os.PRIO_PROCESS, me)
+            os.setpriority(os.PRIO_PROCESS, me, min(19, nice + BACKGROUND_NICE))
         while True:
             key, search = self._jobs.get()
             try:

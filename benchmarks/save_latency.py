@@ -24,7 +24,9 @@ service re-solves only the gaps next to that keyframe (``server.services.tracks.
 It prints p50/p95 of those saves, how many of the tracks' flow gaps are exact after each save
 and which were cut off at ``assist.track.MAX_SOLVE_SECONDS`` (their track's ``note`` names
 them), and, in the same run, the solver against the heapq Dijkstra
-(``benchmarks/assist_speed.py``).
+(``benchmarks/assist_speed.py``). ``--busy N`` keeps N processes spinning on the CPU during
+the saves, the load of a shared machine under which exact searches run into their cut-off;
+``--baseline REV`` makes the same saves on the server of ``REV`` first.
 
 Each round starts the server afresh (its caches empty): with the flow tile cache switched
 off (``TAPVID_FLOW_TILE_CACHE_MB=0``: every save reads and decodes its flow again), then with
@@ -37,11 +39,13 @@ before/after in one run.
     .venv/bin/python benchmarks/save_latency.py [--saves 40] [--synthetic] [--far]
         [--baseline REV]
     .venv/bin/python benchmarks/save_latency.py --hd [--saves 200] [--tracks 8]
+        [--baseline REV] [--busy N]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import random
 import re
@@ -51,6 +55,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -156,21 +161,45 @@ def nudged(keyframes: list[dict], j: int, rng: random.Random) -> list[dict]:
 
 
 def hd_main(args: argparse.Namespace, env: dict[str, str], folder: Path) -> None:
-    """The ``--hd`` run: saves of one changed keyframe on a 250-frame 1080p video."""
+    """The ``--hd`` run: saves of one changed keyframe on a 250-frame 1080p video, on this
+    tree and (``--baseline``) on an earlier one, with ``--busy`` processes burning CPU."""
     from assist_speed import dijkstra_ratio
 
     video, source = hd_video()
     tracks = hd_tracks(video, args.tracks, seed=11)
-    data = folder / "data"
-    video_id, _ = setup(ROOT, data, env, source)
+    trees = [("this tree", ROOT, folder / "data")]
+    if args.baseline:
+        old = export_tree(args.baseline, folder)
+        trees.insert(0, (f"baseline {args.baseline}", old, folder / "data-baseline"))
+    videos = {label: setup(root, data, env, source)[0] for label, root, data in trees}
     print(
         f"{len(tracks)} tracks of {min(map(len, tracks))}-{max(map(len, tracks))} keyframes "
         f"every {HD_EVERY} frames, {sum(map(flow_gaps, tracks))} flow gaps in all"
+        + (f"; {args.busy} processes burning CPU during the saves" if args.busy else "")
     )
+    for label, root, data in trees:
+        with busy(args.busy):
+            hd_saves(label, root, data, env, videos[label], tracks, args.saves)
+    ratio = dijkstra_ratio(quick=False)
+    print(f"  the solver against the heapq Dijkstra in the same run: {ratio:.0f}x (target >= 300x)")
+
+
+def hd_saves(
+    label: str,
+    root: Path,
+    data: Path,
+    env: dict[str, str],
+    video_id: int,
+    tracks: list[list[dict]],
+    n: int,
+) -> None:
+    """Create ``tracks`` on the server of ``root``, then ``n`` saves of one nudged keyframe
+    (the same sequence on every tree); prints latencies and the gaps cut off."""
     rng = random.Random(12)
     times, creates, gaps_after, cut_after, cut = [], [], 0, 0, set()
+    uncut = []  # the times of the saves whose answer names no cut gap
     with (
-        Server(ROOT, data, env) as server,
+        Server(root, data, env) as server,
         httpx.Client(base_url=server.url, headers=server.headers, timeout=300) as client,
     ):
         ids, revisions = [], []
@@ -181,7 +210,7 @@ def hd_main(args: argparse.Namespace, env: dict[str, str], folder: Path) -> None
             response.raise_for_status()
             ids.append(response.json()["id"])
             revisions.append(response.json()["revision"])
-        for k in range(args.saves):
+        for k in range(n):
             i = k % len(tracks)
             keyframes = nudged(tracks[i], rng.randrange(len(tracks[i])), rng)
             body = {"base_revision": revisions[i], "keyframes": keyframes}
@@ -194,23 +223,48 @@ def hd_main(args: argparse.Namespace, env: dict[str, str], folder: Path) -> None
             gaps_after += flow_gaps(keyframes)
             cut_after += len(found)
             cut |= {(ids[i], int(a), int(b)) for a, b in found}
+            if not found:
+                uncut.append(times[-1])
     p50 = statistics.median(times) * 1e3
     p95 = statistics.quantiles(times, n=20)[18] * 1e3
     print(
-        f"  creating the {len(tracks)} tracks (every gap solved): p50 "
+        f"  {label}: creating the {len(tracks)} tracks (every gap solved): p50 "
         f"{statistics.median(creates) * 1e3:.0f} ms, max {max(creates) * 1e3:.0f} ms"
     )
     print(
-        f"  {len(times)} saves of one changed keyframe: p50 {p50:.1f} ms  p95 {p95:.1f} ms  "
-        f"max {max(times) * 1e3:.1f} ms (target p95 <= 150 ms)"
+        f"  {label}: {len(times)} saves of one changed keyframe: p50 {p50:.1f} ms  p95 "
+        f"{p95:.1f} ms  max {max(times) * 1e3:.1f} ms (target p95 <= 150 ms); the "
+        f"{len(uncut)} naming no cut gap: p50 {statistics.median(uncut) * 1e3:.1f} ms  p95 "
+        f"{statistics.quantiles(uncut, n=20)[18] * 1e3:.1f} ms"
     )
     print(
-        f"  exact gaps after each save: {1 - cut_after / gaps_after:.1%} of {gaps_after} (target "
-        f">= 95 %); cut off at {MAX_SOLVE_SECONDS:g} s: "
+        f"  {label}: exact gaps after each save: {1 - cut_after / gaps_after:.1%} of "
+        f"{gaps_after} (target >= 95 %); cut off at {MAX_SOLVE_SECONDS:g} s: "
         + (", ".join(f"track {t} frames {a}-{b}" for t, a, b in sorted(cut)) or "none")
     )
-    ratio = dijkstra_ratio(quick=False)
-    print(f"  the solver against the heapq Dijkstra in the same run: {ratio:.0f}x (target >= 300x)")
+
+
+@contextlib.contextmanager
+def busy(n: int) -> Iterator[None]:
+    """``n`` processes spinning on the CPU while in the block: the load of a shared machine,
+    under which exact searches run into their cut-off, made on purpose."""
+    spin = "import itertools\nfor _ in itertools.count(): pass"
+    spinners = [subprocess.Popen([sys.executable, "-c", spin]) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for spinner in spinners:
+            spinner.kill()
+            spinner.wait()
+
+
+def export_tree(rev: str, folder: Path) -> Path:
+    """The source tree of git revision ``rev`` (``git archive``) in a folder of ``folder``."""
+    old = folder / f"baseline-{rev}"
+    old.mkdir()
+    archive = subprocess.run(["git", "archive", rev], cwd=ROOT, check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", str(old)], input=archive.stdout, check=True)
+    return old
 
 
 def _port() -> int:
@@ -331,6 +385,7 @@ def main() -> None:
     parser.add_argument("--baseline", metavar="REV", help="also time the server of REV")
     parser.add_argument("--hd", action="store_true", help="250 frames of 1080p (see above)")
     parser.add_argument("--tracks", type=int, default=8, help="tracks saved in turn (--hd)")
+    parser.add_argument("--busy", type=int, default=0, help="CPU-burning processes (--hd)")
     args = parser.parse_args()
     env = {
         **os.environ,
@@ -347,12 +402,7 @@ def main() -> None:
         source = synthetic(folder) if args.synthetic else vtest()
         trees = []
         if args.baseline:
-            old = folder / f"baseline-{args.baseline}"
-            old.mkdir()
-            archive = subprocess.run(
-                ["git", "archive", args.baseline], cwd=ROOT, check=True, capture_output=True
-            )
-            subprocess.run(["tar", "-x", "-C", str(old)], input=archive.stdout, check=True)
+            old = export_tree(args.baseline, folder)
             trees.append((f"baseline {args.baseline}", old, folder / "data-baseline"))
         trees.append(("this tree", ROOT, folder / "data"))
         videos = {label: setup(root, data, env, source)[0] for label, root, data in trees}

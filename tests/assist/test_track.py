@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
+import threading
 
 import numpy as np
 import pytest
@@ -10,6 +13,7 @@ import pytest
 from assist.keyframes import Keyframe, parse_keyframes
 from assist.shortest_path import solve
 from assist.track import (
+    BACKGROUND_NICE,
     GapCache,
     Limits,
     _bilinear,
@@ -405,3 +409,18 @@ def test_refine_solves_the_normal_equations_exactly_in_linear_memory() -> None:
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert refined.shape == (n, 2) and peak < 100 * 2**20, peak
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice is Linux's")
+def test_the_background_search_runs_at_a_lower_priority_than_the_saves() -> None:
+    cache, seen = GapCache(), {}
+    started_at = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+    def search() -> tuple[np.ndarray, None]:
+        seen["nice"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        return np.zeros((1, 2)), None
+
+    assert cache.finish_later("gap", (np.zeros((1, 2)), "cut"), search)
+    assert cache.wait_idle(timeout=30)
+    assert seen["nice"] == min(19, started_at + BACKGROUND_NICE)
+    assert cache.get("gap")[1] is None  # the search's answer replaced the cut one
