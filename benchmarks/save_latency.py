@@ -26,7 +26,8 @@ and which were cut off at ``assist.track.MAX_SOLVE_SECONDS`` (their track's ``no
 them), and, in the same run, the solver against the heapq Dijkstra
 (``benchmarks/assist_speed.py``). ``--busy N`` keeps N processes spinning on the CPU during
 the saves, the load of a shared machine under which exact searches run into their cut-off;
-``--baseline REV`` makes the same saves on the server of ``REV`` first.
+``--baseline REV`` makes the same saves on the server of ``REV`` too, interleaved with this
+tree's so that both meet the same load.
 
 Each round starts the server afresh (its caches empty): with the flow tile cache switched
 off (``TAPVID_FLOW_TILE_CACHE_MB=0``: every save reads and decodes its flow again), then with
@@ -177,71 +178,95 @@ def hd_main(args: argparse.Namespace, env: dict[str, str], folder: Path) -> None
         f"every {HD_EVERY} frames, {sum(map(flow_gaps, tracks))} flow gaps in all"
         + (f"; {args.busy} processes burning CPU during the saves" if args.busy else "")
     )
-    for label, root, data in trees:
+    rng = random.Random(12)
+    with contextlib.ExitStack() as stack:
+        rounds = [
+            stack.enter_context(HdRound(label, Server(root, data, env), videos[label]))
+            for label, root, data in trees
+        ]
+        for one in rounds:
+            one.create(tracks)
         with busy(args.busy):
-            hd_saves(label, root, data, env, videos[label], tracks, args.saves)
+            for k in range(args.saves):
+                i = k % len(tracks)
+                keyframes = nudged(tracks[i], rng.randrange(len(tracks[i])), rng)
+                for one in rounds if k % 2 else rounds[::-1]:  # each tree first every other save
+                    one.save(i, keyframes)
+    for one in rounds:
+        one.report()
     ratio = dijkstra_ratio(quick=False)
     print(f"  the solver against the heapq Dijkstra in the same run: {ratio:.0f}x (target >= 300x)")
 
 
-def hd_saves(
-    label: str,
-    root: Path,
-    data: Path,
-    env: dict[str, str],
-    video_id: int,
-    tracks: list[list[dict]],
-    n: int,
-) -> None:
-    """Create ``tracks`` on the server of ``root``, then ``n`` saves of one nudged keyframe
-    (the same sequence on every tree); prints latencies and the gaps cut off."""
-    rng = random.Random(12)
-    times, creates, gaps_after, cut_after, cut = [], [], 0, 0, set()
-    uncut = []  # the times of the saves whose answer names no cut gap
-    with (
-        Server(root, data, env) as server,
-        httpx.Client(base_url=server.url, headers=server.headers, timeout=300) as client,
-    ):
-        ids, revisions = [], []
+class HdRound:
+    """One tree's server in the ``--hd`` run, while in a ``with`` block: its tracks, the
+    saves made to them (the same saves on every tree, interleaved, so that every tree meets
+    the same load) and what they answered."""
+
+    def __init__(self, label: str, server: Server, video_id: int) -> None:
+        self.label, self.server, self.video_id = label, server, video_id
+        self.times: list[float] = []
+        self.creates: list[float] = []
+        self.uncut: list[float] = []  # the times of the saves whose answer names no cut gap
+        self.gaps_after = self.cut_after = 0
+        self.cut: set[tuple[int, int, int]] = set()
+
+    def __enter__(self) -> HdRound:
+        self.server.__enter__()
+        self.client = httpx.Client(
+            base_url=self.server.url, headers=self.server.headers, timeout=300
+        )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.client.close()
+        self.server.__exit__(*exc)
+
+    def create(self, tracks: list[list[dict]]) -> None:
+        self.ids, self.revisions = [], []
         for keyframes in tracks:
             start = time.perf_counter()
-            response = client.post(f"/api/videos/{video_id}/tracks", json={"keyframes": keyframes})
-            creates.append(time.perf_counter() - start)
+            response = self.client.post(
+                f"/api/videos/{self.video_id}/tracks", json={"keyframes": keyframes}
+            )
+            self.creates.append(time.perf_counter() - start)
             response.raise_for_status()
-            ids.append(response.json()["id"])
-            revisions.append(response.json()["revision"])
-        for k in range(n):
-            i = k % len(tracks)
-            keyframes = nudged(tracks[i], rng.randrange(len(tracks[i])), rng)
-            body = {"base_revision": revisions[i], "keyframes": keyframes}
-            start = time.perf_counter()
-            response = client.put(f"/api/tracks/{ids[i]}", json=body)
-            times.append(time.perf_counter() - start)
-            response.raise_for_status()
-            revisions[i] = response.json()["revision"]
-            found = CUT.findall(response.json()["note"] or "")
-            gaps_after += flow_gaps(keyframes)
-            cut_after += len(found)
-            cut |= {(ids[i], int(a), int(b)) for a, b in found}
-            if not found:
-                uncut.append(times[-1])
-    p50 = statistics.median(times) * 1e3
-    p95 = statistics.quantiles(times, n=20)[18] * 1e3
-    print(
-        f"  {label}: creating the {len(tracks)} tracks (every gap solved): p50 "
-        f"{statistics.median(creates) * 1e3:.0f} ms, max {max(creates) * 1e3:.0f} ms"
-    )
-    print(
-        f"  {label}: {len(times)} saves of one changed keyframe: p50 {p50:.1f} ms  p95 "
-        f"{p95:.1f} ms  max {max(times) * 1e3:.1f} ms (target p95 <= 150 ms); the "
-        f"{len(uncut)} naming no cut gap: p50 {statistics.median(uncut) * 1e3:.1f} ms  p95 "
-        f"{statistics.quantiles(uncut, n=20)[18] * 1e3:.1f} ms"
-    )
-    print(
-        f"  {label}: exact gaps after each save: {1 - cut_after / gaps_after:.1%} of "
-        f"{gaps_after} (target >= 95 %); cut off at {MAX_SOLVE_SECONDS:g} s: "
-        + (", ".join(f"track {t} frames {a}-{b}" for t, a, b in sorted(cut)) or "none")
-    )
+            self.ids.append(response.json()["id"])
+            self.revisions.append(response.json()["revision"])
+
+    def save(self, i: int, keyframes: list[dict]) -> None:
+        body = {"base_revision": self.revisions[i], "keyframes": keyframes}
+        start = time.perf_counter()
+        response = self.client.put(f"/api/tracks/{self.ids[i]}", json=body)
+        self.times.append(time.perf_counter() - start)
+        response.raise_for_status()
+        self.revisions[i] = response.json()["revision"]
+        found = CUT.findall(response.json()["note"] or "")
+        self.gaps_after += flow_gaps(keyframes)
+        self.cut_after += len(found)
+        self.cut |= {(self.ids[i], int(a), int(b)) for a, b in found}
+        if not found:
+            self.uncut.append(self.times[-1])
+
+    def report(self) -> None:
+        label, times, uncut = self.label, self.times, self.uncut
+        p50 = statistics.median(times) * 1e3
+        p95 = statistics.quantiles(times, n=20)[18] * 1e3
+        print(
+            f"  {label}: creating the {len(self.creates)} tracks (every gap solved): p50 "
+            f"{statistics.median(self.creates) * 1e3:.0f} ms, max {max(self.creates) * 1e3:.0f} ms"
+        )
+        print(
+            f"  {label}: {len(times)} saves of one changed keyframe: p50 {p50:.1f} ms  p95 "
+            f"{p95:.1f} ms  max {max(times) * 1e3:.1f} ms (target p95 <= 150 ms); the "
+            f"{len(uncut)} naming no cut gap: p50 {statistics.median(uncut) * 1e3:.1f} ms  p95 "
+            f"{statistics.quantiles(uncut, n=20)[18] * 1e3:.1f} ms"
+        )
+        print(
+            f"  {label}: exact gaps after each save: {1 - self.cut_after / self.gaps_after:.1%} "
+            f"of {self.gaps_after} (target >= 95 %); cut off at {MAX_SOLVE_SECONDS:g} s: "
+            + (", ".join(f"track {t} frames {a}-{b}" for t, a, b in sorted(self.cut)) or "none")
+        )
 
 
 @contextlib.contextmanager
