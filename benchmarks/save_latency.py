@@ -62,11 +62,11 @@ from typing import Any
 
 import httpx
 import numpy as np
+from opencv_doc import examples
 
 from assist.track import MAX_SOLVE_SECONDS, MIN_FLOW_GAP
 
 ROOT = Path(__file__).resolve().parents[1]
-CACHE = ROOT / "build" / "opencv-doc"
 CLI = [sys.executable, "-m", "server.cli"]
 ENTER = {"t": 300, "x": 384.5, "y": 288.5, "kind": "ENTER"}
 MOVE_T = 350
@@ -79,14 +79,7 @@ CUT = re.compile(r"frames (\d+)-(\d+): the clicks are far from where the motion 
 
 def vtest() -> Path:
     """``vtest.avi`` from Debian's opencv-doc package (downloaded once into build/)."""
-    found = list(CACHE.glob("x/usr/share/doc/opencv-doc/examples/data/vtest.avi"))
-    if found:
-        return found[0]
-    CACHE.mkdir(parents=True, exist_ok=True)
-    subprocess.run(["apt-get", "download", "opencv-doc"], cwd=CACHE, check=True)
-    deb = next(CACHE.glob("opencv-doc_*.deb"))
-    subprocess.run(["dpkg", "-x", str(deb), str(CACHE / "x")], check=True)
-    return next(CACHE.glob("x/usr/share/doc/opencv-doc/examples/data/vtest.avi"))
+    return examples() / "vtest.avi"
 
 
 def synthetic(folder: Path) -> Path:

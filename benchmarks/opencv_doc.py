@@ -1,0 +1,22 @@
+"""Debian's ``opencv-doc`` example clips (``vtest.avi``, ``Megamind.avi``, ``tree.avi``, ...),
+fetched once with ``apt-get download`` and ``dpkg -x`` into ``build/opencv-doc/`` (not
+committed: the clips are OpenCV's, only our labels of them are in the repository)."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CACHE = ROOT / "build" / "opencv-doc"
+DATA = "x/usr/share/doc/opencv-doc/examples/data"
+
+
+def examples() -> Path:
+    """The package's ``examples/data`` folder, downloaded and unpacked on the first call."""
+    if not (CACHE / DATA).is_dir():
+        CACHE.mkdir(parents=True, exist_ok=True)
+        subprocess.run(["apt-get", "download", "opencv-doc"], cwd=CACHE, check=True)
+        deb = next(CACHE.glob("opencv-doc_*.deb"))
+        subprocess.run(["dpkg", "-x", str(deb), str(CACHE / "x")], check=True)
+    return CACHE / DATA
