@@ -1,0 +1,309 @@
+"""Tracking on real footage: the assist, the paper's objective, linear interpolation and the
+model's pre-labels against hand labels of Debian's opencv-doc example clips.
+
+The clips (``vtest.avi``: 795 frames of 768x576 pedestrians, static camera) are fetched by
+``benchmarks/opencv_doc.py`` into ``build/opencv-doc/`` and uploaded to a real server
+(``tapvid-annotator serve`` as a subprocess, SQLite, default flow engine) through ``POST
+/api/projects/{pid}/videos``, as a user would; the server decodes them and computes their
+flow. The labels are ours, committed in ``benchmarks/data/real_labels.json``: points a user
+would pick (pedestrians' heads, a hand, static corners, cones that pedestrians walk in front
+of), labelled by eye every 5 frames over 55-100 frames, with the frames where the point is
+hidden marked occluded.
+
+For each track and each keyframe spacing ``K`` (``--spacings``, default 10, 20 and 30 frames)
+the annotator clicks the labels every ``K`` frames of each visible run: ``ENTER`` on its first
+label, a ``MOVE`` every ``K`` frames after it and ``EXIT`` on its last visible label (before an
+occlusion, or where the labels end). ``POST /api/videos/{vid}/interpolate`` makes the dense
+track with ``assist``, ``paper`` and ``linear``, and the error is measured at the visible
+labels that are not keyframes: median px, and the share within 4 px and within 8 px, per
+method and per kind of track.
+
+Pre-labels: ``POST /api/videos/{vid}/prelabels`` with each track's first label as the query
+(one job for all the tracks of a clip), and the suggestion against the labels after the
+query frame: median px where the suggestion has the point visible, the share of the visible
+labels within 8 px (a frame the suggestion calls occluded counts as a miss), and how many
+labels it agrees with on visibility. Next to it, the same single click as an ``ENTER`` alone
+through ``/interpolate`` (``assist``: the point propagated on the stored flow to the end of
+the video, visible throughout).
+
+``--quick``: one spacing (20) and one track of each kind.
+
+    .venv/bin/python benchmarks/real_clips.py [--quick] [--spacings 10 20 30]
+        [--no-prelabels] [--checkpoint PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from opencv_doc import examples
+from save_latency import CUT
+from simulated_annotator import METHODS, Service
+
+from assist.keyframes import Keyframe
+from assist.track import MAX_SOLVE_SECONDS
+
+ROOT = Path(__file__).resolve().parents[1]
+LABELS = ROOT / "benchmarks" / "data" / "real_labels.json"
+KINDS = ("head", "fast", "static", "occluded")
+SPACINGS = (10, 20, 30)
+WITHIN = (4, 8)
+
+
+@dataclass(frozen=True)
+class Track:
+    """One labelled point: ``frames`` ``[N]``, ``points`` ``[N, 2]`` (NaN where occluded)."""
+
+    name: str
+    clip: str
+    kind: str
+    frames: np.ndarray
+    points: np.ndarray
+
+    @property
+    def visible(self) -> np.ndarray:
+        return ~np.isnan(self.points[:, 0])
+
+
+def load_tracks(path: Path = LABELS) -> tuple[dict[str, dict], list[Track]]:
+    """The clips' sizes and the labelled tracks of ``real_labels.json``."""
+    doc = json.loads(path.read_text())
+    tracks = []
+    for track in doc["tracks"]:
+        labels = track["labels"]
+        points = [(np.nan, np.nan) if d.get("occluded") else (d["x"], d["y"]) for d in labels]
+        tracks.append(
+            Track(
+                track["name"],
+                track["clip"],
+                track["kind"],
+                np.array([d["t"] for d in labels]),
+                np.array(points, dtype=float),
+            )
+        )
+    return doc["clips"], tracks
+
+
+def runs(visible: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last)`` label indices of each run of visible labels."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], visible.astype(int), [0]])))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def keyframes(track: Track, spacing: int) -> tuple[list[Keyframe], set[int]]:
+    """The clicks at spacing ``spacing`` (see the module's docstring) and the label indices
+    they are on."""
+    keys, used = [], set()
+    for first, last in runs(track.visible):
+        start = int(track.frames[first])
+        chosen = [i for i in range(first, last) if (track.frames[i] - start) % spacing == 0]
+        for i in [*chosen, last]:
+            x, y = track.points[i]
+            t = int(track.frames[i])
+            if i == first:
+                keys.append(Keyframe(t, float(x), float(y), "ENTER"))
+            if i == last:
+                keys.append(Keyframe(t, float(x), float(y), "EXIT"))
+            elif i != first:
+                keys.append(Keyframe(t, float(x), float(y), "MOVE"))
+            used.add(i)
+    return keys, used
+
+
+def errors(track: Track, points: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Pixel distances of the dense ``points`` ``[T, 2]`` (NaN where occluded) from the
+    labels selected by ``mask``; NaN where the dense track has the point occluded."""
+    dense = points[track.frames[mask]]
+    return np.hypot(*(dense - track.points[mask]).T)
+
+
+def summary(values: list[float]) -> str:
+    """``median <=4px <=8px`` of errors (NaN: not visible, counted as a miss)."""
+    if not values:
+        return f"{'-':>6} {'-':>5} {'-':>5}"
+    array = np.array(values)
+    seen = array[~np.isnan(array)]
+    median = f"{np.median(seen):6.1f}" if len(seen) else f"{'-':>6}"
+    shares = " ".join(f"{np.mean(np.nan_to_num(array, nan=np.inf) <= d):5.0%}" for d in WITHIN)
+    return f"{median} {shares}"
+
+
+def interpolation_round(
+    service: Service, videos: dict[str, int], tracks: list[Track], spacings: list[int]
+) -> dict[tuple[int, str, str], list[float]]:
+    """Errors at the labels that are not keyframes, by ``(spacing, method, track name)``."""
+    found: dict[tuple[int, str, str], list[float]] = {}
+    cut: dict[tuple[int, str], int] = {}
+    for spacing in spacings:
+        for track in tracks:
+            keys, used = keyframes(track, spacing)
+            mask = track.visible.copy()
+            mask[list(used)] = False
+            for method in METHODS:
+                points, _, note = service.interpolate(videos[track.clip], keys, method)
+                found[spacing, method, track.name] = list(errors(track, points, mask))
+                gaps = CUT.findall(note or "")
+                cut[spacing, method] = cut.get((spacing, method), 0) + len(gaps)
+                if gaps:
+                    print(
+                        f"  {track.name} K={spacing} {method}: cut off on frames "
+                        + ", ".join(f"{a}-{b}" for a, b in gaps)
+                    )
+    for spacing in spacings:
+        counts = ", ".join(f"{m} {cut[spacing, m]}" for m in METHODS)
+        print(
+            f"  K={spacing}: gaps whose exact search was cut off at {MAX_SOLVE_SECONDS:g} s: "
+            + counts
+        )
+    return found
+
+
+def report_interpolation(
+    found: dict[tuple[int, str, str], list[float]], tracks: list[Track], spacings: list[int]
+) -> None:
+    head = "  ".join(f"{m + ': median <=4px <=8px':>25}" for m in METHODS)
+    for spacing in spacings:
+        print(f"\nK = {spacing} frames between clicks; error at the labels between them")
+        print(f"{'kind':9} {'labels':>6}  {head}")
+        for kind in [*KINDS, "all"]:
+            names = [t.name for t in tracks if kind in ("all", t.kind)]
+            if not names:
+                continue
+            pooled = {m: sum((found[spacing, m, n] for n in names), []) for m in METHODS}
+            row = "  ".join(f"{summary(pooled[m]):>25}" for m in METHODS)
+            print(f"{kind:9} {len(pooled[METHODS[0]]):6d}  {row}")
+    print("\nper track, median px (assist / paper / linear) at each K:")
+    print(f"{'track':28} {'kind':8} " + " ".join(f"{'K=' + str(k):>20}" for k in spacings))
+    for track in tracks:
+        cells = []
+        for spacing in spacings:
+            medians = [np.median(found[spacing, m, track.name]) for m in METHODS]
+            cells.append(f"{' / '.join(f'{v:.1f}' for v in medians):>20}")
+        print(f"{track.name:28} {track.kind:8} " + " ".join(cells))
+
+
+def prelabel_round(
+    service: Service, videos: dict[str, int], tracks: list[Track]
+) -> dict[tuple[str, str], tuple[list[float], int, int]]:
+    """By ``(row, track name)``, ``row`` in ``suggestion``/``one click``: the errors at the
+    visible labels after the query (NaN where the row has the point occluded), and how many
+    of all the labels after the query agree with it on visibility, of how many."""
+    found = {}
+    for clip, video_id in videos.items():
+        mine = [t for t in tracks if t.clip == clip]
+        queries = []
+        for track in mine:
+            first = int(np.argmax(track.visible))
+            queries.append((track.frames[first], *track.points[first]))
+        began = time.perf_counter()
+        suggestions = service.prelabels(video_id, np.array(queries))
+        print(
+            f"  pre-labels of {len(mine)} points on {clip} in {time.perf_counter() - began:.0f} s"
+        )
+        for track, suggestion, (t, x, y) in zip(mine, suggestions, queries, strict=True):
+            after = track.frames > t
+            suggested = np.array(
+                [p if p is not None else (np.nan, np.nan) for p in suggestion["points"]]
+            )
+            click = Keyframe(int(t), float(x), float(y), "ENTER")
+            propagated, _, _ = service.interpolate(video_id, [click], "assist")
+            for row, points in (("suggestion", suggested), ("one click", propagated)):
+                shown = ~np.isnan(points[track.frames[after], 0])
+                agree = int(np.sum(shown == track.visible[after]))
+                found[row, track.name] = (
+                    list(errors(track, points, after & track.visible)),
+                    agree,
+                    int(after.sum()),
+                )
+    return found
+
+
+def report_prelabels(
+    found: dict[tuple[str, str], tuple[list[float], int, int]], tracks: list[Track]
+) -> None:
+    rows = ("suggestion", "one click")
+    print("\npre-labels from each track's first label (the query), against the labels after it")
+    head = "  ".join(f"{r + ': median <=8px vis':>28}" for r in rows)
+    print(f"{'track / kind':28} {'labels':>6}  {head}")
+
+    def line(name: str, names: list[str]) -> None:
+        cells = []
+        for row in rows:
+            values = sum((found[row, n][0] for n in names), [])
+            agree = sum(found[row, n][1] for n in names)
+            total = sum(found[row, n][2] for n in names)
+            array = np.array(values)
+            seen = array[~np.isnan(array)]
+            median = f"{np.median(seen):6.1f}" if len(seen) else f"{'-':>6}"
+            within = np.mean(np.nan_to_num(array, nan=np.inf) <= 8)
+            cells.append(f"{median} {within:5.0%} {agree:3d}/{total:<3d}")
+        count = sum(found[rows[0], n][2] for n in names)
+        print(f"{name:28} {count:6d}  " + "  ".join(f"{c:>28}" for c in cells))
+
+    for track in tracks:
+        line(track.name, [track.name])
+    for kind in [*KINDS, "all"]:
+        names = [t.name for t in tracks if kind in ("all", t.kind)]
+        if names:
+            line(f"all {kind}" if kind != "all" else "all tracks", names)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="K=20 and one track per kind")
+    parser.add_argument("--spacings", type=int, nargs="+", default=list(SPACINGS))
+    parser.add_argument("--no-prelabels", action="store_true", help="skip the model's round")
+    parser.add_argument("--checkpoint", default=None, help="server's TAP-Net (default shipped)")
+    args = parser.parse_args()
+    clips, tracks = load_tracks()
+    spacings = args.spacings
+    if args.quick:
+        spacings = [20]
+        tracks = [next(t for t in tracks if t.kind == kind) for kind in KINDS]
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
+    print(
+        f"$ {shlex.join(['.venv/bin/python', 'benchmarks/real_clips.py', *sys.argv[1:]])}\n"
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}, load average "
+        f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs; "
+        f"{len(tracks)} tracks, {sum(len(t.frames) for t in tracks)} labels, K = {spacings}"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        service = Service(Path(tmp) / "data", args.checkpoint)
+        try:
+            videos = {}
+            for clip in sorted({t.clip for t in tracks}):
+                began = time.perf_counter()
+                video = service.upload(examples() / clip)
+                expected = clips[clip]
+                got = {k: video[k] for k in expected}
+                if got != expected:
+                    raise RuntimeError(f"{clip}: the server has {got}, the labels {expected}")
+                videos[clip] = video["id"]
+                print(
+                    f"  {clip}: {video['n_frames']} frames of {video['width']}x"
+                    f"{video['height']}, frames and flow ready in "
+                    f"{time.perf_counter() - began:.0f} s",
+                    flush=True,
+                )
+            found = interpolation_round(service, videos, tracks, spacings)
+            report_interpolation(found, tracks, spacings)
+            if not args.no_prelabels:
+                report_prelabels(prelabel_round(service, videos, tracks), tracks)
+        finally:
+            service.close()
+
+
+if __name__ == "__main__":
+    main()
