@@ -16,7 +16,11 @@ label, a ``MOVE`` every ``K`` frames after it and ``EXIT`` on its last visible l
 occlusion, or where the labels end). ``POST /api/videos/{vid}/interpolate`` makes the dense
 track with ``assist``, ``paper`` and ``linear``, and the error is measured at the visible
 labels that are not keyframes: median px, and the share within 4 px and within 8 px, per
-method and per kind of track.
+method and per kind of track. Where the service's first answer had a gap whose exact search
+was cut off at ``assist.track.MAX_SOLVE_SECONDS`` (its note says so; how often depends on
+the machine's load), the same keyframes are asked for again once its background search has
+finished (what the annotator's next save gets): the tables show those settled answers, and a
+row ``all, 1st`` the first answers where they differ.
 
 Pre-labels: ``POST /api/videos/{vid}/prelabels`` with each track's first label as the query
 (one job for all the tracks of a clip), and the suggestion against the labels after the
@@ -58,6 +62,7 @@ LABELS = ROOT / "benchmarks" / "data" / "real_labels.json"
 KINDS = ("head", "fast", "static", "occluded")
 SPACINGS = (10, 20, 30)
 WITHIN = (4, 8)
+SETTLE_SECONDS = 180.0  # to wait, in all, for the background searches of cut-off gaps
 
 
 @dataclass(frozen=True)
@@ -138,12 +143,21 @@ def summary(values: list[float]) -> str:
     return f"{median} {shares}"
 
 
+Errors = dict[tuple[int, str, str], list[float]]  # (spacing, method, track name) -> px
+
+
 def interpolation_round(
     service: Service, videos: dict[str, int], tracks: list[Track], spacings: list[int]
-) -> dict[tuple[int, str, str], list[float]]:
-    """Errors at the labels that are not keyframes, by ``(spacing, method, track name)``."""
-    found: dict[tuple[int, str, str], list[float]] = {}
+) -> tuple[Errors, Errors]:
+    """Errors at the labels that are not keyframes: of the service's settled answers and of
+    its first ones. A first answer whose exact search was cut off at ``MAX_SOLVE_SECONDS``
+    (its note names the gap) is asked for again, after the other requests, until the
+    background search has finished it (``assist.track.FINISH_SECONDS``) or
+    ``SETTLE_SECONDS`` have passed; the settled answers are what the tables show."""
+    settled: Errors = {}
+    first: Errors = {}
     cut: dict[tuple[int, str], int] = {}
+    again = []
     for spacing in spacings:
         for track in tracks:
             keys, used = keyframes(track, spacing)
@@ -151,26 +165,37 @@ def interpolation_round(
             mask[list(used)] = False
             for method in METHODS:
                 points, _, note = service.interpolate(videos[track.clip], keys, method)
-                found[spacing, method, track.name] = list(errors(track, points, mask))
+                key = (spacing, method, track.name)
+                first[key] = settled[key] = list(errors(track, points, mask))
                 gaps = CUT.findall(note or "")
                 cut[spacing, method] = cut.get((spacing, method), 0) + len(gaps)
                 if gaps:
-                    print(
-                        f"  {track.name} K={spacing} {method}: cut off on frames "
-                        + ", ".join(f"{a}-{b}" for a, b in gaps)
-                    )
+                    again.append((key, track, keys, mask))
+    deadline = time.monotonic() + SETTLE_SECONDS
+    still = []
+    for key, track, keys, mask in again:
+        while True:
+            points, _, note = service.interpolate(videos[track.clip], keys, key[1])
+            if not CUT.search(note or "") or time.monotonic() > deadline:
+                break
+            time.sleep(1)
+        settled[key] = list(errors(track, points, mask))
+        still += [
+            f"{track.name} K={key[0]} {key[1]} frames {a}-{b}" for a, b in CUT.findall(note or "")
+        ]
     for spacing in spacings:
         counts = ", ".join(f"{m} {cut[spacing, m]}" for m in METHODS)
         print(
-            f"  K={spacing}: gaps whose exact search was cut off at {MAX_SOLVE_SECONDS:g} s: "
-            + counts
+            f"  K={spacing}: first answers with a gap cut off at {MAX_SOLVE_SECONDS:g} s: {counts}"
         )
-    return found
+    print(f"  still cut off when asked again: {', '.join(still) or 'none'}")
+    return settled, first
 
 
 def report_interpolation(
-    found: dict[tuple[int, str, str], list[float]], tracks: list[Track], spacings: list[int]
+    found: Errors, first: Errors, tracks: list[Track], spacings: list[int]
 ) -> None:
+    """The tables of the settled answers, and a row of the first ones where they differ."""
     head = "  ".join(f"{m + ': median <=4px <=8px':>25}" for m in METHODS)
     for spacing in spacings:
         print(f"\nK = {spacing} frames between clicks; error at the labels between them")
@@ -182,6 +207,11 @@ def report_interpolation(
             pooled = {m: sum((found[spacing, m, n] for n in names), []) for m in METHODS}
             row = "  ".join(f"{summary(pooled[m]):>25}" for m in METHODS)
             print(f"{kind:9} {len(pooled[METHODS[0]]):6d}  {row}")
+        names = [t.name for t in tracks]
+        if any(first[spacing, m, n] != found[spacing, m, n] for m in METHODS for n in names):
+            pooled = {m: sum((first[spacing, m, n] for n in names), []) for m in METHODS}
+            row = "  ".join(f"{summary(pooled[m]):>25}" for m in METHODS)
+            print(f"{'all, 1st':9} {len(pooled[METHODS[0]]):6d}  {row}  (first answers, cut off)")
     print("\nper track, median px (assist / paper / linear) at each K:")
     print(f"{'track':28} {'kind':8} " + " ".join(f"{'K=' + str(k):>20}" for k in spacings))
     for track in tracks:
@@ -297,8 +327,8 @@ def main() -> None:
                     f"{time.perf_counter() - began:.0f} s",
                     flush=True,
                 )
-            found = interpolation_round(service, videos, tracks, spacings)
-            report_interpolation(found, tracks, spacings)
+            found, first = interpolation_round(service, videos, tracks, spacings)
+            report_interpolation(found, first, tracks, spacings)
             if not args.no_prelabels:
                 report_prelabels(prelabel_round(service, videos, tracks), tracks)
         finally:
