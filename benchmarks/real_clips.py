@@ -278,7 +278,7 @@ def report_prelabels(
             within = np.mean(np.nan_to_num(array, nan=np.inf) <= 8)
             cells.append(f"{median} {within:5.0%} {agree:3d}/{total:<3d}")
         count = sum(found[rows[0], n][2] for n in names)
-        print(f"{name:28} {count:6d}  " + "  ".join(f"{c:>28}" for c in cells))
+        print((f"{name:28} {count:6d}  " + "  ".join(f"{c:>28}" for c in cells)).rstrip())
 
     for track in tracks:
         line(track.name, [track.name])
