@@ -21,13 +21,17 @@ the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``, Sundar
 2010, ``w'`` the reverse flow at the step's end); ``chain+true-vis``
 chaining's positions with the true occlusion (what perfect visibility would give);
 ``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
-without and with the check (what perfect positions would give). ``two-stage`` is
+without and with the check (what perfect positions would give). ``skip-chain`` chains
+with skips as well (``model.flow_init``: flow between frames 2-32 apart, ``--skips``, each
+step from whichever frame behind gives the most consistent chain, after MFT), occluded
+where it leaves the image or its chosen step fails the check. ``two-stage`` is
 ``model.two_stage.TwoStagePredictor`` on the same flow with the same TAP-Net and the refiner
-of ``--refiner`` (default: an untrained one, as no refiner ships yet); ``two-stage-init`` is the
-tracker's initialisation, which is what an untrained refiner returns: the chain with the
-check, re-found at TAP-Net's match where the flow lost the point. TAP-Net, the
-initialisation and the refined tracks come from one pass of the tracker (``tapnet`` is the
-global stage's own match, as ``TapNetPredictor.predict`` gives it), its features computed
+of ``--refiner`` (default: an untrained one, as no refiner ships yet), its flow stage given
+the same skips; ``two-stage-init`` is the tracker's initialisation, which is what an
+untrained refiner returns: the chain (with skips) with the check, re-found at TAP-Net's
+match where the flow lost the point. TAP-Net, the initialisation and the refined tracks
+come from one pass of the tracker (``tapnet`` is the global stage's own match, as
+``TapNetPredictor.predict`` gives it), its features computed
 once per video for both query modes.
 
     .venv/bin/python benchmarks/tapnet_eval.py                  # a few minutes on two cores
@@ -58,7 +62,7 @@ from model.tapvid import (
 )
 from model.training import EVAL_SEED_BASE
 from model.two_stage import TwoStagePredictor
-from opticalflow.engines import get_engine
+from opticalflow.engines import SKIP_INTERVALS, get_engine, skip_flows
 from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_video
 from scenes.hard import EVAL_SEEDS
@@ -72,6 +76,7 @@ METHODS = (
     "two-stage-init",
     "dis-chain",
     "chain+fb",
+    "skip-chain",
     "chain+true-vis",
     "true+chain-vis",
     "true+fb-vis",
@@ -89,7 +94,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
     results: dict[str, dict[str, dict[str, list]]] = {
         m: {s: {q: [] for q in MODES} for s in ("24", "100")} for m in METHODS
     }
-    seconds = {"two-stage": 0.0, "dis-chain": 0.0}
+    seconds = {"two-stage": 0.0, "dis-chain": 0.0, "skip flows": 0.0}
     plan = [("24", 24)] * args.n24 + [("100", 100)] * args.n100
     for i, (subset, n_frames) in enumerate(plan):
         if args.scenes == "hard":
@@ -105,6 +110,9 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
         backward = np.stack([engine.compute(frames[t + 1], frames[t]) for t in range(n_frames - 1)])
         seconds["dis-chain"] += time.perf_counter() - start
         start = time.perf_counter()
+        skips = skip_flows(frames, engine, args.skips)
+        seconds["skip flows"] += time.perf_counter() - start
+        start = time.perf_counter()
         features = two_stage.features(frames)
         seconds["two-stage"] += time.perf_counter() - start
         size = (SIZE, SIZE)
@@ -112,7 +120,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             q = sample(truth.occluded, truth.points, frames)
             txy = q["query_points"][0][:, [0, 2, 1]]  # (t, y, x) -> (t, x, y)
             start = time.perf_counter()
-            stages = two_stage.initialise(features, ArrayFlow(forward, backward), txy, size)
+            flow = ArrayFlow(forward, backward)
+            stages = two_stage.initialise(features, flow, txy, size, skips)
             staged = two_stage.output(two_stage.refine(features, stages), size)[:2]
             seconds["two-stage"] += time.perf_counter() - start
             scale = np.array([predictor.size / SIZE] * 2)
@@ -122,6 +131,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             chained = chain_flow(forward, backward, txy)
             points, outside, inconsistent = chained.points, chained.outside, chained.inconsistent
             seconds["dis-chain"] += time.perf_counter() - start
+            skipped = chain_flow(forward, backward, txy, skips=skips)
             true_points, true_occluded = q["target_points"][0], q["occluded"][0]
             checked = outside | inconsistent
             predictions = {
@@ -130,6 +140,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
                 "two-stage-init": initial,
                 "dis-chain": (points, outside),
                 "chain+fb": (points, checked),
+                "skip-chain": (skipped.points, skipped.occluded),
                 "chain+true-vis": (points, true_occluded),
                 "true+chain-vis": (true_points, outside),
                 "true+fb-vis": (true_points, checked),
@@ -164,6 +175,12 @@ def main() -> None:
     p.add_argument("--tracks", type=int, default=10, help="ground-truth tracks per video")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--device", default=None)
+    p.add_argument(
+        "--skips",
+        type=lambda text: tuple(int(k) for k in text.split(",") if k),
+        default=SKIP_INTERVALS,
+        help="frame intervals of the skip flows (comma-separated; '' for none)",
+    )
     args = p.parse_args()
     results = evaluate(args)
     within = "".join(f"{'<' + str(d):>6}" for d in THRESHOLDS)

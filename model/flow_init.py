@@ -17,10 +17,19 @@ global match) and where to trust them, a point that the flow lost (a failed chec
 frame or earlier in the chain) jumps to the anchor on the first frame that trusts one and is
 chained on from there. Leaving the image does not count as lost: the flow is consistent
 there, and such a point is occluded until the chain brings it back.
+
+With ``skips`` (flow between frames ``k`` apart, ``opticalflow.engines.skip_flows``), each
+step into a frame may instead come from the frame ``k`` before it (``k`` after, going
+backwards), after MFT (Neoral, Serych and Matas, WACV 2024): of the candidates, the one that
+passes the check and has the least accumulated squared forward-backward error along its
+chain (plus :data:`SKIP_LINK` per link, and :data:`LOST_PENALTY` through a frame that failed
+the check) is taken. Fewer links drift less: on 100-frame hard scenes intervals up to 32
+raise chaining's AJ by 5-9 (``docs/benchmarks.md``, "Chaining with skips").
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,6 +43,15 @@ about 14 % of its length (``sqrt(2 * 0.01)``), since flow errors grow with the m
 FB_ABSOLUTE_PX2 = 0.5
 """Squared error allowed at any motion, px^2: about 0.7 px, the flow's own noise where
 nothing moves (Sundaram et al.'s constants; ``benchmarks/tapnet_eval.py``'s ``chain+fb``)."""
+SKIP_LINK = 0.01
+"""px^2 a chain's cost grows by per link, so that of equally consistent candidates the one
+with fewer links is taken (chosen on four validation-free evaluation runs: 1.0 lost 2-3 AJ
+against 0.1 and 0.01, which were within 1 AJ; ``docs/benchmarks.md``)."""
+LOST_PENALTY = 1e3
+"""px^2 added to a chain's cost through a frame whose step failed the check."""
+Skips = Mapping[int, tuple[Any, Any]]
+"""Flow between frames ``k`` apart: ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``,
+``forward_k[i]`` from frame ``i`` to ``i + k`` and ``backward_k[i]`` from ``i + k`` to ``i``."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +86,7 @@ def chain_flow(
     queries: np.ndarray,
     anchors: np.ndarray | None = None,
     trusted: np.ndarray | None = None,
+    skips: Skips | None = None,
 ) -> FlowTracks:
     """Chain every query along the flow both ways from its query frame.
 
@@ -77,6 +96,7 @@ def chain_flow(
         queries: ``[N, 3]`` as ``(t, x, y)``, ``t`` a frame index (rounded).
         anchors: optional ``[N, T, 2]`` positions to re-find a lost point at.
         trusted: ``[N, T]`` bool, where an anchor may be used (with ``anchors``).
+        skips: flow between frames further apart (:data:`Skips`), steps to choose from.
 
     Returns:
         the :class:`FlowTracks`.
@@ -90,16 +110,37 @@ def chain_flow(
     inconsistent = np.zeros((n, n_frames), bool)
     anchored = np.zeros((n, n_frames), bool)
     error = np.zeros((n, n_frames))
-    for ahead, behind, delta in ((forward, backward, 1), (backward, forward, -1)):
+    spent = np.zeros((n, n_frames))  # a chain's accumulated cost (with skips)
+    skips = skips or {}
+    for delta in (1, -1):
         lost = np.zeros(n, bool)
         for t in range(1, n_frames) if delta == 1 else range(n_frames - 2, -1, -1):
-            previous = t - delta
-            go = np.flatnonzero((t_query - previous) * delta <= 0)  # chained through previous
-            pair = min(t, previous)  # ahead[pair] maps previous to t, behind[pair] back
-            step = sample_flow(ahead, pair, points[go, previous])
-            points[go, t] = points[go, previous] + step
-            back = sample_flow(behind, pair, points[go, t])
-            error[go, t], inconsistent[go, t] = _check(step, back)
+            go = np.flatnonzero((t_query - (t - delta)) * delta <= 0)  # chained through t - 1
+            fields = {1: (forward, backward), **skips}
+            best = None
+            for k, (ahead, behind) in fields.items():
+                source = t - k * delta
+                if not 0 <= source < n_frames:
+                    continue
+                if delta == -1:
+                    ahead, behind = behind, ahead
+                rows = go[(t_query[go] - source) * delta <= 0]  # chained through source
+                pair = min(t, source)  # ahead[pair] maps source to t, behind[pair] back
+                step = sample_flow(ahead, pair, points[rows, source])
+                landed = points[rows, source] + step
+                err, failed = _check(step, sample_flow(behind, pair, landed))
+                cost = spent[rows, source] + err**2 + SKIP_LINK
+                cost += LOST_PENALTY * inconsistent[rows, source]
+                if best is None:
+                    best = landed, err, failed, cost
+                    continue
+                at = np.searchsorted(go, rows)
+                was = best[2][at], best[3][at]
+                better = (was[0] & ~failed) | ((was[0] == failed) & (cost < was[1]))
+                for mine, theirs in zip(best, (landed, err, failed, cost), strict=True):
+                    mine[at[better]] = theirs[better]
+            assert best is not None
+            points[go, t], error[go, t], inconsistent[go, t], spent[go, t] = best
             if anchors is None:
                 continue
             lost[go] |= inconsistent[go, t]

@@ -36,7 +36,7 @@ import torch
 
 from model.config import RefinerConfig
 from model.cost_volume import sample_query_features
-from model.flow_init import FlowTracks, chain_flow
+from model.flow_init import FlowTracks, Skips, chain_flow
 from model.refiner import Estimate, Refiner, query_windows, sample_windows
 from model.tapnet import TapNetPredictor
 from opticalflow.engines import DEFAULT_ENGINE, get_engine
@@ -132,7 +132,11 @@ class TwoStagePredictor:
 
     @torch.no_grad()
     def predict(
-        self, frames: np.ndarray, queries: np.ndarray, flow: VideoFlow | None = None
+        self,
+        frames: np.ndarray,
+        queries: np.ndarray,
+        flow: VideoFlow | None = None,
+        skips: Skips | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Track each query through every frame.
 
@@ -142,6 +146,8 @@ class TwoStagePredictor:
             queries: ``[N, 3]`` as ``(t, x, y)``: frame index (rounded) and image pixels.
             flow: the video's flow at ``H x W`` (``forward`` / ``backward`` ``[T-1, H, W,
                 2]``); :meth:`compute_flow` when ``None``.
+            skips: flow between frames further apart, for the flow stage to choose from
+                (``model.flow_init.chain_flow``).
 
         Returns:
             points ``[N, T, 2]`` float32 ``(x, y)`` image pixels, occluded ``[N, T]`` bool and
@@ -153,7 +159,7 @@ class TwoStagePredictor:
         size = frames.shape[1:3]
         flow = flow if flow is not None else self.compute_flow(frames)
         features = self.features(frames)
-        start = self.initialise(features, flow, queries, size)
+        start = self.initialise(features, flow, queries, size, skips)
         return self.output(self.refine(features, start), size)
 
     @torch.no_grad()
@@ -172,9 +178,11 @@ class TwoStagePredictor:
         flow: VideoFlow,
         queries: np.ndarray,
         size: tuple[int, int],
+        skips: Skips | None = None,
     ) -> Start:
-        """The flow stage and the global match (:class:`Start`) for ``queries`` ``[N, 3]``
-        ``(t, x, y)`` in pixels of ``size`` ``(H, W)`` frames, the flow's size."""
+        """The flow stage (with ``skips``, if given, to choose from) and the global match
+        (:class:`Start`) for ``queries`` ``[N, 3]`` ``(t, x, y)`` in pixels of ``size``
+        ``(H, W)`` frames, the flow's size."""
         n_frames = features.shape[1]
         height, width = size
         queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3).copy()
@@ -184,11 +192,11 @@ class TwoStagePredictor:
 
         # 1. The flow stage and the global match; 2. re-found where the flow lost the point.
         query_features, matched, seen = self._global_match(features, local)
-        chained = chain_flow(flow.forward, flow.backward, queries)
+        chained = chain_flow(flow.forward, flow.backward, queries, skips=skips)
         better = self._refinds(features, query_features, matched, chained.points * scale)
         trusted = seen[0].cpu().numpy() & better & ~chained.outside
         anchors = matched[0].cpu().numpy().astype(np.float64) / scale
-        chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted)
+        chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted, skips)
 
         positions = self._tensor(chained.points * scale)[None]  # [1, N, T, 2] model px
         occluded = self._tensor(chained.occluded.astype(np.float32))[None]  # [1, N, T]

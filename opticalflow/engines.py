@@ -205,3 +205,25 @@ def compute_video_flow(
     sink.mark_complete()
     if on_progress is not None:
         on_progress(1.0)
+
+
+SKIP_INTERVALS = (2, 4, 8, 16, 32)
+"""Frame intervals of :func:`skip_flows` by default (``model.flow_init`` chooses among them)."""
+
+
+def skip_flows(
+    frames: np.ndarray, engine: FlowEngine, intervals: Iterable[int] = SKIP_INTERVALS
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Flow between frames ``k`` apart for each interval ``k`` shorter than the video:
+    ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``, ``forward_k[i]`` from frame
+    ``i`` to ``i + k`` and ``backward_k[i]`` back (``model.flow_init.Skips``). Holds every
+    prepared frame and all the flow in memory: for clips, not whole long videos."""
+    prepared = [engine.prepare(frame) for frame in frames]
+    out = {}
+    for k in intervals:
+        pairs = list(zip(prepared[:-k], prepared[k:], strict=True))
+        if pairs:
+            forward = np.stack([engine.compute_prepared(a, b) for a, b in pairs])
+            backward = np.stack([engine.compute_prepared(b, a) for a, b in pairs])
+            out[k] = forward, backward
+    return out

@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.ndimage import gaussian_filter
 
 from model.flow_init import chain_flow
@@ -88,3 +89,48 @@ def test_a_stored_flow_chains_as_its_arrays(tmp_path: Path) -> None:
     assert np.array_equal(stored.points, arrays.points)
     assert np.array_equal(stored.inconsistent, arrays.inconsistent)
     assert 0 < stored.inconsistent.mean() < 1  # the noise fails some checks, not all
+
+
+def _biased(n_frames: int, bias: float) -> tuple[np.ndarray, np.ndarray]:
+    """Consecutive flow of a scene moving 1 px/frame in x, read as ``1 + bias`` both ways
+    (consistent, so every step passes the check, and a chain drifts by ``bias`` a frame)."""
+    forward = np.zeros((n_frames - 1, H, 4 * W, 2))
+    forward[..., 0] = 1 + bias
+    return forward, -forward
+
+
+def _skip(n_frames: int, k: int, back_error: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Exact flow between frames ``k`` apart (the backward one off by ``back_error`` px)."""
+    forward = np.zeros((n_frames - k, H, 4 * W, 2))
+    forward[..., 0] = k
+    backward = -forward
+    backward[..., 0] += back_error
+    return forward, backward
+
+
+def test_skips_pull_a_drifting_chain_back_both_ways() -> None:
+    n_frames = 40
+    forward, backward = _biased(n_frames, 0.1)
+    queries = np.array([[0, 20.0, 16.0], [39, 100.0, 16.0]])
+    plain = chain_flow(forward, backward, queries)
+    skipped = chain_flow(forward, backward, queries, skips={8: _skip(n_frames, 8)})
+    t = np.arange(n_frames)
+    truth = [20.0 + t, 100.0 - (39 - t)]
+    for i in range(2):
+        assert np.abs(plain.points[i, :, 0] - truth[i]).max() == pytest.approx(3.9)
+        drift = np.abs(skipped.points[i, :, 0] - truth[i])
+        assert drift.max() <= 0.7 + 1e-9  # at most 7 biased steps after an exact skip
+        assert np.allclose(skipped.points[i, :, 1], 16.0)
+    assert skipped.points[0, 32, 0] == pytest.approx(52.0)  # four skips of 8
+    assert skipped.points[1, 7, 0] == pytest.approx(68.0)  # four skips back from frame 39
+    assert not skipped.occluded.any()
+
+
+def test_a_skip_that_fails_the_check_is_not_taken() -> None:
+    n_frames = 40
+    forward, backward = _biased(n_frames, 0.1)
+    queries = np.array([[0, 20.0, 16.0]])
+    plain = chain_flow(forward, backward, queries)
+    skipped = chain_flow(forward, backward, queries, skips={8: _skip(n_frames, 8, 3.0)})
+    np.testing.assert_array_equal(skipped.points, plain.points)
+    assert not skipped.inconsistent.any()

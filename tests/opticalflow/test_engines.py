@@ -16,6 +16,7 @@ from opticalflow.engines import (
     auto_dis_preset,
     compute_video_flow,
     get_engine,
+    skip_flows,
 )
 from scenes.gentle import make_translation_video, make_video
 
@@ -157,3 +158,17 @@ def test_video_flow_rejects_a_frame_count_the_sink_does_not_expect(n_frames: int
     with pytest.raises(ValueError, match="6 frames"):
         compute_video_flow(frames, get_engine("dis-ultrafast"), sink)
     assert not sink.completed
+
+
+def test_skip_flows_span_k_frames_both_ways_for_intervals_shorter_than_the_video() -> None:
+    video = make_translation_video(0, n_frames=6, height=96, width=128, velocity=VELOCITY)
+    frames = np.stack([video.frame(t) for t in range(6)])
+    skips = skip_flows(frames, get_engine("dis-medium"), (2, 4, 6))
+    assert sorted(skips) == [2, 4]  # 6 frames have no pair 6 apart
+    for k, (forward, backward) in skips.items():
+        assert forward.shape == backward.shape == (6 - k, 96, 128, 2)
+        inner = (slice(None), slice(24, 72), slice(32, 96))  # away from entering content
+        np.testing.assert_allclose(forward[inner].mean(axis=(0, 1, 2)), np.multiply(VELOCITY, k),
+                                   atol=0.1 * k)  # fmt: skip
+        np.testing.assert_allclose(backward[inner].mean(axis=(0, 1, 2)),
+                                   -np.multiply(VELOCITY, k), atol=0.1 * k)  # fmt: skip
