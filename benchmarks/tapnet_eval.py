@@ -110,8 +110,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
         backward = np.stack([engine.compute(frames[t + 1], frames[t]) for t in range(n_frames - 1)])
         seconds["dis-chain"] += time.perf_counter() - start
         start = time.perf_counter()
-        reduced = None if args.skip_scale == 1 else (round(SIZE * args.skip_scale),) * 2
-        skips = skip_flows(frames, engine, args.skips, reduced)
+        skips = skip_flows(frames, engine, args.skips)
         seconds["skip flows"] += time.perf_counter() - start
         start = time.perf_counter()
         features = two_stage.features(frames)
@@ -182,7 +181,6 @@ def main() -> None:
         default=SKIP_INTERVALS,
         help="frame intervals of the skip flows (comma-separated; '' for none)",
     )
-    p.add_argument("--skip-scale", type=float, default=1.0, help="size of the skip flows")
     args = p.parse_args()
     results = evaluate(args)
     within = "".join(f"{'<' + str(d):>6}" for d in THRESHOLDS)

@@ -50,9 +50,8 @@ against 0.1 and 0.01, which were within 1 AJ; ``docs/benchmarks.md``)."""
 LOST_PENALTY = 1e3
 """px^2 added to a chain's cost through a frame whose step failed the check."""
 Skips = Mapping[int, tuple[Any, Any]]
-"""Flow between frames ``k`` apart: ``k -> (forward_k, backward_k)``, both ``[T-k, h, w, 2]``,
-``forward_k[i]`` from frame ``i`` to ``i + k`` and ``backward_k[i]`` from ``i + k`` to ``i``,
-in pixels of frames of ``h x w`` (a smaller size than the consecutive flow's is scaled)."""
+"""Flow between frames ``k`` apart: ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``,
+``forward_k[i]`` from frame ``i`` to ``i + k`` and ``backward_k[i]`` from ``i + k`` to ``i``."""
 
 
 @dataclass(frozen=True)
@@ -127,11 +126,9 @@ def chain_flow(
                     ahead, behind = behind, ahead
                 rows = go[(t_query[go] - source) * delta <= 0]  # chained through source
                 pair = min(t, source)  # ahead[pair] maps source to t, behind[pair] back
-                scale = np.array([ahead.shape[2] / width, ahead.shape[1] / height])
-                step = sample_flow(ahead, pair, points[rows, source] * scale) / scale
+                step = sample_flow(ahead, pair, points[rows, source])
                 landed = points[rows, source] + step
-                back = sample_flow(behind, pair, landed * scale) / scale
-                err, failed = _check(step, back)
+                err, failed = _check(step, sample_flow(behind, pair, landed))
                 cost = spent[rows, source] + err**2 + SKIP_LINK
                 cost += LOST_PENALTY * inconsistent[rows, source]
                 if best is None:

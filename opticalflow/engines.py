@@ -212,18 +212,12 @@ SKIP_INTERVALS = (2, 4, 8, 16, 32)
 
 
 def skip_flows(
-    frames: Any,
-    engine: FlowEngine,
-    intervals: Iterable[int] = SKIP_INTERVALS,
-    size: tuple[int, int] | None = None,
+    frames: np.ndarray, engine: FlowEngine, intervals: Iterable[int] = SKIP_INTERVALS
 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Flow between frames ``k`` apart for each interval ``k`` shorter than the video:
-    ``k -> (forward_k, backward_k)``, both ``[T-k, h, w, 2]``, ``forward_k[i]`` from frame
-    ``i`` to ``i + k`` and ``backward_k[i]`` back (``model.flow_init.Skips``), at the
-    frames' size or, given ``size`` ``(h, w)``, on frames resized to it (float16). Holds
-    every prepared frame and all the flow in memory: choose ``size`` for long videos."""
-    if size is not None:
-        frames = [cv2.resize(f, (size[1], size[0]), interpolation=cv2.INTER_AREA) for f in frames]
+    ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``, ``forward_k[i]`` from frame
+    ``i`` to ``i + k`` and ``backward_k[i]`` back (``model.flow_init.Skips``). Holds every
+    prepared frame and all the flow in memory: for clips, not whole long videos."""
     prepared = [engine.prepare(frame) for frame in frames]
     out = {}
     for k in intervals:
@@ -231,6 +225,5 @@ def skip_flows(
         if pairs:
             forward = np.stack([engine.compute_prepared(a, b) for a, b in pairs])
             backward = np.stack([engine.compute_prepared(b, a) for a, b in pairs])
-            out[k] = (forward, backward) if size is None else (
-                forward.astype(np.float16), backward.astype(np.float16))  # fmt: skip
+            out[k] = forward, backward
     return out

@@ -99,26 +99,21 @@ def _biased(n_frames: int, bias: float) -> tuple[np.ndarray, np.ndarray]:
     return forward, -forward
 
 
-def _skip(
-    n_frames: int, k: int, back_error: float = 0.0, scale: float = 1.0
-) -> tuple[np.ndarray, np.ndarray]:
-    """Exact flow between frames ``k`` apart (the backward one off by ``back_error`` px), on
-    frames ``scale`` times the size."""
-    forward = np.zeros((n_frames - k, round(H * scale), round(4 * W * scale), 2))
-    forward[..., 0] = k * scale
+def _skip(n_frames: int, k: int, back_error: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Exact flow between frames ``k`` apart (the backward one off by ``back_error`` px)."""
+    forward = np.zeros((n_frames - k, H, 4 * W, 2))
+    forward[..., 0] = k
     backward = -forward
-    backward[..., 0] += back_error * scale
+    backward[..., 0] += back_error
     return forward, backward
 
 
-@pytest.mark.parametrize("scale", [1.0, 0.5])
-def test_skips_pull_a_drifting_chain_back_both_ways(scale: float) -> None:
+def test_skips_pull_a_drifting_chain_back_both_ways() -> None:
     n_frames = 40
     forward, backward = _biased(n_frames, 0.1)
     queries = np.array([[0, 20.0, 16.0], [39, 100.0, 16.0]])
     plain = chain_flow(forward, backward, queries)
-    skips = {8: _skip(n_frames, 8, scale=scale)}  # at half the size: scaled back
-    skipped = chain_flow(forward, backward, queries, skips=skips)
+    skipped = chain_flow(forward, backward, queries, skips={8: _skip(n_frames, 8)})
     t = np.arange(n_frames)
     truth = [20.0 + t, 100.0 - (39 - t)]
     for i in range(2):

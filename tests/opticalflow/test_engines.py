@@ -172,7 +172,3 @@ def test_skip_flows_span_k_frames_both_ways_for_intervals_shorter_than_the_video
                                    atol=0.1 * k)  # fmt: skip
         np.testing.assert_allclose(backward[inner].mean(axis=(0, 1, 2)),
                                    -np.multiply(VELOCITY, k), atol=0.1 * k)  # fmt: skip
-    half = skip_flows(frames, get_engine("dis-medium"), (2,), size=(48, 64))
-    assert half[2][0].shape == (4, 48, 64, 2) and half[2][0].dtype == np.float16
-    middle = half[2][0][:, 12:36, 16:48].astype(np.float64).mean(axis=(0, 1, 2))
-    np.testing.assert_allclose(middle, np.multiply(VELOCITY, 2) / 2, atol=0.2)  # half-size px
