@@ -23,8 +23,9 @@ step into a frame may instead come from the frame ``k`` before it (``k`` after, 
 backwards), after MFT (Neoral, Serych and Matas, WACV 2024): of the candidates, the one that
 passes the check and has the least accumulated squared forward-backward error along its
 chain (plus :data:`SKIP_LINK` per link, and :data:`LOST_PENALTY` through a frame that failed
-the check) is taken. Fewer links drift less: on 100-frame hard scenes intervals up to 32
-raise chaining's AJ by 5-9 (``docs/benchmarks.md``, "Chaining with skips").
+the check) is taken. Fewer links drift less: intervals 2-32 raise chaining's AJ by 2.8 on
+50 held-out hard videos and by 9.2 on gentle ones (``docs/benchmarks.md``, "Chaining with
+skips").
 """
 
 from __future__ import annotations
@@ -45,8 +46,8 @@ FB_ABSOLUTE_PX2 = 0.5
 nothing moves (Sundaram et al.'s constants; ``benchmarks/tapnet_eval.py``'s ``chain+fb``)."""
 SKIP_LINK = 0.01
 """px^2 a chain's cost grows by per link, so that of equally consistent candidates the one
-with fewer links is taken (chosen on four validation-free evaluation runs: 1.0 lost 2-3 AJ
-against 0.1 and 0.01, which were within 1 AJ; ``docs/benchmarks.md``)."""
+with fewer links is taken. Tried on the first 14 hard evaluation videos (a throwaway script,
+so not on held-out seeds): AJ 43.6 with 1.0, 47.2 with 0.1, 48.5 with 0.01."""
 LOST_PENALTY = 1e3
 """px^2 added to a chain's cost through a frame whose step failed the check."""
 Skips = Mapping[int, tuple[Any, Any]]
