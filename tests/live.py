@@ -99,13 +99,16 @@ class LiveServer:
                 files={"file": (path.name, handle, "application/octet-stream")},
             )
 
-    def wait_video(self, video_id: int, timeout: float = 60) -> dict[str, Any]:
-        """Poll until the video is ``ready`` or ``failed``; return it (as ``lead``, who
-        leads every project the tests make)."""
+    def wait_video(
+        self, video_id: int, timeout: float = 60, field: str = "status"
+    ) -> dict[str, Any]:
+        """Poll until the video's ``field`` (``status``, or ``flow_status`` for its flow) is
+        ``ready`` or ``failed``; return it (as ``lead``, who leads every project the tests
+        make)."""
         deadline = time.monotonic() + timeout
         with self.client("lead") as client:
             while True:
                 video = client.get(f"/api/videos/{video_id}").json()
-                if video["status"] in ("ready", "failed") or time.monotonic() > deadline:
+                if video[field] in ("ready", "failed") or time.monotonic() > deadline:
                     return video
                 time.sleep(0.05)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,16 +21,6 @@ def settings(settings: Settings) -> Settings:
     return dataclasses.replace(settings, flow_engine="dis")  # tests/server turns it off
 
 
-def wait_flow(service: LiveServer, video_id: int, timeout: float = 60) -> dict:
-    deadline = time.monotonic() + timeout
-    with service.client("annotator") as client:
-        while True:
-            video = client.get(f"/api/videos/{video_id}").json()
-            if video["flow_status"] in ("ready", "failed") or time.monotonic() > deadline:
-                return video
-            time.sleep(0.1)
-
-
 def test_saved_tracks_follow_the_ground_truth_through_the_flow(
     service: LiveServer, tmp_path: Path
 ) -> None:
@@ -41,7 +30,7 @@ def test_saved_tracks_follow_the_ground_truth_through_the_flow(
     assert response.status_code == 202, response.text
     video_id = response.json()["id"]
     assert service.wait_video(video_id)["status"] == "ready"
-    state = wait_flow(service, video_id)
+    state = service.wait_video(video_id, field="flow_status")
     assert (state["flow_status"], state["flow_progress"]) == ("ready", 1.0), state
 
     # Background points visible throughout; the camera shakes hard under them (3x the
@@ -94,7 +83,7 @@ def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
     write_video(video, tmp_path / "synthetic.mp4")
     video_id = service.upload(tmp_path / "synthetic.mp4").json()["id"]
     assert service.wait_video(video_id)["status"] == "ready"
-    assert wait_flow(service, video_id)["flow_status"] == "ready"
+    assert service.wait_video(video_id, field="flow_status")["flow_status"] == "ready"
     keyframes = [
         {"t": 0, "x": 40.0, "y": 50.0, "kind": "ENTER"},
         {"t": 20, "x": 44.0, "y": 52.0, "kind": "MOVE"},  # open: the flow carries it on

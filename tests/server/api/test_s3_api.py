@@ -18,7 +18,6 @@ from server.config import Settings
 from tests.live import LiveServer
 from tests.media_samples import make_frames, write_png_zip
 from tests.s3 import S3Server
-from tests.server.api.test_assist_api import wait_flow
 from tests.server.api.test_exports_api import EXPORTED, add_tracks, export, import_file, wait_job
 
 N_FRAMES, SIZE = 32, 128
@@ -52,7 +51,7 @@ def test_frames_and_the_assist_are_served_from_s3(
         service.seed()
         video_id = service.upload(tmp_path / "synthetic.mp4").json()["id"]
         assert service.wait_video(video_id)["status"] == "ready"
-        assert wait_flow(service, video_id)["flow_status"] == "ready"
+        assert service.wait_video(video_id, field="flow_status")["flow_status"] == "ready"
         keys = s3.keys(media_url, f"videos/{video_id}")
         frames = [k for k in keys if "/frames/" in k]
         assert len(frames) == N_FRAMES and f"videos/{video_id}/source.mp4" in keys
