@@ -30,10 +30,17 @@ labels it agrees with on visibility. Next to it, the same single click as an ``E
 through ``/interpolate`` (``assist``: the point propagated on the stored flow to the end of
 the video, visible throughout).
 
+``--chaining``: instead, no server; the flow stage of the two-stage tracker
+(``model.flow_init.chain_flow``) from each track's first label, on DIS flow of the decoded
+frames (the server's engine) over the labelled stretch, without and with skips (flow between
+frames ``--skip-intervals`` apart, default 4 and 16, at the clip's own size), scored as the
+pre-labels are (occluded where the chain leaves the image or fails the forward-backward check).
+
 ``--quick``: one spacing (20) and one track of each kind.
 
     .venv/bin/python benchmarks/real_clips.py [--quick] [--spacings 10 20 30]
         [--no-prelabels] [--checkpoint PATH]
+    .venv/bin/python benchmarks/real_clips.py --chaining [--skip-intervals 4 16]
 """
 
 from __future__ import annotations
@@ -49,6 +56,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 from opencv_doc import examples
 from save_latency import CUT
@@ -56,6 +64,8 @@ from simulated_annotator import METHODS, Service
 
 from assist.keyframes import Keyframe
 from assist.track import MAX_SOLVE_SECONDS
+from model.flow_init import chain_flow
+from opticalflow.engines import DEFAULT_ENGINE, get_engine, skip_flows
 
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = ROOT / "benchmarks" / "data" / "real_labels.json"
@@ -258,11 +268,56 @@ def prelabel_round(
     return found
 
 
+def chaining_round(
+    tracks: list[Track], intervals: list[int]
+) -> dict[tuple[str, str], tuple[list[float], int, int]]:
+    """As :func:`prelabel_round`, rows ``chain`` and ``chain+skips``: each track's first label
+    chained along DIS flow of the decoded clip over the labelled stretch, without and with
+    skips of ``intervals`` frames."""
+    engine = get_engine(DEFAULT_ENGINE)
+    found = {}
+    for track in tracks:
+        first = int(np.argmax(track.visible))
+        t0, t1 = int(track.frames[first]), int(track.frames[-1])
+        frames = decoded(examples() / track.clip, t0, t1)
+        skips = skip_flows(frames, engine, [1, *intervals])
+        forward, backward = skips.pop(1)
+        query = np.array([[0, *track.points[first]]])
+        after = track.frames > t0
+        for row, chosen in (("chain", None), ("chain+skips", skips)):
+            chained = chain_flow(forward, backward, query, skips=chosen)
+            points = np.full((t1 + 1, 2), np.nan)
+            points[t0:] = np.where(chained.occluded[0][:, None], np.nan, chained.points[0])
+            shown = ~np.isnan(points[track.frames[after], 0])
+            found[row, track.name] = (
+                list(errors(track, points, after & track.visible)),
+                int(np.sum(shown == track.visible[after])),
+                int(after.sum()),
+            )
+        print(f"  {track.name}: frames {t0}-{t1} chained", flush=True)
+    return found
+
+
+def decoded(path: Path, t0: int, t1: int) -> np.ndarray:
+    """Frames ``t0 .. t1`` of the clip, RGB (OpenCV's decode, which matches the server's)."""
+    capture = cv2.VideoCapture(str(path))
+    frames = []
+    for t in range(t1 + 1):
+        ok, frame = capture.read()
+        if not ok:
+            raise RuntimeError(f"{path.name} has no frame {t}")
+        if t >= t0:
+            frames.append(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+    capture.release()
+    return np.stack(frames)
+
+
 def report_prelabels(
-    found: dict[tuple[str, str], tuple[list[float], int, int]], tracks: list[Track]
+    found: dict[tuple[str, str], tuple[list[float], int, int]],
+    tracks: list[Track],
+    rows: tuple[str, str] = ("suggestion", "one click"),
 ) -> None:
-    rows = ("suggestion", "one click")
-    print("\npre-labels from each track's first label (the query), against the labels after it")
+    print(f"\n{' and '.join(rows)} from each track's first label, against the labels after it")
     head = "  ".join(f"{r + ': median <=8px vis':>28}" for r in rows)
     print(f"{'track / kind':28} {'labels':>6}  {head}")
 
@@ -294,6 +349,8 @@ def main() -> None:
     parser.add_argument("--spacings", type=int, nargs="+", default=list(SPACINGS))
     parser.add_argument("--no-prelabels", action="store_true", help="skip the model's round")
     parser.add_argument("--checkpoint", default=None, help="server's TAP-Net (default shipped)")
+    parser.add_argument("--chaining", action="store_true", help="the flow stage, no server")
+    parser.add_argument("--skip-intervals", type=int, nargs="+", default=[4, 16])
     args = parser.parse_args()
     clips, tracks = load_tracks()
     spacings = args.spacings
@@ -309,6 +366,10 @@ def main() -> None:
         f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs; "
         f"{len(tracks)} tracks, {sum(len(t.frames) for t in tracks)} labels, K = {spacings}"
     )
+    if args.chaining:
+        found = chaining_round(tracks, args.skip_intervals)
+        report_prelabels(found, tracks, ("chain", "chain+skips"))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         service = Service(Path(tmp) / "data", args.checkpoint)
         try:
