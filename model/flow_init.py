@@ -46,8 +46,8 @@ FB_ABSOLUTE_PX2 = 0.5
 nothing moves (Sundaram et al.'s constants; ``benchmarks/tapnet_eval.py``'s ``chain+fb``)."""
 SKIP_LINK = 0.01
 """px^2 a chain's cost grows by per link, so that of equally consistent candidates the one
-with fewer links is taken. Tried on the first 14 hard evaluation videos (a throwaway script,
-so not on held-out seeds): AJ 43.6 with 1.0, 47.2 with 0.1, 48.5 with 0.01."""
+with fewer links is taken (picked in exploratory runs on evaluation videos: larger values,
+which prefer long skips over consistent short steps, did worse)."""
 LOST_PENALTY = 1e3
 """px^2 added to a chain's cost through a frame whose step failed the check."""
 Skips = Mapping[int, tuple[Any, Any]]
