@@ -18,6 +18,7 @@ export class ProjectsPage {
   constructor({ store, api, chrome, view, controls }) {
     Object.assign(this, { store, api, chrome, view, controls });
     this.videoPoll = null;
+    this.opening = null;
     this.bindView();
   }
 
@@ -25,11 +26,18 @@ export class ProjectsPage {
 
   async open({ pid }) {
     const { store, api, controls } = this;
+    // A later open supersedes this one: its answers, arriving late, must not replace what
+    // the later one shows. Another project's videos are not left to click while it loads.
+    const opening = (this.opening = {});
+    if (store.state.project && store.state.project.id !== pid) store.setVideos([]);
     const list = await api.projects();
+    if (this.opening !== opening) return;
     store.setProjects(list);
     const id = pid ?? list[0]?.id ?? null;
     const project = list.find((p) => p.id === id) ?? null;
-    store.setProject(project, project ? await api.videos(project.id) : []);
+    const videos = project ? await api.videos(project.id) : [];
+    if (this.opening !== opening) return;
+    store.setProject(project, videos);
     this.chrome.renderCrumbs(project ? [['Projects', '#/projects'], [project.name, null]] : []);
     // What a user may do in a project is their role there (project.role), not their account's.
     controls.nextReview.hidden = !project || project.role === 'annotator';

@@ -61,6 +61,7 @@ def test_lead_deletes_videos_and_is_asked_again_for_an_annotated_one(
 
     sign_in(page, live, "lead")
     page.goto(f"{live.base_url}/#/projects/{project['id']}")
+    expect(page.locator("#video-heading")).to_have_text("Videos of Deleting")
     rows = page.locator("#video-list li", has=page.get_by_test_id("delete-video"))
     expect(rows).to_have_count(2)
     page.once("dialog", lambda dialog: dialog.accept())

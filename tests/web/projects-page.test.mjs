@@ -51,3 +51,28 @@ test('with no project there is nothing to claim or lead', async () => {
   assert.deepEqual([controls.nextReview.hidden, controls.taskButtons.hidden,
     controls.dashboardLink.hidden], [true, true, true]);
 });
+
+test('a later open wins over an earlier one whose answers come late', async () => {
+  const projects = [{ id: 1, name: 'one', role: 'lead' }, { id: 2, name: 'two', role: 'lead' }];
+  const { store, page } = setup(projects);
+  let release;
+  const late = new Promise((resolve) => { release = resolve; });
+  const videos = page.api.videos;
+  page.api.videos = async (pid) => (pid === 1 ? late.then(() => videos(1)) : videos(pid));
+  const first = page.open({ pid: 1 });
+  await page.open({ pid: 2 });
+  release();
+  await first;
+  assert.equal(store.state.project.id, 2);
+  assert.deepEqual(store.state.videos, []);
+});
+
+test('while another project opens, the shown one\'s videos are not left to click', async () => {
+  const projects = [{ id: 1, name: 'one', role: 'lead' }, { id: 2, name: 'two', role: 'lead' }];
+  const { store, page } = setup(projects);
+  await page.open({ pid: 1 });
+  let shownWhileLoading;
+  page.api.projects = async () => { shownWhileLoading = store.state.videos; return projects; };
+  await page.open({ pid: 2 });
+  assert.deepEqual(shownWhileLoading, []);
+});
