@@ -19,8 +19,9 @@ assist engine can grow here without its callers changing. Rules (DESIGN.md, "Tra
   :class:`GapCache` that answer is kept and the exact search goes on in the background
   (:data:`FINISH_SECONDS`), so the next save of the same keyframes is both quick and exact;
 - after the last keyframe of a segment without ``EXIT``: with flow, the point follows the
-  forward flow to the end of the video (:func:`propagate`), occluded on frames where it lies
-  outside the image; without flow it is held where it was clicked;
+  forward flow to the end of the video (:func:`propagate`, stepping over occluders along the
+  flow's skips where the video has them), occluded on frames where it lies outside the
+  image; without flow it is held where it was clicked;
 - :class:`Limits` bound the work of one call whatever the keyframes: a flow gap longer than
   ``max_gap`` frames is a straight line, the propagation stops after ``max_propagate``
   frames (the point then stays where it got to), and gaps still unsolved after ``seconds``
@@ -50,7 +51,8 @@ from scipy.linalg import solveh_banded
 
 from assist.keyframes import Keyframe, segments
 from assist.shortest_path import SearchTooLarge, solve
-from opticalflow.fields import VideoFlow, flow_at
+from opticalflow.chains import chain_flow
+from opticalflow.fields import VideoFlow
 
 # "imported": a track from a TAP-Vid dataset. Its keyframes sit on every visible frame, so
 # they are its dense track; it is never re-interpolated from the flow (linear where edited).
@@ -262,7 +264,7 @@ def dense_track(
         key = (flow_key, "propagate", last.t, last.x, last.y, end)
         ahead = store.get(key) if store is not None else None
         if ahead is None:
-            ahead = (propagate(flow.forward, (last.x, last.y), last.t, end), None)
+            ahead = (propagate(flow, (last.x, last.y), last.t, end), None)
             if store is not None:
                 store.put(key, ahead)
         path = np.concatenate([ahead[0], np.repeat(ahead[0][-1:], n_frames - 1 - end, axis=0)])
@@ -399,19 +401,16 @@ def _bilinear(
     return value, np.stack([du, dv], axis=-1)
 
 
-def propagate(forward: Any, start: tuple[float, float], t0: int, t1: int) -> np.ndarray:
+def propagate(flow: VideoFlow, start: tuple[float, float], t0: int, t1: int) -> np.ndarray:
     """Positions ``[t1 - t0 + 1, 2]`` of the point ``start`` of frame ``t0`` carried along the
-    forward flow to frame ``t1``: bilinear flow at the current sub-pixel position,
-    nearest-pixel flow outside the image (the paper's RAFT baseline), read with
-    :func:`opticalflow.fields.flow_at`."""
-    out = np.empty((t1 - t0 + 1, 2))
-    out[0] = start
-    x, y = float(out[0, 0]), float(out[0, 1])
-    for k, t in enumerate(range(t0, t1), start=1):
-        dx, dy = flow_at(forward, t, x, y)
-        x, y = x + dx, y + dy
-        out[k] = x, y
-    return out
+    flow to frame ``t1``: bilinear flow at the current sub-pixel position, nearest-pixel flow
+    outside the image (the paper's RAFT baseline), each step taken from the frame before or,
+    where the flow has them, from a skip further back whose chain agrees better with the
+    backward flow (:func:`opticalflow.chains.chain_flow`): a skip steps over an occluder that
+    would drag a frame-by-frame chain away with it."""
+    query = np.array([[t0, *start]], np.float64)
+    chained = chain_flow(flow.forward, flow.backward, query, skips=flow.skips, span=(t0, t1))
+    return chained.points[0, t0 : t1 + 1]
 
 
 def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:

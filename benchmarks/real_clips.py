@@ -31,7 +31,7 @@ through ``/interpolate`` (``assist``: the point propagated on the stored flow to
 the video, visible throughout).
 
 ``--chaining``: instead, no server; the flow stage of the two-stage tracker
-(``model.flow_init.chain_flow``) from each track's first label, on DIS flow of the decoded
+(``opticalflow.chains.chain_flow``) from each track's first label, on DIS flow of the decoded
 frames (the server's engine) over the labelled stretch, without and with skips (flow between
 frames ``--skip-intervals`` apart, default 4 and 16, at the clip's own size), scored as the
 pre-labels are (occluded where the chain leaves the image or fails the forward-backward check).
@@ -64,7 +64,7 @@ from simulated_annotator import METHODS, Service
 
 from assist.keyframes import Keyframe
 from assist.track import MAX_SOLVE_SECONDS
-from model.flow_init import chain_flow
+from opticalflow.chains import chain_flow
 from opticalflow.engines import DEFAULT_ENGINE, get_engine, skip_flows
 
 ROOT = Path(__file__).resolve().parents[1]

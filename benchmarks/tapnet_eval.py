@@ -14,7 +14,7 @@ seen in training. Queries follow TAP-Vid: ``first`` (each track's first visible 
 The baseline is the paper's RAFT baseline with DIS flow (``opticalflow.engines`` default engine):
 from the query point, step frame by frame along forward flow (and backward flow for frames
 before the query), the flow sampled bilinearly at the current point (nearest pixel outside
-the frame; ``model.flow_init.chain_flow``, the flow stage of the two-stage tracker); a point
+the frame; ``opticalflow.chains.chain_flow``, the flow stage of the two-stage tracker); a point
 is occluded exactly when it lies outside the frame (``dis-chain``). The headroom rows take
 chaining apart: ``chain+fb`` also marks occluded every frame where the step into it fails
 the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``, Sundaram et al.
@@ -22,7 +22,7 @@ the forward-backward check (``|w + w'|^2 > 0.01 (|w|^2 + |w'|^2) + 0.5``, Sundar
 chaining's positions with the true occlusion (what perfect visibility would give);
 ``true+chain-vis`` and ``true+fb-vis`` the true positions with chaining's visibility,
 without and with the check (what perfect positions would give). ``skip-chain`` chains
-with skips as well (``model.flow_init``: flow between frames 2-32 apart, ``--skips``, each
+with skips as well (``opticalflow.chains``: flow between frames 2-32 apart, ``--skips``, each
 step from whichever frame behind gives the most consistent chain, after MFT), occluded
 where it leaves the image or its chosen step fails the check. ``two-stage`` is
 ``model.two_stage.TwoStagePredictor`` on the same flow with the same TAP-Net and the refiner
@@ -50,7 +50,6 @@ import numpy as np
 import torch
 
 from model.checkpoint import DEFAULT_CHECKPOINT
-from model.flow_init import chain_flow
 from model.refiner import load_refiner
 from model.tapnet import TapNetPredictor
 from model.tapvid import (
@@ -62,6 +61,7 @@ from model.tapvid import (
 )
 from model.training import EVAL_SEED_BASE
 from model.two_stage import TwoStagePredictor
+from opticalflow.chains import chain_flow
 from opticalflow.engines import SKIP_INTERVALS, get_engine, skip_flows
 from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_video
@@ -120,8 +120,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
             q = sample(truth.occluded, truth.points, frames)
             txy = q["query_points"][0][:, [0, 2, 1]]  # (t, y, x) -> (t, x, y)
             start = time.perf_counter()
-            flow = ArrayFlow(forward, backward)
-            stages = two_stage.initialise(features, flow, txy, size, skips)
+            flow = ArrayFlow(forward, backward, skips)
+            stages = two_stage.initialise(features, flow, txy, size)
             staged = two_stage.output(two_stage.refine(features, stages), size)[:2]
             seconds["two-stage"] += time.perf_counter() - start
             scale = np.array([predictor.size / SIZE] * 2)

@@ -1,7 +1,7 @@
 """Two-stage tracking (issue 13, item 3): the flow for where a point goes, TAP-Net's global
 match to re-find it once the flow has lost it, a learned refiner against the query's look.
 
-1. **Flow stage** (``model.flow_init``): each query chained along the video's flow both
+1. **Flow stage** (``opticalflow.chains``): each query chained along the video's flow both
    ways from its query frame, every step checked forward-backward.
 2. **Global match**: TAP-Net as published (``model.network.TapNet``: cost volume of the
    query's feature against every frame, per-frame position and occlusion heads) gives an
@@ -36,9 +36,9 @@ import torch
 
 from model.config import RefinerConfig
 from model.cost_volume import sample_query_features
-from model.flow_init import FlowTracks, Skips, chain_flow
 from model.refiner import Estimate, Refiner, query_windows, sample_windows
 from model.tapnet import TapNetPredictor
+from opticalflow.chains import FlowTracks, chain_flow
 from opticalflow.engines import DEFAULT_ENGINE, get_engine
 from opticalflow.fields import ArrayFlow, VideoFlow
 
@@ -136,7 +136,6 @@ class TwoStagePredictor:
         frames: np.ndarray,
         queries: np.ndarray,
         flow: VideoFlow | None = None,
-        skips: Skips | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Track each query through every frame.
 
@@ -145,9 +144,8 @@ class TwoStagePredictor:
                 are such arrays), as ``TapNetPredictor.predict``.
             queries: ``[N, 3]`` as ``(t, x, y)``: frame index (rounded) and image pixels.
             flow: the video's flow at ``H x W`` (``forward`` / ``backward`` ``[T-1, H, W,
-                2]``); :meth:`compute_flow` when ``None``.
-            skips: flow between frames further apart, for the flow stage to choose from
-                (``model.flow_init.chain_flow``).
+                2]``, and its ``skips`` for the flow stage to choose from,
+                ``opticalflow.chains.chain_flow``); :meth:`compute_flow` when ``None``.
 
         Returns:
             points ``[N, T, 2]`` float32 ``(x, y)`` image pixels, occluded ``[N, T]`` bool and
@@ -159,7 +157,7 @@ class TwoStagePredictor:
         size = frames.shape[1:3]
         flow = flow if flow is not None else self.compute_flow(frames)
         features = self.features(frames)
-        start = self.initialise(features, flow, queries, size, skips)
+        start = self.initialise(features, flow, queries, size)
         return self.output(self.refine(features, start), size)
 
     @torch.no_grad()
@@ -178,9 +176,8 @@ class TwoStagePredictor:
         flow: VideoFlow,
         queries: np.ndarray,
         size: tuple[int, int],
-        skips: Skips | None = None,
     ) -> Start:
-        """The flow stage (with ``skips``, if given, to choose from) and the global match
+        """The flow stage (with the flow's skips to choose from) and the global match
         (:class:`Start`) for ``queries`` ``[N, 3]`` ``(t, x, y)`` in pixels of ``size``
         ``(H, W)`` frames, the flow's size."""
         n_frames = features.shape[1]
@@ -192,11 +189,11 @@ class TwoStagePredictor:
 
         # 1. The flow stage and the global match; 2. re-found where the flow lost the point.
         query_features, matched, seen = self._global_match(features, local)
-        chained = chain_flow(flow.forward, flow.backward, queries, skips=skips)
+        chained = chain_flow(flow.forward, flow.backward, queries, skips=flow.skips)
         better = self._refinds(features, query_features, matched, chained.points * scale)
         trusted = seen[0].cpu().numpy() & better & ~chained.outside
         anchors = matched[0].cpu().numpy().astype(np.float64) / scale
-        chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted, skips)
+        chained = chain_flow(flow.forward, flow.backward, queries, anchors, trusted, flow.skips)
 
         positions = self._tensor(chained.points * scale)[None]  # [1, N, T, 2] model px
         occluded = self._tensor(chained.occluded.astype(np.float32))[None]  # [1, N, T]

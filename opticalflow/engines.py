@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import functools
 from abc import ABC, abstractmethod
+from collections import deque
 from collections.abc import Callable, Iterable
 from typing import Any, Literal, Protocol
 
@@ -160,11 +161,13 @@ def get_engine(name: str = DEFAULT_ENGINE, **options: Any) -> FlowEngine:
 
 
 class FlowSink(Protocol):
-    """Where :func:`compute_video_flow` puts its output (``FlowStore`` implements it)."""
+    """Where :func:`compute_video_flow` puts its output (``FlowStore`` implements it):
+    ``intervals`` are the frame intervals it takes, 1 (consecutive frames) and any skips."""
 
     n_pairs: int
+    intervals: tuple[int, ...]
 
-    def write(self, direction: Direction, i: int, flow: np.ndarray) -> int: ...
+    def write(self, direction: Direction, i: int, flow: np.ndarray, interval: int = 1) -> int: ...
 
     def mark_complete(self) -> None: ...
 
@@ -175,30 +178,35 @@ def compute_video_flow(
     sink: FlowSink,
     on_progress: Callable[[float], None] | None = None,
 ) -> None:
-    """Forward and backward flow of every consecutive pair of ``frames``, into ``sink``.
+    """Forward and backward flow of every pair of ``frames`` ``k`` apart, for each interval
+    ``k`` of ``sink.intervals``, into ``sink``.
 
     ``frames`` may be any iterable (a decoder's generator is fine) and must yield exactly
-    ``sink.n_pairs + 1`` frames; only two prepared frames and one pair of flow are held at a
-    time. Pairs are computed and written in turn: a writer thread beside OpenCV's own threads
-    made the whole slower on two cores (``benchmarks/flow_speed.py``). ``on_progress`` gets
-    the fraction of pairs written after each pair, 1.0 only after ``sink.mark_complete()``.
-    If anything fails the sink is left incomplete and the error propagates.
+    ``sink.n_pairs + 1`` frames; only the last ``max(intervals) + 1`` prepared frames and one
+    field of flow are held at a time. Fields are computed and written in turn: a writer
+    thread beside OpenCV's own threads made the whole slower on two cores
+    (``benchmarks/flow_speed.py``). ``on_progress`` gets the fraction of fields written after
+    each frame, 1.0 only after ``sink.mark_complete()``. If anything fails the sink is left
+    incomplete and the error propagates.
     """
-    n_pairs = sink.n_pairs
-    previous = None
-    n_frames = 0
+    n_pairs, intervals = sink.n_pairs, sink.intervals
+    total = sum(n_pairs + 1 - k for k in intervals)
+    recent: deque[Any] = deque(maxlen=max(intervals) + 1)  # recent[-1 - k]: k frames back
+    n_frames = done = 0
     for frame in frames:
         n_frames += 1
         if n_frames > n_pairs + 1:
             break
-        current = engine.prepare(frame)
-        if previous is not None:
-            i = n_frames - 2
-            sink.write("forward", i, engine.compute_prepared(previous, current))
-            sink.write("backward", i, engine.compute_prepared(current, previous))
-            if on_progress is not None and i + 1 < n_pairs:
-                on_progress((i + 1) / n_pairs)
-        previous = current
+        recent.append(engine.prepare(frame))
+        current = recent[-1]
+        for k in intervals:
+            if k < len(recent):
+                before, i = recent[-1 - k], n_frames - 1 - k
+                sink.write("forward", i, engine.compute_prepared(before, current), k)
+                sink.write("backward", i, engine.compute_prepared(current, before), k)
+                done += 1
+        if on_progress is not None and 0 < done < total:
+            on_progress(done / total)
     if n_frames != n_pairs + 1:
         more = "more than" if n_frames > n_pairs + 1 else f"only {n_frames}, not"
         raise ValueError(f"the video has {more} the {n_pairs + 1} frames the flow sink expects")
@@ -208,7 +216,7 @@ def compute_video_flow(
 
 
 SKIP_INTERVALS = (2, 4, 8, 16, 32)
-"""Frame intervals of :func:`skip_flows` by default (``model.flow_init`` chooses among them)."""
+"""Frame intervals of :func:`skip_flows` by default (``opticalflow.chains`` chooses among them)."""
 
 
 def skip_flows(
@@ -216,7 +224,7 @@ def skip_flows(
 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Flow between frames ``k`` apart for each interval ``k`` shorter than the video:
     ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``, ``forward_k[i]`` from frame
-    ``i`` to ``i + k`` and ``backward_k[i]`` back (``model.flow_init.Skips``). Holds every
+    ``i`` to ``i + k`` and ``backward_k[i]`` back (``opticalflow.fields.Skips``). Holds every
     prepared frame and all the flow in memory: for clips, not whole long videos."""
     prepared = [engine.prepare(frame) for frame in frames]
     out = {}

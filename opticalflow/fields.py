@@ -13,19 +13,27 @@ only those blocks.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+
+Skips = Mapping[int, tuple[Any, Any]]
+"""Flow between frames ``k`` apart: ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``,
+``forward_k[i]`` from frame ``i`` to ``i + k`` and ``backward_k[i]`` from ``i + k`` to ``i``."""
 
 
 class VideoFlow(Protocol):
     """A video's flow: ``forward[i]`` maps frame ``i`` to ``i + 1``, ``backward[i]`` frame
     ``i + 1`` to ``i``; each ``[n_pairs, H, W, 2]`` with ``.shape`` and numpy basic indexing
-    (``[i]`` and ``[i, r0:r1, c0:c1]``). ``opticalflow.store.FlowStore`` is one."""
+    (``[i]`` and ``[i, r0:r1, c0:c1]``); ``skips`` (:data:`Skips`, perhaps empty) the flow
+    between frames further apart, indexed the same way. ``opticalflow.store.FlowStore`` is
+    one."""
 
     forward: Any
     backward: Any
+    skips: Skips
 
 
 @dataclass(frozen=True)
@@ -34,6 +42,7 @@ class ArrayFlow:
 
     forward: np.ndarray
     backward: np.ndarray
+    skips: Skips = field(default_factory=dict)
 
 
 def flow_at(field: Any, t: int, x: float, y: float) -> tuple[float, float]:
@@ -68,6 +77,8 @@ def sample_flow(field: Any, t: int, xy: np.ndarray) -> np.ndarray:
     points spread over a 1080p frame never read (or copy) the whole of it."""
     if len(xy) == 0:
         return np.zeros((0, 2))
+    if len(xy) == 1:  # one point (the assist's propagation): plain floats are 5x faster
+        return np.array([flow_at(field, t, float(xy[0, 0]), float(xy[0, 1]))])
     h, w = field.shape[1], field.shape[2]
     u = np.clip(xy[:, 0] - 0.5, 0, w - 1)
     v = np.clip(xy[:, 1] - 0.5, 0, h - 1)

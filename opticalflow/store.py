@@ -3,7 +3,9 @@
 A 250-frame 1080p video has 249 frame pairs; as float32 its flow is 4.1 GB per direction. The
 track assist needs all of it but reads it in pieces (a few frames, a window around a point),
 so it is stored here as a zarr v3 group with two arrays, ``forward`` and ``backward``, each of
-logical shape ``[n_pairs, H, W, 2]`` (``flow[i, row, col] = (dx, dy)``, DESIGN.md).
+logical shape ``[n_pairs, H, W, 2]`` (``flow[i, row, col] = (dx, dy)``, DESIGN.md). A store
+may also hold flow between frames ``k`` apart (``forward_4``, ``backward_4``, ...: *skips*,
+which let a chained point step over an occluder, ``opticalflow.chains``), stored the same way.
 
 Layout: each frame pair of a direction is one stored object, a zarr *shard*, made of
 ``block x block``-pixel inner chunks (:data:`DEFAULT_BLOCK`, 64) and ending in zarr's index
@@ -541,11 +543,14 @@ _PROTOTYPE = default_buffer_prototype()
 
 class FlowStore:
     """A video's forward and backward flow, in a folder or any zarr store (see the module
-    docstring).
+    docstring), and optionally flow between frames further apart.
 
     ``forward[i]`` maps frame ``i`` to ``i + 1``, ``backward[i]`` frame ``i + 1`` to ``i``.
-    Create with :meth:`create`, fill with :meth:`write`, finish with :meth:`mark_complete`;
-    read with :meth:`open`.
+    ``skips[k]`` is ``(forward_k, backward_k)``, each ``[n_pairs + 1 - k, H, W, 2]``:
+    ``forward_k[i]`` maps frame ``i`` to ``i + k`` and ``backward_k[i]`` back
+    (``opticalflow.fields.Skips``; empty for a store made without them). Create with
+    :meth:`create`, fill with :meth:`write`, finish with :meth:`mark_complete`; read with
+    :meth:`open`.
     """
 
     def __init__(self, group: zarr.Group) -> None:
@@ -553,14 +558,25 @@ class FlowStore:
         if attrs.get("format") != FORMAT or attrs.get("version") != VERSION:
             raise ValueError(f"not a version-{VERSION} flow store: {attrs.get('format')!r}")
         self._group = group
-        self._arrays: dict[Direction, zarr.Array] = {d: group[d] for d in DIRECTIONS}  # type: ignore[misc]
+        self.intervals: tuple[int, ...] = (1, *attrs.get("skips", ()))
+        """The frame intervals stored: 1 (``forward`` / ``backward``), then the skips."""
+        self._arrays: dict[tuple[Direction, int], zarr.Array] = {
+            (d, k): group[_array_name(d, k)]  # type: ignore[misc]
+            for k in self.intervals
+            for d in DIRECTIONS
+        }
         self.identity = _identity(group)
         """Changes whenever the store is written anew (None while incomplete): a cache key."""
-        names = {d: None if self.identity is None else (self.identity, d) for d in DIRECTIONS}
-        self.forward = FlowArray(self._arrays["forward"], names["forward"])
-        self.backward = FlowArray(self._arrays["backward"], names["backward"])
+        self._flows = {
+            key: FlowArray(array, None if self.identity is None else (self.identity, *key))
+            for key, array in self._arrays.items()
+        }
+        self.forward, self.backward = self._flows["forward", 1], self._flows["backward", 1]
+        self.skips: dict[int, tuple[FlowArray, FlowArray]] = {
+            k: (self._flows["forward", k], self._flows["backward", k]) for k in self.intervals[1:]
+        }
         self.n_pairs, self.height, self.width, _ = self.forward.shape
-        self._written: dict[Direction, set[int]] = {d: set() for d in DIRECTIONS}
+        self._written: dict[tuple[Direction, int], set[int]] = {key: set() for key in self._flows}
 
     @classmethod
     def create(
@@ -571,29 +587,38 @@ class FlowStore:
         width: int,
         block: int = DEFAULT_BLOCK,
         overwrite: bool = False,
+        skips: Iterable[int] = (),
     ) -> FlowStore:
         """An empty, incomplete store for ``n_pairs`` frame pairs of ``height x width``,
-        each pair one shard of ``block x block``-pixel blocks.
+        each pair one shard of ``block x block``-pixel blocks; with ``skips``, flow between
+        frames that many apart as well (intervals longer than the video are left out).
 
         Raises if something exists at ``path`` unless ``overwrite``.
         """
         if n_pairs < 1 or height < 1 or width < 1 or block < 1:
             raise ValueError("n_pairs, height, width and block must be positive")
+        kept = sorted({int(k) for k in skips})
+        if kept and kept[0] < 2:
+            raise ValueError(f"skip intervals must be 2 or more frames, not {kept[0]}")
+        kept = [k for k in kept if k <= n_pairs]
         shard = (1, math.ceil(height / block) * block, math.ceil(width / block) * block, 2)
         group = zarr.open_group(_where(path), mode="w" if overwrite else "w-", zarr_format=3)
-        for direction in DIRECTIONS:
-            group.create_array(
-                direction,
-                shape=(n_pairs, height, width, 2),
-                chunks=(1, block, block, 2),
-                shards=shard,
-                dtype="int16",
-                fill_value=MISSING,
-                filters=[TransposeCodec(order=(0, 3, 1, 2)), Delta2D()],
-                serializer=BytesCodec(),
-                compressors=[BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)],
-                dimension_names=("pair", "row", "col", "component"),
-            )
+        for k in (1, *kept):
+            for direction in DIRECTIONS:
+                group.create_array(
+                    _array_name(direction, k),
+                    shape=(n_pairs + 1 - k, height, width, 2),
+                    chunks=(1, block, block, 2),
+                    shards=shard,
+                    dtype="int16",
+                    fill_value=MISSING,
+                    filters=[TransposeCodec(order=(0, 3, 1, 2)), Delta2D()],
+                    serializer=BytesCodec(),
+                    compressors=[
+                        BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)
+                    ],
+                    dimension_names=("pair", "row", "col", "component"),
+                )
         group.attrs.update(
             {
                 "format": FORMAT,
@@ -601,6 +626,7 @@ class FlowStore:
                 "scale": SCALE,
                 "complete": False,
                 "store_id": uuid.uuid4().hex,
+                "skips": kept,
             }
         )
         return cls(group)
@@ -618,33 +644,41 @@ class FlowStore:
     def complete(self) -> bool:
         return bool(self._group.attrs.get("complete", False))
 
-    def write(self, direction: Direction, i: int, flow: np.ndarray) -> int:
-        """Store pair ``i`` of ``direction`` (float ``[H, W, 2]``); returns how many
-        components were clipped to ``+-MAX_FLOW``."""
+    def write(self, direction: Direction, i: int, flow: np.ndarray, interval: int = 1) -> int:
+        """Store pair ``i`` of ``direction`` (float ``[H, W, 2]``) between frames
+        ``interval`` apart; returns how many components were clipped to ``+-MAX_FLOW``."""
         if direction not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, not {direction!r}")
-        if not 0 <= i < self.n_pairs:
-            raise IndexError(f"pair {i} is outside 0..{self.n_pairs - 1}")
+        if interval not in self.intervals:
+            raise ValueError(f"interval {interval} is not stored: {self.intervals}")
+        target = self._flows[direction, interval]
+        if not 0 <= i < len(target):
+            raise IndexError(f"pair {i} is outside 0..{len(target) - 1}")
         if flow.shape != (self.height, self.width, 2):
             raise ValueError(
                 f"flow must be {(self.height, self.width, 2)}, got {tuple(flow.shape)}"
             )
         codes, clipped = quantize(flow)
-        (self.forward if direction == "forward" else self.backward)._write(i, codes)
-        self._written[direction].add(i)
+        target._write(i, codes)
+        self._written[direction, interval].add(i)
         return clipped
 
     def mark_complete(self) -> None:
-        """Record that every pair of both directions is stored; raises if this writer has
-        not written them all."""
-        missing = sum(self.n_pairs - len(self._written[d]) for d in DIRECTIONS)
+        """Record that every pair of every array is stored; raises if this writer has not
+        written them all."""
+        missing = sum(len(self._flows[key]) - len(done) for key, done in self._written.items())
         if missing:
             raise IncompleteFlowStoreError(f"{missing} flow fields were not written")
         self._group.attrs["complete"] = True
 
     def nbytes_stored(self) -> int:
-        """Bytes the two arrays occupy (their chunks and metadata)."""
+        """Bytes the arrays occupy (their chunks and metadata)."""
         return sum(int(array.nbytes_stored()) for array in self._arrays.values())
+
+
+def _array_name(direction: Direction, interval: int) -> str:
+    """``forward`` / ``backward`` for consecutive frames, ``forward_4`` for frames 4 apart."""
+    return direction if interval == 1 else f"{direction}_{interval}"
 
 
 def _where(path: Location) -> str | Store | StorePath:

@@ -95,6 +95,14 @@ class Settings:
         "Optical flow engine of the track assist (opticalflow.engines: dis, dis-medium, dis-fast, "
         "farneback); 'off' computes no flow, so every track interpolates linearly.",
     )
+    flow_skips: str = _setting(
+        "16",
+        "Frame intervals, comma-separated, of the extra flow stored with each video's "
+        "(between frames that many apart), so that a point chained along the flow steps over "
+        "an occluder instead of being dragged off by it: the track after a lone ENTER and the "
+        "pre-labels use it. Each interval costs about as much flow time and space again as "
+        "the video's own; empty stores none.",
+    )
     flow_tile_cache_mb: int = _setting(
         256,
         "Decoded flow tiles kept in memory per process, in MiB, so that saves do not decode "
@@ -108,6 +116,20 @@ class Settings:
     model_threads: int = _setting(
         1, "CPU threads torch may use for pre-label and score jobs (process-wide)."
     )
+
+    def __post_init__(self) -> None:
+        self.skip_intervals  # noqa: B018 (refused at start, not at the first flow job)
+
+    @property
+    def skip_intervals(self) -> tuple[int, ...]:
+        """``flow_skips`` as frame intervals."""
+        parts = [p.strip() for p in self.flow_skips.split(",") if p.strip()]
+        if not all(p.isdigit() and int(p) >= 2 for p in parts):
+            raise ValueError(
+                f"setting flow_skips: {self.flow_skips!r} is not a comma-separated list of "
+                "frame intervals of 2 or more"
+            )
+        return tuple(sorted({int(p) for p in parts}))
 
     @property
     def media_root(self) -> Path:

@@ -7,7 +7,7 @@ scaled by 256/W, y by 256/H, as TAP-Vid measures):
 
 - **position** (:func:`chain_offsets`): every visible annotated frame is chained along the
   flow up to :data:`WINDOW` frames both ways (:func:`chain_all`), each step checked against
-  the reverse flow where it lands (``model.flow_init``'s forward-backward test, as the
+  the reverse flow where it lands (``opticalflow.chains``'s forward-backward test, as the
   assist's hints and the two-stage tracker check it); a chain that fails it or leaves the
   image stops. Where the annotation is right on two frames, the chain from one lands on
   the other up to the flow's error; where a frame is wrong (a drift, a jump onto another
@@ -45,7 +45,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from model.flow_init import FB_ABSOLUTE_PX2, FB_RELATIVE
+from opticalflow.chains import FB_ABSOLUTE_PX2, FB_RELATIVE
 from opticalflow.fields import sample_flow
 
 SIZE = 256  # the frames' side: distances are measured at SIZE x SIZE, as TAP-Vid's
@@ -94,7 +94,7 @@ def chain_all(flow: Any, points: np.ndarray, starts: np.ndarray, window: int) ->
     """Chain the point of every frame in ``starts`` (``[T]`` bool, ``points`` ``[T, 2]``)
     along ``flow`` (``forward``/``backward`` ``[T-1, H, W, 2]``) up to ``window`` frames both
     ways, each step checked against the reverse flow where it lands (as
-    ``model.flow_init.chain_flow``). One window read of each flow field per frame pair and
+    ``opticalflow.chains.chain_flow``). One window read of each flow field per frame pair and
     direction, covering every chain crossing that pair."""
     n = len(points)
     height, width = flow.forward.shape[1], flow.forward.shape[2]

@@ -144,7 +144,8 @@ def _frames(context: JobContext, video_id: int, n_frames: int, ext: str) -> Iter
 
 
 def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
-    """Forward and backward flow of a ready video (default engine) into its flow store.
+    """Forward and backward flow of a ready video (default engine) into its flow store, with
+    the skips of the ``flow_skips`` setting.
 
     Always starts over: whatever an interrupted attempt left is replaced, and the store is
     marked complete only after its last pair, so a crash never leaves a store that opens.
@@ -174,7 +175,12 @@ def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
 
     if n_frames > 1:  # a single frame has no pairs: nothing to follow
         store = FlowStore.create(
-            context.media.flow_location(video_id), n_frames - 1, height, width, overwrite=True
+            context.media.flow_location(video_id),
+            n_frames - 1,
+            height,
+            width,
+            overwrite=True,
+            skips=context.settings.skip_intervals,
         )
         frames = _frames(context, video_id, n_frames, ext)
         compute_video_flow(frames, engine, store, on_progress=progress)

@@ -141,11 +141,11 @@ def test_open_segment_propagates_and_is_occluded_outside_the_frame() -> None:
 def test_propagation_samples_flow_bilinearly_and_returns_inside() -> None:
     forward = np.zeros((4, H, W, 2), np.float32)
     forward[0, 5, 5] = (2.0, 0.0)  # pixel centre (5.5, 5.5); its neighbours have zero flow
-    from_half = propagate(forward, (5.75, 5.5), 0, 1)  # a quarter of the way to column 6
+    from_half = propagate(ArrayFlow(forward, -forward), (5.75, 5.5), 0, 1)  # 1/4 to col 6
     np.testing.assert_allclose(from_half[1], [5.75 + 1.5, 5.5])
     forward[:] = (-3.0, 0.0)
     forward[1:] = (3.0, 0.0)  # leaves to the left, then comes back
-    path = propagate(forward, (1.0, 10.0), 0, 3)
+    path = propagate(ArrayFlow(forward, -forward), (1.0, 10.0), 0, 3)
     np.testing.assert_allclose(path[:, 0], [1.0, -2.0, 1.0, 4.0])
     flow = ArrayFlow(
         forward=np.concatenate([forward, np.zeros((T - 5, H, W, 2), np.float32)]),
@@ -179,7 +179,28 @@ def test_propagation_in_plain_floats_is_the_bilinear_sampler_bit_for_bit() -> No
         start = (rng.uniform(-3, width + 3), rng.uniform(-3, height + 3))
         if trial % 4 == 0:  # on pixel centres and edges exactly
             start = (rng.integers(0, width + 1) + 0.5 * rng.integers(0, 2), 0.5 * height)
-        assert np.array_equal(propagate(forward, start, 0, n), reference(forward, start, n))
+        path = propagate(ArrayFlow(forward, -forward), start, 0, n)
+        assert np.array_equal(path, reference(forward, start, n))
+
+
+def test_after_a_lone_enter_the_point_steps_over_an_occluder_along_the_skips() -> None:
+    # A static point; an occluder moving right at 3 px/frame covers it on frames 5-8, where
+    # the frame-by-frame flow carries it away (and the backward flow does not bring it back).
+    # The flow between frames 4 apart sees the point again: the track holds still.
+    n = 16
+    forward = np.zeros((n - 1, H, W, 2), np.float32)
+    backward = np.zeros_like(forward)
+    forward[4:8, 5:15, 5:15] = (3.0, 0.0)
+    backward[4:8] = (0.5, 0.0)  # points where the occluder lands do not lead back
+    skip = np.zeros((n - 4, H, W, 2), np.float32)
+    no_skips = ArrayFlow(forward, backward)
+    with_skips = ArrayFlow(forward, backward, {4: (skip, skip)})
+    enter = keys(kf(0, 10.0, 10.0, "ENTER"))
+    dragged = dense_track(enter, n, "assist", no_skips).points
+    held = dense_track(enter, n, "assist", with_skips).points
+    assert np.abs(dragged[8:] - [10.0, 10.0]).max() > 5
+    np.testing.assert_allclose(held[8:], [[10.0, 10.0]] * (n - 8))
+    np.testing.assert_allclose(held[:5], [[10.0, 10.0]] * 5)
 
 
 def test_assist_is_sub_pixel_on_real_flow() -> None:
@@ -188,12 +209,12 @@ def test_assist_is_sub_pixel_on_real_flow() -> None:
     video = make_translation_video(0, 25, 48, 64, velocity=(0.7, -0.3), noise_sigma=1.0)
 
     class Sink:
-        n_pairs = 24
+        n_pairs, intervals = 24, (1,)
 
         def __init__(self) -> None:
             self.flow = {d: np.zeros((24, 48, 64, 2), np.float32) for d in ("forward", "backward")}
 
-        def write(self, direction: str, i: int, f: np.ndarray) -> int:
+        def write(self, direction: str, i: int, f: np.ndarray, interval: int = 1) -> int:
             self.flow[direction][i] = f
             return 0
 

@@ -12,11 +12,11 @@ import pytest
 import torch
 
 from model.config import RefinerConfig, TapNetConfig
-from model.flow_init import chain_flow
 from model.network import TapNet
 from model.refiner import Refiner
 from model.tapnet import TapNetPredictor
 from model.two_stage import TwoStagePredictor
+from opticalflow.chains import chain_flow
 from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_video
 from scenes.hard import make_video as make_hard

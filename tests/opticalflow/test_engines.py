@@ -112,16 +112,20 @@ def test_default_engine_runs_medium_up_to_720p_and_fast_above() -> None:
 class MemorySink:
     """Collects what compute_video_flow writes."""
 
-    def __init__(self, n_pairs: int) -> None:
+    def __init__(self, n_pairs: int, skips: tuple[int, ...] = ()) -> None:
         self.n_pairs = n_pairs
-        self.fields: dict[tuple[str, int], np.ndarray] = {}
+        self.intervals = (1, *skips)
+        self.fields: dict[tuple[str, int] | tuple[str, int, int], np.ndarray] = {}
         self.order: list[tuple[str, int]] = []
         self.completed = False
 
-    def write(self, direction: str, i: int, flow: np.ndarray) -> int:
+    def write(self, direction: str, i: int, flow: np.ndarray, interval: int = 1) -> int:
         assert not self.completed
-        self.fields[direction, i] = flow
-        self.order.append((direction, i))
+        if interval == 1:
+            self.fields[direction, i] = flow
+            self.order.append((direction, i))
+        else:
+            self.fields[direction, i, interval] = flow
         return 0
 
     def mark_complete(self) -> None:
@@ -149,6 +153,22 @@ def test_video_flow_writes_every_pair_both_ways_streaming() -> None:
         assert np.array_equal(sink.fields["backward", i], engine.compute(b, a))
         assert not np.array_equal(sink.fields["forward", i], -sink.fields["backward", i])
     assert progress == sorted(progress) and progress[-1] == 1.0 and len(progress) == 8
+
+
+def test_video_flow_writes_the_skips_from_the_frames_it_keeps() -> None:
+    video = make_video(4, n_frames=9, height=48, width=64)
+    engine = get_engine("dis-fast")
+    sink = MemorySink(8, skips=(3, 8))
+    progress: list[float] = []
+    compute_video_flow(video.iter_frames(), engine, sink, on_progress=progress.append)
+    assert sink.completed
+    skipped = sorted(key[1:] for key in sink.fields if len(key) == 3 and key[0] == "forward")
+    assert skipped == sorted((i, k) for k in (3, 8) for i in range(9 - k))
+    for i, k in ((0, 3), (5, 3), (0, 8)):
+        a, b = video.frame(i), video.frame(i + k)
+        assert np.array_equal(sink.fields["forward", i, k], engine.compute(a, b))
+        assert np.array_equal(sink.fields["backward", i, k], engine.compute(b, a))
+    assert progress == sorted(progress) and progress[-1] == 1.0
 
 
 @pytest.mark.parametrize("n_frames", [5, 7])

@@ -231,6 +231,40 @@ def test_a_store_its_writer_never_finished_is_detected(tmp_path: Path) -> None:
     assert FlowStore.open(path).complete
 
 
+def test_skips_are_stored_read_and_needed_for_completeness(tmp_path: Path) -> None:
+    path = tmp_path / "flow.zarr"
+    store = FlowStore.create(path, 5, H, W, block=TILE, skips=(16, 3, 2))
+    assert store.intervals == (1, 2, 3)  # 16 is longer than the video's 6 frames
+    rng = np.random.default_rng(1)
+    written = {}
+    for k in store.intervals:
+        for direction in ("forward", "backward"):
+            for i in range(6 - k):
+                written[direction, k, i] = rng.normal(0, 3, (H, W, 2))
+                store.write(direction, i, written[direction, k, i], interval=k)
+        if k < 3:
+            with pytest.raises(IncompleteFlowStoreError):
+                store.mark_complete()
+    with pytest.raises(IndexError):
+        store.write("forward", 3, written["forward", 3, 0], interval=3)  # frames 3 -> 6
+    with pytest.raises(ValueError, match="interval 4 is not stored"):
+        store.write("forward", 0, written["forward", 3, 0], interval=4)
+    store.mark_complete()
+    read = FlowStore.open(path)
+    assert sorted(read.skips) == [2, 3]
+    for k, (forward, backward) in read.skips.items():
+        assert forward.shape == backward.shape == (6 - k, H, W, 2)
+        for i in range(6 - k):
+            for direction, array in (("forward", forward), ("backward", backward)):
+                error = np.linalg.norm(array[i] - written[direction, k, i], axis=-1)
+                assert error.max() <= MAX_ERROR + 1e-6
+    assert np.linalg.norm(read.forward[2] - written["forward", 1, 2], axis=-1).max() <= MAX_ERROR
+    plain = FlowStore.create(tmp_path / "plain.zarr", 5, H, W)
+    assert plain.intervals == (1,) and plain.skips == {}  # and so are stores made before skips
+    with pytest.raises(ValueError, match="2 or more"):
+        FlowStore.create(tmp_path / "bad.zarr", 5, H, W, skips=(1,))
+
+
 def test_bad_writes_and_paths_are_refused(tmp_path: Path) -> None:
     path = tmp_path / "flow.zarr"
     store = FlowStore.create(path, 2, H, W, block=TILE)

@@ -77,6 +77,7 @@ def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
 ) -> None:
     from assist.hints import click_hints
     from assist.keyframes import parse_keyframes
+    from assist.track import propagate
     from opticalflow.store import FlowStore
 
     video = make_video(3, N_FRAMES, SIZE, SIZE, n_objects=2, exiting_objects=1)
@@ -97,7 +98,10 @@ def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
     assert got["note"] is None and len(got["doubt"]) == N_FRAMES
     assert got["doubt"][0] == got["doubt"][20] == 0.0  # a click has no doubt
     flow = FlowStore.open(service.app.state.tapvid.media.flow_location(video_id))
+    assert sorted(flow.skips) == [16]  # the default TAPVID_FLOW_SKIPS, stored at ingest
     points = np.array([p if p else (np.nan, np.nan) for p in stored["points"]], float)
+    after = propagate(flow, (44.0, 52.0), 20, N_FRAMES - 1)  # the open end, skips and all
+    np.testing.assert_allclose(points[20:], after, atol=1e-9)
     expected = click_hints(
         flow,
         points,

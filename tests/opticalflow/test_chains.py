@@ -1,4 +1,4 @@
-"""The flow stage (``model.flow_init``) on hand-made flow: a constant translation is
+"""The flow stage (``opticalflow.chains``) on hand-made flow: a constant translation is
 followed exactly both ways, a point that leaves the image is occluded there, a stretch where
 the backward flow disagrees is flagged, a lost point is re-found at a trusted anchor, and a
 stored flow (``FlowStore``, read in windows) gives what its arrays give."""
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter
 
-from model.flow_init import chain_flow
+from opticalflow.chains import chain_flow
 from opticalflow.store import FlowStore
 
 T, H, W = 10, 32, 48
@@ -134,3 +134,22 @@ def test_a_skip_that_fails_the_check_is_not_taken() -> None:
     skipped = chain_flow(forward, backward, queries, skips={8: _skip(n_frames, 8, 3.0)})
     np.testing.assert_array_equal(skipped.points, plain.points)
     assert not skipped.inconsistent.any()
+
+
+def test_a_span_chains_only_its_frames_as_the_sliced_flow_would() -> None:
+    rng = np.random.default_rng(3)
+    forward = gaussian_filter(rng.normal(0, 2, (T - 1, H, W, 2)), (0, 3, 3, 0))
+    backward = -forward + rng.normal(0, 0.05, forward.shape)
+    skip = np.stack([forward[i : i + 3].sum(axis=0) for i in range(T - 3)])
+    skips = {3: (skip, -skip)}
+    queries = np.array([[4, 20.0, 12.0], [6, 30.5, 20.0]])
+    tracks = chain_flow(forward, backward, queries, skips=skips, span=(3, 8))
+    sliced = chain_flow(
+        forward[3:8], backward[3:8], queries - [3, 0, 0], skips={3: (skip[3:6], -skip[3:6])}
+    )
+    assert np.allclose(tracks.points[:, 3:9], sliced.points)
+    assert np.array_equal(tracks.inconsistent[:, 3:9], sliced.inconsistent)
+    assert np.allclose(tracks.points[:, :3], queries[:, None, 1:])  # left at the query
+    assert np.allclose(tracks.points[:, 9:], queries[:, None, 1:])
+    with pytest.raises(ValueError, match="span"):
+        chain_flow(forward, backward, queries, span=(5, T))

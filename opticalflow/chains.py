@@ -1,7 +1,10 @@
-"""The flow stage of two-stage tracking: each query chained along the video's stored flow.
+"""Points chained along a video's stored flow: the flow stage of the model's two-stage
+tracking (``model.two_stage``) and the track assist's propagation after a lone keyframe
+(``assist.track``).
 
 From its query frame a point steps frame by frame along the forward flow to the last frame
-and along the backward flow to frame 0, all queries at once (the paper's RAFT baseline).
+and along the backward flow to frame 0 (or within a span of frames), all queries at once
+(the paper's RAFT baseline).
 Flow is sampled bilinearly between pixel centres, ``(col + 0.5, row + 0.5)`` in the
 project's ``(x, y)`` pixel coordinates, and taken from the nearest pixel outside the image
 (``opticalflow.fields.sample_flow``).
@@ -30,13 +33,12 @@ skips").
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from opticalflow.fields import sample_flow
+from opticalflow.fields import Skips, sample_flow
 
 FB_RELATIVE = 0.01
 """Squared forward-backward error allowed per squared motion: a step may come back off by
@@ -50,9 +52,6 @@ with fewer links is taken (picked in exploratory runs on evaluation videos: larg
 which prefer long skips over consistent short steps, did worse)."""
 LOST_PENALTY = 1e3
 """px^2 added to a chain's cost through a frame whose step failed the check."""
-Skips = Mapping[int, tuple[Any, Any]]
-"""Flow between frames ``k`` apart: ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``,
-``forward_k[i]`` from frame ``i`` to ``i + k`` and ``backward_k[i]`` from ``i + k`` to ``i``."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +87,7 @@ def chain_flow(
     anchors: np.ndarray | None = None,
     trusted: np.ndarray | None = None,
     skips: Skips | None = None,
+    span: tuple[int, int] | None = None,
 ) -> FlowTracks:
     """Chain every query along the flow both ways from its query frame.
 
@@ -97,7 +97,10 @@ def chain_flow(
         queries: ``[N, 3]`` as ``(t, x, y)``, ``t`` a frame index (rounded).
         anchors: optional ``[N, T, 2]`` positions to re-find a lost point at.
         trusted: ``[N, T]`` bool, where an anchor may be used (with ``anchors``).
-        skips: flow between frames further apart (:data:`Skips`), steps to choose from.
+        skips: flow between frames further apart (``opticalflow.fields.Skips``), steps to
+            choose from.
+        span: ``(first, last)``, the frames to chain within (default all); queries lie in
+            it, and frames outside it are left at the query's position.
 
     Returns:
         the :class:`FlowTracks`.
@@ -105,9 +108,11 @@ def chain_flow(
     n_frames = len(forward) + 1
     height, width = forward.shape[1], forward.shape[2]
     n = len(queries)
-    t_query = np.clip(np.round(queries[:, 0]).astype(int), 0, n_frames - 1)
-    points = np.zeros((n, n_frames, 2))
-    points[np.arange(n), t_query] = queries[:, 1:]
+    first, last = span if span is not None else (0, n_frames - 1)
+    if not 0 <= first <= last < n_frames:
+        raise ValueError(f"span {span} is not within the video's {n_frames} frames")
+    t_query = np.clip(np.round(queries[:, 0]).astype(int), first, last)
+    points = np.repeat(queries[:, None, 1:].astype(np.float64), n_frames, axis=1)
     inconsistent = np.zeros((n, n_frames), bool)
     anchored = np.zeros((n, n_frames), bool)
     error = np.zeros((n, n_frames))
@@ -115,13 +120,19 @@ def chain_flow(
     skips = skips or {}
     for delta in (1, -1):
         lost = np.zeros(n, bool)
-        for t in range(1, n_frames) if delta == 1 else range(n_frames - 2, -1, -1):
+        # from the first query frame on (forward) or the last one back (backward)
+        frames = (
+            range(t_query.min() + 1, last + 1)
+            if delta == 1
+            else range(t_query.max() - 1, first - 1, -1)
+        )
+        for t in frames if n else ():
             go = np.flatnonzero((t_query - (t - delta)) * delta <= 0)  # chained through t - 1
             fields = {1: (forward, backward), **skips}
             best = None
             for k, (ahead, behind) in fields.items():
                 source = t - k * delta
-                if not 0 <= source < n_frames:
+                if not first <= source <= last:
                     continue
                 if delta == -1:
                     ahead, behind = behind, ahead
