@@ -24,8 +24,8 @@ from pathlib import Path
 
 import av
 import numpy as np
+from opencv_doc import examples
 
-from benchmarks.opencv_doc import examples
 from opticalflow.engines import DEFAULT_ENGINE, compute_video_flow, get_engine
 from opticalflow.store import FlowStore
 from scenes.gentle import make_video

@@ -36,7 +36,10 @@ frames (the server's engine) over the labelled stretch, without and with skips (
 frames ``--skip-intervals`` apart, default 4 and 16, at the clip's own size), scored as the
 pre-labels are (occluded where the chain leaves the image or fails the forward-backward check).
 
-``--quick``: one spacing (20) and one track of each kind.
+``--quick``: one spacing (20) and one track of each kind. ``--no-interpolation`` and
+``--no-prelabels`` leave out a round. The server stores the flow's skips of
+``TAPVID_FLOW_SKIPS`` (default 16): ``TAPVID_FLOW_SKIPS= ... --no-interpolation`` measures the
+pre-labels and the one click without them.
 
     .venv/bin/python benchmarks/real_clips.py [--quick] [--spacings 10 20 30]
         [--no-prelabels] [--checkpoint PATH]
@@ -66,6 +69,7 @@ from assist.keyframes import Keyframe
 from assist.track import MAX_SOLVE_SECONDS
 from opticalflow.chains import chain_flow
 from opticalflow.engines import DEFAULT_ENGINE, get_engine, skip_flows
+from server.config import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = ROOT / "benchmarks" / "data" / "real_labels.json"
@@ -348,6 +352,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="K=20 and one track per kind")
     parser.add_argument("--spacings", type=int, nargs="+", default=list(SPACINGS))
     parser.add_argument("--no-prelabels", action="store_true", help="skip the model's round")
+    parser.add_argument(
+        "--no-interpolation", action="store_true", help="skip the round between clicks"
+    )
     parser.add_argument("--checkpoint", default=None, help="server's TAP-Net (default shipped)")
     parser.add_argument("--chaining", action="store_true", help="the flow stage, no server")
     parser.add_argument("--skip-intervals", type=int, nargs="+", default=[4, 16])
@@ -364,7 +371,8 @@ def main() -> None:
         f"$ {shlex.join(['.venv/bin/python', 'benchmarks/real_clips.py', *sys.argv[1:]])}\n"
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}, load average "
         f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs; "
-        f"{len(tracks)} tracks, {sum(len(t.frames) for t in tracks)} labels, K = {spacings}"
+        f"{len(tracks)} tracks, {sum(len(t.frames) for t in tracks)} labels, K = {spacings}; "
+        f"server's flow skips: {Settings.from_env().flow_skips or 'none'}"
     )
     if args.chaining:
         found = chaining_round(tracks, args.skip_intervals)
@@ -388,8 +396,9 @@ def main() -> None:
                     f"{time.perf_counter() - began:.0f} s",
                     flush=True,
                 )
-            found, first = interpolation_round(service, videos, tracks, spacings)
-            report_interpolation(found, first, tracks, spacings)
+            if not args.no_interpolation:
+                found, first = interpolation_round(service, videos, tracks, spacings)
+                report_interpolation(found, first, tracks, spacings)
             if not args.no_prelabels:
                 report_prelabels(prelabel_round(service, videos, tracks), tracks)
         finally:
