@@ -25,7 +25,8 @@ Encoding (lossy only in the first step, and within a proven bound):
    most ``sqrt(2) / 48 = 0.0295 < 1/32`` px. Components beyond ``MAX_FLOW = 32767 / 24 =
    1365.29`` px (in either direction) are clipped to it; :meth:`FlowStore.write` returns how
    many were. NaN is stored as ``MISSING`` (-32768), which is also the fill value: a block
-   never written reads back as NaN, never as a plausible zero flow.
+   never written reads back as NaN, never as a plausible zero flow. Skips are stored at
+   :data:`SKIP_SCALE` = 4 units per pixel (each array's ``scale`` attribute says which).
 2. **Lossless**: components are split into planes (transpose) and each plane of a block is
    replaced by its 2-D planar prediction residual ``x[r, c] - x[r, c-1] - x[r-1, c] +
    x[r-1, c-1]`` (:class:`Delta2D`; smooth flow leaves small residuals), then bit-shuffled
@@ -89,6 +90,10 @@ SCALE = 24  # int16 units per pixel
 MAX_FLOW = 32767 / SCALE  # largest storable component, px
 MISSING = -32768  # int16 code for "no value" (NaN)
 MAX_ERROR = np.sqrt(2) / (2 * SCALE)  # bound on the quantisation error of a flow vector, px
+SKIP_SCALE = 4
+"""int16 units per pixel of the skips: each component within 1/8 px, far inside the error of
+flow between frames 16 apart (pixels), and half the bytes that :data:`SCALE` takes."""
+SKIP_MAX_ERROR = np.sqrt(2) / (2 * SKIP_SCALE)  # bound on a skip vector's quantisation error
 DEFAULT_BLOCK = 64
 """Side of the square blocks (inner chunks) that a read decodes, px. Decoding one takes about
 70 us against 0.85 ms for a 256-px one; 32 px halves that again but stores 45% more."""
@@ -156,9 +161,10 @@ class Delta2D(ArrayArrayCodec):
 register_codec(Delta2D.name, Delta2D)
 
 
-def quantize(flow: np.ndarray) -> tuple[np.ndarray, int]:
-    """Flow (float, any shape) -> int16 fixed point, and the number of clipped components."""
-    scaled = np.multiply(flow, SCALE, dtype=np.float32)
+def quantize(flow: np.ndarray, scale: int = SCALE) -> tuple[np.ndarray, int]:
+    """Flow (float, any shape) -> int16 fixed point of ``scale`` units per pixel, and the
+    number of clipped components."""
+    scaled = np.multiply(flow, scale, dtype=np.float32)
     missing = np.isnan(scaled)
     clipped = int(np.count_nonzero(np.abs(scaled) > 32767))
     np.rint(scaled, out=scaled)
@@ -170,10 +176,11 @@ def quantize(flow: np.ndarray) -> tuple[np.ndarray, int]:
     return codes, clipped
 
 
-def dequantize(codes: np.ndarray) -> np.ndarray:
-    """int16 fixed point -> float32 pixels, NaN where ``MISSING``."""
+def dequantize(codes: np.ndarray, scale: int = SCALE) -> np.ndarray:
+    """int16 fixed point of ``scale`` units per pixel -> float32 pixels, NaN where
+    ``MISSING``."""
     flow = codes.astype(np.float32)
-    flow /= SCALE
+    flow /= scale
     flow[codes == MISSING] = np.nan
     return flow
 
@@ -243,12 +250,14 @@ class FlowArray:
     def __init__(self, array: zarr.Array, name: Hashable = None) -> None:
         self._array = array
         self._name = name
+        self.scale = int(array.attrs.get("scale", SCALE))  # int16 units per pixel
+        self._shape: tuple[int, int, int, int] = tuple(array.shape)  # type: ignore[assignment]
         self._layout = _Layout.of(array)
         self._indexes: dict[str, np.ndarray | None] = {}  # shard indexes read by this reader
 
     @property
     def shape(self) -> tuple[int, int, int, int]:
-        return tuple(self._array.shape)  # type: ignore[return-value]
+        return self._shape  # the array's, read once: a read of a point asks for it often
 
     def __len__(self) -> int:
         return self.shape[0]
@@ -257,7 +266,7 @@ class FlowArray:
         layout = self._layout
         window = _window(key, self.shape) if layout is not None else None
         if layout is None or window is None:
-            return dequantize(np.asarray(self._array[key]))
+            return dequantize(np.asarray(self._array[key]), self.scale)
         pairs, (r0, r1), (c0, c1), squeeze = window
         bh, bw = layout.block
         wanted = [
@@ -273,7 +282,7 @@ class FlowArray:
                 out[k, y0 - r0 : y1 - r0, x0 - c0 : x1 - c0] = block[
                     y0 - br * bh : y1 - br * bh, x0 - bc * bw : x1 - bc * bw
                 ]
-        return dequantize(out[0] if squeeze else out)
+        return dequantize(out[0] if squeeze else out, self.scale)
 
     def _write(self, i: int, codes: np.ndarray) -> None:
         """Store pair ``i`` (int16 codes ``[H, W, 2]``)."""
@@ -618,6 +627,7 @@ class FlowStore:
                         BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)
                     ],
                     dimension_names=("pair", "row", "col", "component"),
+                    attributes={"scale": SCALE if k == 1 else SKIP_SCALE},
                 )
         group.attrs.update(
             {
@@ -658,7 +668,7 @@ class FlowStore:
             raise ValueError(
                 f"flow must be {(self.height, self.width, 2)}, got {tuple(flow.shape)}"
             )
-        codes, clipped = quantize(flow)
+        codes, clipped = quantize(flow, target.scale)
         target._write(i, codes)
         self._written[direction, interval].add(i)
         return clipped

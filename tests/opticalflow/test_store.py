@@ -21,6 +21,7 @@ from opticalflow.store import (
     MAX_FLOW,
     MISSING,
     SCALE,
+    SKIP_MAX_ERROR,
     TILES,
     VERSION,
     Delta2D,
@@ -257,7 +258,7 @@ def test_skips_are_stored_read_and_needed_for_completeness(tmp_path: Path) -> No
         for i in range(6 - k):
             for direction, array in (("forward", forward), ("backward", backward)):
                 error = np.linalg.norm(array[i] - written[direction, k, i], axis=-1)
-                assert error.max() <= MAX_ERROR + 1e-6
+                assert MAX_ERROR < error.max() <= SKIP_MAX_ERROR + 1e-6  # coarser, as said
     assert np.linalg.norm(read.forward[2] - written["forward", 1, 2], axis=-1).max() <= MAX_ERROR
     plain = FlowStore.create(tmp_path / "plain.zarr", 5, H, W)
     assert plain.intervals == (1,) and plain.skips == {}  # and so are stores made before skips
