@@ -120,13 +120,15 @@ def chain_flow(
     skips = skips or {}
     for delta in (1, -1):
         lost = np.zeros(n, bool)
+        if not n:
+            break
         # from the first query frame on (forward) or the last one back (backward)
         frames = (
             range(t_query.min() + 1, last + 1)
             if delta == 1
             else range(t_query.max() - 1, first - 1, -1)
         )
-        for t in frames if n else ():
+        for t in frames:
             go = np.flatnonzero((t_query - (t - delta)) * delta <= 0)  # chained through t - 1
             fields = {1: (forward, backward), **skips}
             best = None

@@ -153,3 +153,4 @@ def test_a_span_chains_only_its_frames_as_the_sliced_flow_would() -> None:
     assert np.allclose(tracks.points[:, 9:], queries[:, None, 1:])
     with pytest.raises(ValueError, match="span"):
         chain_flow(forward, backward, queries, span=(5, T))
+    assert chain_flow(forward, backward, np.zeros((0, 3))).points.shape == (0, T, 2)
