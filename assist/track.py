@@ -52,7 +52,7 @@ from scipy.linalg import solveh_banded
 from assist.keyframes import Keyframe, segments
 from assist.shortest_path import SearchTooLarge, solve
 from opticalflow.chains import chain_flow
-from opticalflow.fields import VideoFlow
+from opticalflow.fields import VideoFlow, flow_at
 
 # "imported": a track from a TAP-Vid dataset. Its keyframes sit on every visible frame, so
 # they are its dense track; it is never re-interpolated from the flow (linear where edited).
@@ -77,6 +77,12 @@ FINISH_SECONDS = 30.0
 BACKGROUND_NICE = 10
 """The background search's thread runs this much nicer than the thread that started it
 (where the OS allows), so that the saves it follows up take the CPU first."""
+PROPAGATE_SECONDS = 0.05
+"""How long a save chains a point past its last keyframe with the flow's skips (about 250
+frames at 0.2 ms each); past that the rest follows the forward flow alone, and the whole
+chain is made in the background for the next save (:meth:`GapCache.finish_later`). Keeps an
+open track's save within the 250 ms of issue #16 on long videos
+(``benchmarks/save_latency.py``)."""
 MAX_PENDING = 256
 """Gaps waiting for their background search in one :class:`GapCache`; beyond that a cut gap
 is not kept, and the next save searches it again within :data:`MAX_SOLVE_SECONDS`."""
@@ -264,9 +270,13 @@ def dense_track(
         key = (flow_key, "propagate", last.t, last.x, last.y, end)
         ahead = store.get(key) if store is not None else None
         if ahead is None:
-            ahead = (propagate(flow, (last.x, last.y), last.t, end), None)
-            if store is not None:
+            seconds = PROPAGATE_SECONDS if store is not None else None  # else none follows
+            path, whole = propagate(flow, (last.x, last.y), last.t, end, seconds)
+            ahead = (path, None)
+            if store is not None and whole:
                 store.put(key, ahead)
+            elif store is not None:
+                store.finish_later(key, ahead, _propagation(flow, last, end))
         path = np.concatenate([ahead[0], np.repeat(ahead[0][-1:], n_frames - 1 - end, axis=0)])
         inside = _inside(path, flow.forward.shape[2], flow.forward.shape[1])
         points[last.t + 1 :] = np.where(inside[1:, None], path[1:], np.nan)
@@ -311,6 +321,12 @@ def _bounded_gap(
         )), True  # fmt: skip
     gap = interpolate_gap(a, b, method, flow, min(MAX_SOLVE_SECONDS, max(left, 0.0)))
     return gap, gap[1] is not None
+
+
+def _propagation(flow: VideoFlow, last: Keyframe, end: int) -> Callable[[], Gap]:
+    """The background propagation of a point whose chain a save cut at
+    :data:`PROPAGATE_SECONDS`: the whole chain."""
+    return lambda: (propagate(flow, (last.x, last.y), last.t, end)[0], None)
 
 
 def _search(
@@ -401,16 +417,37 @@ def _bilinear(
     return value, np.stack([du, dv], axis=-1)
 
 
-def propagate(flow: VideoFlow, start: tuple[float, float], t0: int, t1: int) -> np.ndarray:
+def propagate(
+    flow: VideoFlow,
+    start: tuple[float, float],
+    t0: int,
+    t1: int,
+    seconds: float | None = None,
+) -> tuple[np.ndarray, bool]:
     """Positions ``[t1 - t0 + 1, 2]`` of the point ``start`` of frame ``t0`` carried along the
-    flow to frame ``t1``: bilinear flow at the current sub-pixel position, nearest-pixel flow
-    outside the image (the paper's RAFT baseline), each step taken from the frame before or,
-    where the flow has them, from a skip further back whose chain agrees better with the
-    backward flow (:func:`opticalflow.chains.chain_flow`): a skip steps over an occluder that
-    would drag a frame-by-frame chain away with it."""
+    flow to frame ``t1``, and whether all of them were chained.
+
+    Bilinear flow at the current sub-pixel position, nearest-pixel flow outside the image
+    (the paper's RAFT baseline), each step taken from the frame before or, where the flow has
+    them, from a skip further back whose chain agrees better with the backward flow
+    (:func:`opticalflow.chains.chain_flow`): a skip steps over an occluder that would drag a
+    frame-by-frame chain away with it. That chain reads about four times the flow of a plain
+    one; past ``seconds`` the rest follows the forward flow alone (one read a frame), and
+    the answer says it was cut (the chained frames are what a whole chain gives there).
+    """
     query = np.array([[t0, *start]], np.float64)
-    chained = chain_flow(flow.forward, flow.backward, query, skips=flow.skips, span=(t0, t1))
-    return chained.points[0, t0 : t1 + 1]
+    deadline = None if seconds is None else time.perf_counter() + seconds
+    chained = chain_flow(
+        flow.forward, flow.backward, query, skips=flow.skips, span=(t0, t1), deadline=deadline
+    )
+    reached = chained.reached[1]
+    path = chained.points[0, t0 : t1 + 1]
+    x, y = float(path[reached - t0, 0]), float(path[reached - t0, 1])
+    for t in range(reached, t1):  # the rest, if cut: frame by frame, no check
+        dx, dy = flow_at(flow.forward, t, x, y)
+        x, y = x + dx, y + dy
+        path[t + 1 - t0] = x, y
+    return path, reached == t1
 
 
 def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:

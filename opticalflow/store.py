@@ -264,6 +264,10 @@ class FlowArray:
 
     def __getitem__(self, key: Any) -> np.ndarray:
         layout = self._layout
+        one = self._in_one_block(key) if layout is not None else None
+        if one is not None:  # a point's window: most reads, so without the general path
+            i, (br, bc), rows, cols = one
+            return dequantize(self._blocks(i, [(br, bc)])[0][rows, cols], self.scale)
         window = _window(key, self.shape) if layout is not None else None
         if layout is None or window is None:
             return dequantize(np.asarray(self._array[key]), self.scale)
@@ -283,6 +287,27 @@ class FlowArray:
                     y0 - br * bh : y1 - br * bh, x0 - bc * bw : x1 - bc * bw
                 ]
         return dequantize(out[0] if squeeze else out, self.scale)
+
+    def _in_one_block(self, key: Any) -> tuple[int, Block, slice, slice] | None:
+        """For ``[i, r0:r1, c0:c1]`` (unit steps, inside the image) within one block: pair
+        ``i``, the block, and the rows and columns within it; else None."""
+        if type(key) is not tuple or len(key) != 3:
+            return None
+        i, rows, cols = key
+        if type(rows) is not slice or type(cols) is not slice or not isinstance(i, int):
+            return None
+        n, height, width = self._shape[:3]
+        r0, r1, c0, c1 = rows.start, rows.stop, cols.start, cols.stop
+        if rows.step is not None or cols.step is not None or None in (r0, r1, c0, c1):
+            return None
+        if not (0 <= i < n and 0 <= r0 < r1 <= height and 0 <= c0 < c1 <= width):
+            return None
+        assert self._layout is not None
+        bh, bw = self._layout.block
+        br, bc = r0 // bh, c0 // bw
+        if (r1 - 1) // bh != br or (c1 - 1) // bw != bc:
+            return None
+        return i, (br, bc), slice(r0 - br * bh, r1 - br * bh), slice(c0 - bc * bw, c1 - bc * bw)
 
     def _write(self, i: int, codes: np.ndarray) -> None:
         """Store pair ``i`` (int16 codes ``[H, W, 2]``)."""

@@ -141,11 +141,11 @@ def test_open_segment_propagates_and_is_occluded_outside_the_frame() -> None:
 def test_propagation_samples_flow_bilinearly_and_returns_inside() -> None:
     forward = np.zeros((4, H, W, 2), np.float32)
     forward[0, 5, 5] = (2.0, 0.0)  # pixel centre (5.5, 5.5); its neighbours have zero flow
-    from_half = propagate(ArrayFlow(forward, -forward), (5.75, 5.5), 0, 1)  # 1/4 to col 6
+    from_half, _ = propagate(ArrayFlow(forward, -forward), (5.75, 5.5), 0, 1)  # 1/4 to col 6
     np.testing.assert_allclose(from_half[1], [5.75 + 1.5, 5.5])
     forward[:] = (-3.0, 0.0)
     forward[1:] = (3.0, 0.0)  # leaves to the left, then comes back
-    path = propagate(ArrayFlow(forward, -forward), (1.0, 10.0), 0, 3)
+    path, _ = propagate(ArrayFlow(forward, -forward), (1.0, 10.0), 0, 3)
     np.testing.assert_allclose(path[:, 0], [1.0, -2.0, 1.0, 4.0])
     flow = ArrayFlow(
         forward=np.concatenate([forward, np.zeros((T - 5, H, W, 2), np.float32)]),
@@ -179,7 +179,8 @@ def test_propagation_in_plain_floats_is_the_bilinear_sampler_bit_for_bit() -> No
         start = (rng.uniform(-3, width + 3), rng.uniform(-3, height + 3))
         if trial % 4 == 0:  # on pixel centres and edges exactly
             start = (rng.integers(0, width + 1) + 0.5 * rng.integers(0, 2), 0.5 * height)
-        path = propagate(ArrayFlow(forward, -forward), start, 0, n)
+        path, whole = propagate(ArrayFlow(forward, -forward), start, 0, n)
+        assert whole
         assert np.array_equal(path, reference(forward, start, n))
 
 
@@ -201,6 +202,42 @@ def test_after_a_lone_enter_the_point_steps_over_an_occluder_along_the_skips() -
     assert np.abs(dragged[8:] - [10.0, 10.0]).max() > 5
     np.testing.assert_allclose(held[8:], [[10.0, 10.0]] * (n - 8))
     np.testing.assert_allclose(held[:5], [[10.0, 10.0]] * 5)
+
+
+def _occluder_flow(n: int) -> ArrayFlow:
+    """The flow of the test above, with its skip: an occluder drags the point on 5-8."""
+    forward = np.zeros((n - 1, H, W, 2), np.float32)
+    backward = np.zeros_like(forward)
+    forward[4:8, 5:15, 5:15] = (3.0, 0.0)
+    backward[4:8] = (0.5, 0.0)
+    skip = np.zeros((n - 4, H, W, 2), np.float32)
+    return ArrayFlow(forward, backward, {4: (skip, skip)})
+
+
+def test_a_save_cut_in_its_propagation_follows_the_flow_and_finishes_in_the_background(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # No time to chain with skips: the save's answer follows the forward flow alone (dragged
+    # off by the occluder); the background makes the whole chain, which the next save gets.
+    import assist.track
+
+    n = 16
+    flow = _occluder_flow(n)
+    monkeypatch.setattr(assist.track, "PROPAGATE_SECONDS", -1.0)
+    cut, whole = propagate(flow, (10.0, 10.0), 0, n - 1, seconds=-1.0)
+    assert not whole and np.abs(cut[8:] - [10.0, 10.0]).max() > 5
+    chained, whole = propagate(flow, (10.0, 10.0), 0, n - 1)
+    assert whole
+    np.testing.assert_allclose(chained[8:], [[10.0, 10.0]] * (n - 8))
+    cache = GapCache()
+    enter = keys(kf(0, 10.0, 10.0, "ENTER"))
+    first = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f").points
+    np.testing.assert_array_equal(first, cut)
+    assert cache.wait_idle(timeout=10)
+    again = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f").points
+    np.testing.assert_array_equal(again, chained)
+    uncached = dense_track(enter, n, "assist", flow).points  # no cache: nothing would follow up
+    np.testing.assert_array_equal(uncached, chained)
 
 
 def test_assist_is_sub_pixel_on_real_flow() -> None:
