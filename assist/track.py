@@ -79,10 +79,11 @@ BACKGROUND_NICE = 10
 (where the OS allows), so that the saves it follows up take the CPU first."""
 PROPAGATE_SECONDS = 0.05
 """How long a save chains a point past its last keyframe with the flow's skips (about 250
-frames at 0.2 ms each); past that the rest follows the forward flow alone, and the whole
-chain is made in the background for the next save (:meth:`GapCache.finish_later`). Keeps an
-open track's save within the 250 ms of issue #16 on long videos
-(``benchmarks/save_latency.py``)."""
+frames at 0.2 ms each); past that the rest follows the forward flow alone and the note says
+so. Keeps an open track's save on a long video near what it cost before the skips
+(``benchmarks/save_latency.py``). Not finished in the background as cut gaps are: a Python
+thread chaining beside the request threads holds the interpreter lock and slowed every
+save (p95 331 ms against 209-280 without it)."""
 MAX_PENDING = 256
 """Gaps waiting for their background search in one :class:`GapCache`; beyond that a cut gap
 is not kept, and the next save searches it again within :data:`MAX_SOLVE_SECONDS`."""
@@ -271,16 +272,23 @@ def dense_track(
         ahead = store.get(key) if store is not None else None
         if ahead is None:
             seconds = PROPAGATE_SECONDS if store is not None else None  # else none follows
-            path, whole = propagate(flow, (last.x, last.y), last.t, end, seconds)
-            ahead = (path, None)
-            if store is not None and whole:
-                store.put(key, ahead)
-            elif store is not None:
-                store.finish_later(key, ahead, _propagation(flow, last, end))
+            path, reached = propagate(flow, (last.x, last.y), last.t, end, seconds)
+            if reached == end:
+                ahead = (path, None)
+                if store is not None:
+                    store.put(key, ahead)
+            else:  # not kept: the next save chains again
+                ahead = (path, (
+                    f"after frame {reached} the point follows the flow frame by frame: there "
+                    "was no time to chain it over occluders further (a keyframe further on "
+                    "goes on from there)"
+                ))  # fmt: skip
         path = np.concatenate([ahead[0], np.repeat(ahead[0][-1:], n_frames - 1 - end, axis=0)])
         inside = _inside(path, flow.forward.shape[2], flow.forward.shape[1])
         points[last.t + 1 :] = np.where(inside[1:, None], path[1:], np.nan)
         occluded[last.t + 1 :] = ~inside[1:]
+        if ahead[1] is not None:
+            notes.append(ahead[1])
         if end < n_frames - 1:
             notes.append(
                 f"after frame {end} the point stays where it was at frame {end}: the track "
@@ -321,12 +329,6 @@ def _bounded_gap(
         )), True  # fmt: skip
     gap = interpolate_gap(a, b, method, flow, min(MAX_SOLVE_SECONDS, max(left, 0.0)))
     return gap, gap[1] is not None
-
-
-def _propagation(flow: VideoFlow, last: Keyframe, end: int) -> Callable[[], Gap]:
-    """The background propagation of a point whose chain a save cut at
-    :data:`PROPAGATE_SECONDS`: the whole chain."""
-    return lambda: (propagate(flow, (last.x, last.y), last.t, end)[0], None)
 
 
 def _search(
@@ -423,9 +425,9 @@ def propagate(
     t0: int,
     t1: int,
     seconds: float | None = None,
-) -> tuple[np.ndarray, bool]:
+) -> tuple[np.ndarray, int]:
     """Positions ``[t1 - t0 + 1, 2]`` of the point ``start`` of frame ``t0`` carried along the
-    flow to frame ``t1``, and whether all of them were chained.
+    flow to frame ``t1``, and the last frame chained (``t1`` unless cut).
 
     Bilinear flow at the current sub-pixel position, nearest-pixel flow outside the image
     (the paper's RAFT baseline), each step taken from the frame before or, where the flow has
@@ -433,7 +435,7 @@ def propagate(
     (:func:`opticalflow.chains.chain_flow`): a skip steps over an occluder that would drag a
     frame-by-frame chain away with it. That chain reads about four times the flow of a plain
     one; past ``seconds`` the rest follows the forward flow alone (one read a frame), and
-    the answer says it was cut (the chained frames are what a whole chain gives there).
+    the answer says where (the chained frames are what a whole chain gives there).
     """
     query = np.array([[t0, *start]], np.float64)
     deadline = None if seconds is None else time.perf_counter() + seconds
@@ -447,7 +449,7 @@ def propagate(
         dx, dy = flow_at(flow.forward, t, x, y)
         x, y = x + dx, y + dy
         path[t + 1 - t0] = x, y
-    return path, reached == t1
+    return path, reached
 
 
 def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:

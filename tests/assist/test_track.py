@@ -179,8 +179,8 @@ def test_propagation_in_plain_floats_is_the_bilinear_sampler_bit_for_bit() -> No
         start = (rng.uniform(-3, width + 3), rng.uniform(-3, height + 3))
         if trial % 4 == 0:  # on pixel centres and edges exactly
             start = (rng.integers(0, width + 1) + 0.5 * rng.integers(0, 2), 0.5 * height)
-        path, whole = propagate(ArrayFlow(forward, -forward), start, 0, n)
-        assert whole
+        path, reached = propagate(ArrayFlow(forward, -forward), start, 0, n)
+        assert reached == n
         assert np.array_equal(path, reference(forward, start, n))
 
 
@@ -214,28 +214,30 @@ def _occluder_flow(n: int) -> ArrayFlow:
     return ArrayFlow(forward, backward, {4: (skip, skip)})
 
 
-def test_a_save_cut_in_its_propagation_follows_the_flow_and_finishes_in_the_background(
+def test_a_save_cut_in_its_propagation_follows_the_flow_alone_and_says_so(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     # No time to chain with skips: the save's answer follows the forward flow alone (dragged
-    # off by the occluder); the background makes the whole chain, which the next save gets.
+    # off by the occluder), says so, and is not kept: the next save chains again.
     import assist.track
 
     n = 16
     flow = _occluder_flow(n)
     monkeypatch.setattr(assist.track, "PROPAGATE_SECONDS", -1.0)
-    cut, whole = propagate(flow, (10.0, 10.0), 0, n - 1, seconds=-1.0)
-    assert not whole and np.abs(cut[8:] - [10.0, 10.0]).max() > 5
-    chained, whole = propagate(flow, (10.0, 10.0), 0, n - 1)
-    assert whole
+    cut, reached = propagate(flow, (10.0, 10.0), 0, n - 1, seconds=-1.0)
+    assert reached == 0 and np.abs(cut[8:] - [10.0, 10.0]).max() > 5
+    chained, reached = propagate(flow, (10.0, 10.0), 0, n - 1)
+    assert reached == n - 1
     np.testing.assert_allclose(chained[8:], [[10.0, 10.0]] * (n - 8))
     cache = GapCache()
     enter = keys(kf(0, 10.0, 10.0, "ENTER"))
-    first = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f").points
-    np.testing.assert_array_equal(first, cut)
-    assert cache.wait_idle(timeout=10)
-    again = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f").points
-    np.testing.assert_array_equal(again, chained)
+    first = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f")
+    np.testing.assert_array_equal(first.points, cut)
+    assert "after frame 0 the point follows the flow frame by frame" in (first.note or "")
+    monkeypatch.setattr(assist.track, "PROPAGATE_SECONDS", 10.0)
+    again = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f")
+    np.testing.assert_array_equal(again.points, chained)
+    assert again.note is None
     uncached = dense_track(enter, n, "assist", flow).points  # no cache: nothing would follow up
     np.testing.assert_array_equal(uncached, chained)
 
