@@ -77,13 +77,13 @@ FINISH_SECONDS = 30.0
 BACKGROUND_NICE = 10
 """The background search's thread runs this much nicer than the thread that started it
 (where the OS allows), so that the saves it follows up take the CPU first."""
-PROPAGATE_SECONDS = 0.05
-"""How long a save chains a point past its last keyframe with the flow's skips (about 250
-frames at 0.2 ms each); past that the rest follows the forward flow alone and the note says
-so. Keeps an open track's save on a long video near what it cost before the skips
-(``benchmarks/save_latency.py``). Not finished in the background as cut gaps are: a Python
-thread chaining beside the request threads holds the interpreter lock and slowed every
-save (p95 331 ms against 209-280 without it)."""
+SKIP_CHAIN_FRAMES = 200
+"""How far past its last keyframe a point is chained with the flow's skips (:func:`propagate`;
+about 40 ms on cached flow, 0.2 ms a frame); further on it follows the forward flow alone. A
+bound in frames, not time, so that what a save answers does not depend on the machine's
+load; 200 frames is further than annotators look before their next click (one every 17-29
+frames in ``benchmarks/simulated_annotator.py``), and keeps an open track's save on a long
+video within the 250 ms of issue #16 (``benchmarks/save_latency.py``)."""
 MAX_PENDING = 256
 """Gaps waiting for their background search in one :class:`GapCache`; beyond that a cut gap
 is not kept, and the next save searches it again within :data:`MAX_SOLVE_SECONDS`."""
@@ -271,24 +271,13 @@ def dense_track(
         key = (flow_key, "propagate", last.t, last.x, last.y, end)
         ahead = store.get(key) if store is not None else None
         if ahead is None:
-            seconds = PROPAGATE_SECONDS if store is not None else None  # else none follows
-            path, reached = propagate(flow, (last.x, last.y), last.t, end, seconds)
-            if reached == end:
-                ahead = (path, None)
-                if store is not None:
-                    store.put(key, ahead)
-            else:  # not kept: the next save chains again
-                ahead = (path, (
-                    f"after frame {reached} the point follows the flow frame by frame: there "
-                    "was no time to chain it over occluders further (a keyframe further on "
-                    "goes on from there)"
-                ))  # fmt: skip
+            ahead = (propagate(flow, (last.x, last.y), last.t, end), None)
+            if store is not None:
+                store.put(key, ahead)
         path = np.concatenate([ahead[0], np.repeat(ahead[0][-1:], n_frames - 1 - end, axis=0)])
         inside = _inside(path, flow.forward.shape[2], flow.forward.shape[1])
         points[last.t + 1 :] = np.where(inside[1:, None], path[1:], np.nan)
         occluded[last.t + 1 :] = ~inside[1:]
-        if ahead[1] is not None:
-            notes.append(ahead[1])
         if end < n_frames - 1:
             notes.append(
                 f"after frame {end} the point stays where it was at frame {end}: the track "
@@ -419,37 +408,28 @@ def _bilinear(
     return value, np.stack([du, dv], axis=-1)
 
 
-def propagate(
-    flow: VideoFlow,
-    start: tuple[float, float],
-    t0: int,
-    t1: int,
-    seconds: float | None = None,
-) -> tuple[np.ndarray, int]:
+def propagate(flow: VideoFlow, start: tuple[float, float], t0: int, t1: int) -> np.ndarray:
     """Positions ``[t1 - t0 + 1, 2]`` of the point ``start`` of frame ``t0`` carried along the
-    flow to frame ``t1``, and the last frame chained (``t1`` unless cut).
+    flow to frame ``t1``.
 
     Bilinear flow at the current sub-pixel position, nearest-pixel flow outside the image
-    (the paper's RAFT baseline), each step taken from the frame before or, where the flow has
-    them, from a skip further back whose chain agrees better with the backward flow
-    (:func:`opticalflow.chains.chain_flow`): a skip steps over an occluder that would drag a
-    frame-by-frame chain away with it. That chain reads about four times the flow of a plain
-    one; past ``seconds`` the rest follows the forward flow alone (one read a frame), and
-    the answer says where (the chained frames are what a whole chain gives there).
+    (the paper's RAFT baseline). For :data:`SKIP_CHAIN_FRAMES` frames each step is taken from
+    the frame before or, where the flow has them, from a skip further back whose chain agrees
+    better with the backward flow (:func:`opticalflow.chains.chain_flow`): a skip steps over
+    an occluder that would drag a frame-by-frame chain away with it. That reads about four
+    times the flow of a plain step, so further on the point follows the forward flow alone.
     """
+    near = min(t1, t0 + SKIP_CHAIN_FRAMES)
     query = np.array([[t0, *start]], np.float64)
-    deadline = None if seconds is None else time.perf_counter() + seconds
-    chained = chain_flow(
-        flow.forward, flow.backward, query, skips=flow.skips, span=(t0, t1), deadline=deadline
-    )
-    reached = chained.reached[1]
-    path = chained.points[0, t0 : t1 + 1]
-    x, y = float(path[reached - t0, 0]), float(path[reached - t0, 1])
-    for t in range(reached, t1):  # the rest, if cut: frame by frame, no check
+    chained = chain_flow(flow.forward, flow.backward, query, skips=flow.skips, span=(t0, near))
+    path = np.empty((t1 - t0 + 1, 2))
+    path[: near - t0 + 1] = chained.points[0, t0 : near + 1]
+    x, y = float(path[near - t0, 0]), float(path[near - t0, 1])
+    for t in range(near, t1):
         dx, dy = flow_at(flow.forward, t, x, y)
         x, y = x + dx, y + dy
         path[t + 1 - t0] = x, y
-    return path, reached
+    return path
 
 
 def refine(flow: VideoFlow, guide: np.ndarray, t0: int) -> np.ndarray:

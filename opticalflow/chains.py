@@ -33,7 +33,6 @@ skips").
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,16 +59,13 @@ class FlowTracks:
     """Chained tracks: ``points`` ``[N, T, 2]`` float64 as ``(x, y)``; ``outside``,
     ``inconsistent`` (the step into the frame failed the check) and ``anchored`` (the point
     jumped to an anchor there) ``[N, T]`` bool; ``error`` ``[N, T]`` px, ``|w + w'|`` of
-    the step into the frame (0 on the query frame); ``reached`` ``(first, last)``, the
-    frames the chains got to backward and forward (the span, unless a deadline stopped
-    them)."""
+    the step into the frame (0 on the query frame)."""
 
     points: np.ndarray
     outside: np.ndarray
     inconsistent: np.ndarray
     anchored: np.ndarray
     error: np.ndarray
-    reached: tuple[int, int]
 
     @property
     def occluded(self) -> np.ndarray:
@@ -92,7 +88,6 @@ def chain_flow(
     trusted: np.ndarray | None = None,
     skips: Skips | None = None,
     span: tuple[int, int] | None = None,
-    deadline: float | None = None,
 ) -> FlowTracks:
     """Chain every query along the flow both ways from its query frame.
 
@@ -106,9 +101,6 @@ def chain_flow(
             choose from.
         span: ``(first, last)``, the frames to chain within (default all); queries lie in
             it, and frames outside it are left at the query's position.
-        deadline: a ``time.perf_counter()`` past which no further frame is chained (the
-            frames not reached are left as outside the span; a frame's result never depends
-            on later ones, so what was chained is what a whole chain gives there).
 
     Returns:
         the :class:`FlowTracks`.
@@ -126,7 +118,6 @@ def chain_flow(
     error = np.zeros((n, n_frames))
     spent = np.zeros((n, n_frames))  # a chain's accumulated cost (with skips)
     skips = skips or {}
-    reached = [first, last]
     for delta in (1, -1):
         lost = np.zeros(n, bool)
         if not n:
@@ -138,9 +129,6 @@ def chain_flow(
             else range(t_query.max() - 1, first - 1, -1)
         )
         for t in frames:
-            if deadline is not None and time.perf_counter() > deadline:
-                reached[delta == 1] = t - delta
-                break
             go = np.flatnonzero((t_query - (t - delta)) * delta <= 0)  # chained through t - 1
             fields = {1: (forward, backward), **skips}
             best = None
@@ -175,4 +163,4 @@ def chain_flow(
             anchored[jump, t], inconsistent[jump, t], lost[jump] = True, False, False
     outside = (points[..., 0] < 0) | (points[..., 0] >= width)
     outside |= (points[..., 1] < 0) | (points[..., 1] >= height)
-    return FlowTracks(points, outside, inconsistent, anchored, error, (reached[0], reached[1]))
+    return FlowTracks(points, outside, inconsistent, anchored, error)

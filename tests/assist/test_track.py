@@ -141,11 +141,11 @@ def test_open_segment_propagates_and_is_occluded_outside_the_frame() -> None:
 def test_propagation_samples_flow_bilinearly_and_returns_inside() -> None:
     forward = np.zeros((4, H, W, 2), np.float32)
     forward[0, 5, 5] = (2.0, 0.0)  # pixel centre (5.5, 5.5); its neighbours have zero flow
-    from_half, _ = propagate(ArrayFlow(forward, -forward), (5.75, 5.5), 0, 1)  # 1/4 to col 6
+    from_half = propagate(ArrayFlow(forward, -forward), (5.75, 5.5), 0, 1)  # 1/4 to col 6
     np.testing.assert_allclose(from_half[1], [5.75 + 1.5, 5.5])
     forward[:] = (-3.0, 0.0)
     forward[1:] = (3.0, 0.0)  # leaves to the left, then comes back
-    path, _ = propagate(ArrayFlow(forward, -forward), (1.0, 10.0), 0, 3)
+    path = propagate(ArrayFlow(forward, -forward), (1.0, 10.0), 0, 3)
     np.testing.assert_allclose(path[:, 0], [1.0, -2.0, 1.0, 4.0])
     flow = ArrayFlow(
         forward=np.concatenate([forward, np.zeros((T - 5, H, W, 2), np.float32)]),
@@ -179,8 +179,7 @@ def test_propagation_in_plain_floats_is_the_bilinear_sampler_bit_for_bit() -> No
         start = (rng.uniform(-3, width + 3), rng.uniform(-3, height + 3))
         if trial % 4 == 0:  # on pixel centres and edges exactly
             start = (rng.integers(0, width + 1) + 0.5 * rng.integers(0, 2), 0.5 * height)
-        path, reached = propagate(ArrayFlow(forward, -forward), start, 0, n)
-        assert reached == n
+        path = propagate(ArrayFlow(forward, -forward), start, 0, n)
         assert np.array_equal(path, reference(forward, start, n))
 
 
@@ -214,32 +213,22 @@ def _occluder_flow(n: int) -> ArrayFlow:
     return ArrayFlow(forward, backward, {4: (skip, skip)})
 
 
-def test_a_save_cut_in_its_propagation_follows_the_flow_alone_and_says_so(
+def test_past_the_skip_chains_reach_the_point_follows_the_forward_flow_alone(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    # No time to chain with skips: the save's answer follows the forward flow alone (dragged
-    # off by the occluder), says so, and is not kept: the next save chains again.
     import assist.track
 
     n = 16
     flow = _occluder_flow(n)
-    monkeypatch.setattr(assist.track, "PROPAGATE_SECONDS", -1.0)
-    cut, reached = propagate(flow, (10.0, 10.0), 0, n - 1, seconds=-1.0)
-    assert reached == 0 and np.abs(cut[8:] - [10.0, 10.0]).max() > 5
-    chained, reached = propagate(flow, (10.0, 10.0), 0, n - 1)
-    assert reached == n - 1
+    chained = propagate(flow, (10.0, 10.0), 0, n - 1)
     np.testing.assert_allclose(chained[8:], [[10.0, 10.0]] * (n - 8))
-    cache = GapCache()
-    enter = keys(kf(0, 10.0, 10.0, "ENTER"))
-    first = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f")
-    np.testing.assert_array_equal(first.points, cut)
-    assert "after frame 0 the point follows the flow frame by frame" in (first.note or "")
-    monkeypatch.setattr(assist.track, "PROPAGATE_SECONDS", 10.0)
-    again = dense_track(enter, n, "assist", flow, cache=cache, flow_key="f")
-    np.testing.assert_array_equal(again.points, chained)
-    assert again.note is None
-    uncached = dense_track(enter, n, "assist", flow).points  # no cache: nothing would follow up
-    np.testing.assert_array_equal(uncached, chained)
+    monkeypatch.setattr(assist.track, "SKIP_CHAIN_FRAMES", 2)
+    plain = propagate(ArrayFlow(flow.forward, flow.backward), (10.0, 10.0), 0, n - 1)
+    near = propagate(flow, (10.0, 10.0), 0, n - 1)
+    np.testing.assert_array_equal(near, plain)  # the skip of 4 never fits in 2 frames
+    assert np.abs(near[8:] - [10.0, 10.0]).max() > 5  # dragged off by the occluder
+    monkeypatch.setattr(assist.track, "SKIP_CHAIN_FRAMES", 9)  # chained up to frame 9
+    np.testing.assert_array_equal(propagate(flow, (10.0, 10.0), 0, n - 1), chained)
 
 
 def test_assist_is_sub_pixel_on_real_flow() -> None:

@@ -154,22 +154,3 @@ def test_a_span_chains_only_its_frames_as_the_sliced_flow_would() -> None:
     with pytest.raises(ValueError, match="span"):
         chain_flow(forward, backward, queries, span=(5, T))
     assert chain_flow(forward, backward, np.zeros((0, 3))).points.shape == (0, T, 2)
-
-
-def test_a_deadline_stops_the_chain_where_it_is_and_says_how_far(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    import opticalflow.chains
-
-    rng = np.random.default_rng(5)
-    forward = gaussian_filter(rng.normal(0, 2, (T - 1, H, W, 2)), (0, 3, 3, 0))
-    backward = -forward
-    queries = np.array([[2, 20.0, 12.0]])
-    whole = chain_flow(forward, backward, queries)
-    assert whole.reached == (0, T - 1)
-    ticks = iter(range(1000))  # a clock that moves one second per frame chained
-    monkeypatch.setattr(opticalflow.chains.time, "perf_counter", lambda: next(ticks))
-    cut = chain_flow(forward, backward, queries, deadline=3.5)
-    assert cut.reached == (2, 6)  # forward: frames 3-6 (clock 0-3), then none backward
-    np.testing.assert_array_equal(cut.points[0, 2:7], whole.points[0, 2:7])
-    assert np.allclose(cut.points[0, 7:], queries[0, 1:])

@@ -100,7 +100,7 @@ def test_hints_are_those_of_the_stored_track_on_the_stored_flow(
     flow = FlowStore.open(service.app.state.tapvid.media.flow_location(video_id))
     assert sorted(flow.skips) == [16]  # the default TAPVID_FLOW_SKIPS, stored at ingest
     points = np.array([p if p else (np.nan, np.nan) for p in stored["points"]], float)
-    after, _ = propagate(flow, (44.0, 52.0), 20, N_FRAMES - 1)  # the open end, skips and all
+    after = propagate(flow, (44.0, 52.0), 20, N_FRAMES - 1)  # the open end, skips and all
     np.testing.assert_allclose(points[20:], after, atol=1e-9)
     expected = click_hints(
         flow,
