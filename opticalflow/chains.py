@@ -122,6 +122,11 @@ def chain_flow(
         lost = np.zeros(n, bool)
         if not n:
             break
+        # (ahead, behind) per interval: ahead maps the frame k behind to t, behind maps back
+        fields = {
+            k: pair if delta == 1 else pair[::-1]
+            for k, pair in {1: (forward, backward), **skips}.items()
+        }
         # from the first query frame on (forward) or the last one back (backward)
         frames = (
             range(t_query.min() + 1, last + 1)
@@ -130,14 +135,11 @@ def chain_flow(
         )
         for t in frames:
             go = np.flatnonzero((t_query - (t - delta)) * delta <= 0)  # chained through t - 1
-            fields = {1: (forward, backward), **skips}
             best = None
             for k, (ahead, behind) in fields.items():
                 source = t - k * delta
                 if not first <= source <= last:
                     continue
-                if delta == -1:
-                    ahead, behind = behind, ahead
                 rows = go[(t_query[go] - source) * delta <= 0]  # chained through source
                 pair = min(t, source)  # ahead[pair] maps source to t, behind[pair] back
                 step = sample_flow(ahead, pair, points[rows, source])
