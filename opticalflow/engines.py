@@ -224,14 +224,29 @@ def skip_flows(
 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Flow between frames ``k`` apart for each interval ``k`` shorter than the video:
     ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``, ``forward_k[i]`` from frame
-    ``i`` to ``i + k`` and ``backward_k[i]`` back (``opticalflow.fields.Skips``). Holds every
-    prepared frame and all the flow in memory: for clips, not whole long videos."""
-    prepared = [engine.prepare(frame) for frame in frames]
-    out = {}
-    for k in intervals:
-        pairs = list(zip(prepared[:-k], prepared[k:], strict=True))
-        if pairs:
-            forward = np.stack([engine.compute_prepared(a, b) for a, b in pairs])
-            backward = np.stack([engine.compute_prepared(b, a) for a, b in pairs])
-            out[k] = forward, backward
-    return out
+    ``i`` to ``i + k`` and ``backward_k[i]`` back (``opticalflow.fields.Skips``), computed by
+    :func:`compute_video_flow` into memory: for clips, not whole long videos."""
+    sink = _ArraySink(len(frames), [k for k in intervals if k < len(frames)])
+    if not sink.intervals:
+        return {}
+    compute_video_flow(frames, engine, sink)
+    return {k: (np.stack(sink.fields["forward", k]), np.stack(sink.fields["backward", k]))
+            for k in sink.intervals}  # fmt: skip
+
+
+class _ArraySink:
+    """A :class:`FlowSink` that keeps every field in memory, for :func:`skip_flows`."""
+
+    def __init__(self, n_frames: int, intervals: Iterable[int]) -> None:
+        self.n_pairs = n_frames - 1
+        self.intervals = tuple(sorted(set(intervals)))
+        self.fields: dict[tuple[Direction, int], list[Any]] = {
+            (d, k): [None] * (n_frames - k) for k in self.intervals for d in ("forward", "backward")
+        }
+
+    def write(self, direction: Direction, i: int, flow: np.ndarray, interval: int = 1) -> int:
+        self.fields[direction, interval][i] = flow
+        return 0
+
+    def mark_complete(self) -> None:
+        pass
