@@ -22,26 +22,14 @@ import tempfile
 import time
 from pathlib import Path
 
-import av
 import numpy as np
-from opencv_doc import examples
+from opencv_doc import decoded, examples
 
 from opticalflow.engines import DEFAULT_ENGINE, compute_video_flow, get_engine
 from opticalflow.store import FlowStore
 from scenes.gentle import make_video
 
 FULL_FRAMES = 250
-
-
-def clip(path: Path, n_frames: int) -> list[np.ndarray]:
-    """The first ``n_frames`` frames of a video file, RGB."""
-    with av.open(str(path)) as container:
-        frames = []
-        for frame in container.decode(video=0):
-            frames.append(frame.to_ndarray(format="rgb24"))
-            if len(frames) == n_frames:
-                break
-    return frames
 
 
 def ingest(frames: list[np.ndarray], skips: tuple[int, ...]) -> tuple[float, float, int]:
@@ -63,8 +51,8 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs, {DEFAULT_ENGINE}")
     data = examples()
     clips = {
-        "vtest.avi": clip(data / "vtest.avi", args.frames),
-        "Megamind.avi": clip(data / "Megamind.avi", args.frames),
+        "vtest.avi": list(decoded(data / "vtest.avi", 0, args.frames - 1)),
+        "Megamind.avi": list(decoded(data / "Megamind.avi", 0, args.frames - 1)),
         "synthetic 1080p": list(
             make_video(2, n_frames=args.frames, height=1080, width=1920).frames
         ),

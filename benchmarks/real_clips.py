@@ -59,9 +59,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
-from opencv_doc import examples
+from opencv_doc import decoded, examples
 from save_latency import CUT
 from simulated_annotator import METHODS, Service
 
@@ -300,20 +299,6 @@ def chaining_round(
             )
         print(f"  {track.name}: frames {t0}-{t1} chained", flush=True)
     return found
-
-
-def decoded(path: Path, t0: int, t1: int) -> np.ndarray:
-    """Frames ``t0 .. t1`` of the clip, RGB (OpenCV's decode, which matches the server's)."""
-    capture = cv2.VideoCapture(str(path))
-    frames = []
-    for t in range(t1 + 1):
-        ok, frame = capture.read()
-        if not ok:
-            raise RuntimeError(f"{path.name} has no frame {t}")
-        if t >= t0:
-            frames.append(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
-    capture.release()
-    return np.stack(frames)
 
 
 def report_prelabels(
