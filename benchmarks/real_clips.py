@@ -67,7 +67,7 @@ from simulated_annotator import METHODS, Service
 from assist.keyframes import Keyframe
 from assist.track import MAX_SOLVE_SECONDS
 from opticalflow.chains import chain_flow
-from opticalflow.engines import DEFAULT_ENGINE, get_engine, skip_flows
+from opticalflow.engines import DEFAULT_ENGINE, flows_in_memory, get_engine
 from server.config import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -283,7 +283,7 @@ def chaining_round(
         first = int(np.argmax(track.visible))
         t0, t1 = int(track.frames[first]), int(track.frames[-1])
         frames = decoded(examples() / track.clip, t0, t1)
-        skips = skip_flows(frames, engine, [1, *intervals])
+        skips = flows_in_memory(frames, engine, [1, *intervals])
         forward, backward = skips.pop(1)
         query = np.array([[0, *track.points[first]]])
         after = track.frames > t0

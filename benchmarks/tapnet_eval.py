@@ -62,7 +62,7 @@ from model.tapvid import (
 from model.training import EVAL_SEED_BASE
 from model.two_stage import TwoStagePredictor
 from opticalflow.chains import chain_flow
-from opticalflow.engines import SKIP_INTERVALS, get_engine, skip_flows
+from opticalflow.engines import SKIP_INTERVALS, flows_in_memory, get_engine
 from opticalflow.fields import ArrayFlow
 from scenes.gentle import make_video
 from scenes.hard import EVAL_SEEDS
@@ -106,11 +106,10 @@ def evaluate(args: argparse.Namespace) -> dict[str, dict[str, dict[str, list]]]:
         frames = video.frames
         truth = video.sample_tracks(args.tracks, np.random.default_rng(seed))
         start = time.perf_counter()
-        forward = np.stack([engine.compute(frames[t], frames[t + 1]) for t in range(n_frames - 1)])
-        backward = np.stack([engine.compute(frames[t + 1], frames[t]) for t in range(n_frames - 1)])
+        forward, backward = flows_in_memory(frames, engine, (1,))[1]
         seconds["dis-chain"] += time.perf_counter() - start
         start = time.perf_counter()
-        skips = skip_flows(frames, engine, args.skips)
+        skips = flows_in_memory(frames, engine, args.skips)
         seconds["skip flows"] += time.perf_counter() - start
         start = time.perf_counter()
         features = two_stage.features(frames)

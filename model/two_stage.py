@@ -39,7 +39,7 @@ from model.cost_volume import sample_query_features
 from model.refiner import Estimate, Refiner, query_windows, sample_windows
 from model.tapnet import TapNetPredictor
 from opticalflow.chains import FlowTracks, chain_flow
-from opticalflow.engines import DEFAULT_ENGINE, get_engine
+from opticalflow.engines import DEFAULT_ENGINE, flows_in_memory, get_engine
 from opticalflow.fields import ArrayFlow, VideoFlow
 
 REFIND_MARGIN = 0.5
@@ -123,12 +123,7 @@ class TwoStagePredictor:
 
     def compute_flow(self, frames: np.ndarray) -> ArrayFlow:
         """Forward and backward flow of every consecutive pair, in memory."""
-        engine = get_engine(self.flow_engine)
-        prepared = [engine.prepare(frames[t]) for t in range(len(frames))]
-        pairs = list(zip(prepared[:-1], prepared[1:], strict=True))
-        forward = np.stack([engine.compute_prepared(a, b) for a, b in pairs])
-        backward = np.stack([engine.compute_prepared(b, a) for a, b in pairs])
-        return ArrayFlow(forward, backward)
+        return ArrayFlow(*flows_in_memory(frames, get_engine(self.flow_engine), (1,))[1])
 
     @torch.no_grad()
     def predict(

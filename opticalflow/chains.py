@@ -21,7 +21,7 @@ frame or earlier in the chain) jumps to the anchor on the first frame that trust
 chained on from there. Leaving the image does not count as lost: the flow is consistent
 there, and such a point is occluded until the chain brings it back.
 
-With ``skips`` (flow between frames ``k`` apart, ``opticalflow.engines.skip_flows``), each
+With ``skips`` (flow between frames ``k`` apart, ``opticalflow.engines.flows_in_memory``), each
 step into a frame may instead come from the frame ``k`` before it (``k`` after, going
 backwards), after MFT (Neoral, Serych and Matas, WACV 2024): of the candidates, the one that
 passes the check and has the least accumulated squared forward-backward error along its

@@ -216,26 +216,30 @@ def compute_video_flow(
 
 
 SKIP_INTERVALS = (2, 4, 8, 16, 32)
-"""Frame intervals of :func:`skip_flows` by default (``opticalflow.chains`` chooses among them)."""
+"""Frame intervals of the skips that the model's evaluation chains with by default
+(``benchmarks/tapnet_eval.py``; ``opticalflow.chains`` chooses among them)."""
 
 
-def skip_flows(
-    frames: np.ndarray, engine: FlowEngine, intervals: Iterable[int] = SKIP_INTERVALS
+def flows_in_memory(
+    frames: Any, engine: FlowEngine, intervals: Iterable[int]
 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """Flow between frames ``k`` apart for each interval ``k`` shorter than the video:
-    ``k -> (forward_k, backward_k)``, both ``[T-k, H, W, 2]``, ``forward_k[i]`` from frame
-    ``i`` to ``i + k`` and ``backward_k[i]`` back (``opticalflow.fields.Skips``), computed by
-    :func:`compute_video_flow` into memory: for clips, not whole long videos."""
-    sink = _ArraySink(len(frames), [k for k in intervals if k < len(frames)])
+    """Flow between frames ``k`` apart for each interval ``k`` shorter than the video (1 for
+    consecutive frames, more for skips): ``k -> (forward_k, backward_k)``, both ``[T-k, H,
+    W, 2]``, ``forward_k[i]`` from frame ``i`` to ``i + k`` and ``backward_k[i]`` back
+    (``opticalflow.fields.Skips``), computed by :func:`compute_video_flow` into memory: for
+    clips, not whole long videos. ``frames`` is ``[T, H, W, 3]`` or any object with a length
+    whose items are frames."""
+    n_frames = len(frames)
+    sink = _ArraySink(n_frames, [k for k in intervals if k < n_frames])
     if not sink.intervals:
         return {}
-    compute_video_flow(frames, engine, sink)
+    compute_video_flow((frames[t] for t in range(n_frames)), engine, sink)
     return {k: (np.stack(sink.fields["forward", k]), np.stack(sink.fields["backward", k]))
             for k in sink.intervals}  # fmt: skip
 
 
 class _ArraySink:
-    """A :class:`FlowSink` that keeps every field in memory, for :func:`skip_flows`."""
+    """A :class:`FlowSink` that keeps every field in memory, for :func:`flows_in_memory`."""
 
     def __init__(self, n_frames: int, intervals: Iterable[int]) -> None:
         self.n_pairs = n_frames - 1

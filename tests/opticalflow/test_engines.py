@@ -15,8 +15,8 @@ from opticalflow.engines import (
     FlowEngineUnavailable,
     auto_dis_preset,
     compute_video_flow,
+    flows_in_memory,
     get_engine,
-    skip_flows,
 )
 from scenes.gentle import make_translation_video, make_video
 
@@ -180,10 +180,10 @@ def test_video_flow_rejects_a_frame_count_the_sink_does_not_expect(n_frames: int
     assert not sink.completed
 
 
-def test_skip_flows_span_k_frames_both_ways_for_intervals_shorter_than_the_video() -> None:
+def test_flows_in_memory_span_k_frames_both_ways_for_intervals_shorter_than_the_video() -> None:
     video = make_translation_video(0, n_frames=6, height=96, width=128, velocity=VELOCITY)
     frames = np.stack([video.frame(t) for t in range(6)])
-    skips = skip_flows(frames, get_engine("dis-medium"), (2, 4, 6))
+    skips = flows_in_memory(frames, get_engine("dis-medium"), (2, 4, 6))
     assert sorted(skips) == [2, 4]  # 6 frames have no pair 6 apart
     for k, (forward, backward) in skips.items():
         assert forward.shape == backward.shape == (6 - k, 96, 128, 2)
