@@ -25,7 +25,11 @@ where the tool points (``assist.hints``, issue 15 item 3: the frame the flow dou
 the tool computes without the truth) whenever that frame is off by more than the tolerance,
 and looks for the worst frame itself only when the hinted one is fine or there is none. Both
 policies stop when every visible frame is within tolerance; the row says how many of its
-corrections were at the hinted frame.
+corrections were at the hinted frame. A second row, ``hint-only``, follows the hint alone: it
+corrects at the hinted frame while that frame is off and stops as soon as it is fine or
+there is none, trusting the rest of the track, so its ``<2px`` says how good a track is when
+an annotator takes the tool's word for where to look (the truth decides only whether the
+pointed frame needs a click, as the annotator's eye does).
 
 ``--prelabels`` adds a row, ``prelabel``: the annotator starts from a pre-label instead of
 from scratch (issue 13, item 5), all through the API as a user would. It clicks each true
@@ -80,6 +84,7 @@ from scenes.hard import make_video as make_hard
 METHODS: tuple[Interpolation, ...] = ("assist", "paper", "linear")
 PRELABEL = "prelabel"  # assist, starting from an accepted suggestion
 HINT = "hint"  # assist, correcting where the tool's hint points
+HINT_ONLY = "hint-only"  # assist, correcting only where the hint points, trusting the rest
 THRESHOLDS = (1, 2, 4, 8, 16)
 CLI = [sys.executable, "-m", "server.cli"]
 PASSWORD = "bench-password"
@@ -231,13 +236,16 @@ def annotate_segment(
     budget: int,
     given: dict[int, Keyframe] | None = None,
     hint_flow: VideoFlow | None = None,
+    hints_only: bool = False,
 ) -> tuple[list[Keyframe], int, int, int]:
     """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``),
     the clicks it took, how many of them placed ``ENTER``/``EXIT`` (or fixed a wrong
     occlusion) and how many were at a hinted frame, starting from the ``given`` keyframes of
     a suggestion (frames in ``start..end``) when there are any. With ``hint_flow`` (the
     video's stored flow) it corrects where :func:`assist.hints.click_hints` points when that
-    frame is off. ``scale`` ``(sx, sy)`` takes pixels to 256x256."""
+    frame is off; with ``hints_only`` too, it stops when the pointed frame is fine or there is
+    none, instead of looking for the worst frame itself. ``scale`` ``(sx, sy)`` takes pixels
+    to 256x256."""
 
     def click(t: int, kind: str) -> Keyframe:
         return Keyframe(t, float(truth[t, 0]), float(truth[t, 1]), kind)  # type: ignore[arg-type]
@@ -276,6 +284,8 @@ def annotate_segment(
             at = pointed.next_click
             if at is not None and start <= at <= end and error[at - start] > tolerance:
                 target, hinted = at, hinted + 1
+            elif hints_only:
+                return [keys[t] for t in frames], clicks, entries, hinted
         keys[target] = click(target, "MOVE")
         clicks += 1
 
@@ -313,7 +323,7 @@ def main() -> None:
     )
     methods: list[str] = [
         *METHODS,
-        *([HINT] if args.hints else []),
+        *([HINT, HINT_ONLY] if args.hints else []),
         *([PRELABEL] if args.prelabels else []),
     ]
     scale = np.array([256 / width, 256 / height])
@@ -389,7 +399,7 @@ def simulate_track(
     for method in methods:
         tally = tallies[method]
         interpolation: Interpolation = (
-            "assist" if method in (PRELABEL, HINT) else method  # type: ignore[assignment]
+            "assist" if method in (PRELABEL, HINT, HINT_ONLY) else method  # type: ignore[assignment]
         )
         began = time.perf_counter()
         keyframes: list[Keyframe] = []
@@ -412,7 +422,8 @@ def simulate_track(
                 args.tolerance,
                 args.budget,
                 {t: k for t, k in given.items() if start <= t <= end},
-                flow if method == HINT else None,
+                flow if method in (HINT, HINT_ONLY) else None,
+                method == HINT_ONLY,
             )
             keyframes += keys
             tally.clicks += clicks
@@ -516,6 +527,13 @@ def report(tallies: dict[str, Tally], tolerance: float) -> None:
             f"\nclicking where the tool points: {hint.clicks / assist:.2f}x the clicks of "
             f"clicking the worst frame (target <= 1.25); {hint.hinted} of its "
             f"{hint.clicks - hint.entries} corrections at the hinted frame"
+        )
+        only = tallies[HINT_ONLY]
+        print(
+            f"clicking only where the tool points, trusting the rest: {only.clicks / assist:.2f}x "
+            f"the clicks; {only.within[2] / only.visible:.1%} of visible frames within 2 px "
+            f"(worst frame: {tallies['assist'].within[2] / tallies['assist'].visible:.1%}), "
+            f"{only.unfinished} of the tracks over the tolerance somewhere"
         )
     if PRELABEL in tallies:
         print(
