@@ -7,6 +7,7 @@ side by side.
 from __future__ import annotations
 
 import gc
+import logging
 import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -27,6 +28,8 @@ from server.errors import install_error_handlers
 from server.jobs.worker import Workers
 from server.media import MediaStore, open_media
 
+log = logging.getLogger(__name__)
+
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 JSON_BODY_LIMIT = 32 * 2**20
 SECURITY_HEADERS = [
@@ -43,10 +46,13 @@ SECURITY_HEADERS = [
 
 def open_storage(settings: Settings) -> tuple[Database, MediaStore]:
     """The migrated database and the media store that ``settings`` name (checked: a bucket
-    that cannot be reached is a ValueError that says so)."""
+    that cannot be reached is a ValueError that says so), its scratch swept of what killed
+    processes left there (``MediaStore.sweep_scratch``)."""
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     media = open_media(settings)
     media.check()
+    if swept := media.sweep_scratch():
+        log.info("removed %d leftovers of killed processes from %s", swept, media.scratch)
     db = Database(settings.sqlalchemy_url)
     db.migrate()
     return db, media

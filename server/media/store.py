@@ -12,9 +12,12 @@ outside the store.
 
 from __future__ import annotations
 
+import fcntl
+import os
 import re
 import shutil
 import tempfile
+import time
 import uuid
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
@@ -29,6 +32,28 @@ from zarr.abc.store import Store
 FRAME_MEDIA_TYPES = {"jpg": "image/jpeg", "png": "image/png"}  # frame file suffix -> type
 Progress = Callable[[float], None]
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]{0,254}")
+STALE_UPLOAD_SECONDS = 24 * 3600
+"""A file under ``scratch/uploads`` untouched this long was left by a killed process: one
+being received is written to all the while, and one received is consumed within seconds."""
+UNLOCKED_GRACE_SECONDS = 60
+"""A working folder is only swept this long after it was last changed, so that one whose
+process has created it but not yet taken its lock is left alone."""
+
+
+def _entries(folder: Path) -> list[Path]:
+    """What ``folder`` holds now (nothing if it does not exist)."""
+    try:
+        return [folder / name for name in os.listdir(folder)]
+    except FileNotFoundError:
+        return []
+
+
+def _age(path: Path) -> float:
+    """Seconds since ``path`` last changed (0 if it is gone meanwhile)."""
+    try:
+        return time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return 0.0
 
 
 def safe_name(name: str) -> str:
@@ -83,16 +108,52 @@ class MediaStore(ABC):
 
     @contextmanager
     def _working_folder(self, name: str) -> Iterator[Path]:
-        """A new, empty folder under ``scratch/work/`` for one step, removed at the end (a
-        process killed meanwhile leaves it: ``scratch/work`` may be emptied whenever no
-        process of this data folder runs)."""
+        """A new, empty folder under ``scratch/work/`` for one step, removed at the end.
+        The process holds an exclusive lock on ``<folder>.lock`` beside it meanwhile, so
+        that what a killed process left can be told from what a live one uses
+        (:meth:`sweep_scratch`)."""
         work = self.scratch / "work"
         work.mkdir(exist_ok=True)
         folder = Path(tempfile.mkdtemp(prefix=f"{safe_name(name)}-", dir=work))
+        lock = folder.with_name(folder.name + ".lock")
         try:
-            yield folder
+            with lock.open("w") as held:
+                fcntl.flock(held, fcntl.LOCK_EX)
+                try:
+                    yield folder
+                finally:
+                    shutil.rmtree(folder, ignore_errors=True)
         finally:
-            shutil.rmtree(folder, ignore_errors=True)
+            lock.unlink(missing_ok=True)
+
+    def sweep_scratch(self) -> int:
+        """Remove what killed processes left in this machine's scratch: working folders whose
+        lock no process holds, and uploads untouched for :data:`STALE_UPLOAD_SECONDS`.
+        Safe while other processes of the data folder run (each process calls it as it
+        opens its storage); returns how many entries it removed."""
+        removed = 0
+        for upload in _entries(self.scratch / "uploads"):
+            if upload.is_file() and _age(upload) > STALE_UPLOAD_SECONDS:
+                upload.unlink(missing_ok=True)
+                removed += 1
+        for entry in _entries(self.scratch / "work"):
+            folder = entry.with_suffix("") if entry.suffix == ".lock" else entry
+            if not entry.exists():
+                continue  # removed with its folder earlier in this sweep
+            if entry == folder and _age(folder) < UNLOCKED_GRACE_SECONDS:
+                continue
+            if entry != folder and folder.exists():
+                continue  # a lock whose folder is there: judged with the folder
+            lock = folder.with_name(folder.name + ".lock")
+            with lock.open("a") as probe:
+                try:
+                    fcntl.flock(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    continue  # a live process works in it
+                shutil.rmtree(folder, ignore_errors=True)
+                lock.unlink(missing_ok=True)
+            removed += 1
+        return removed
 
     @abstractmethod
     def check(self) -> None:

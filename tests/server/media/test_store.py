@@ -233,3 +233,47 @@ def test_a_bucket_that_cannot_be_used_is_a_clear_error(s3: S3Server, tmp_path: P
     )
     with pytest.raises(ValueError, match="s3://no-such-bucket/x cannot be used"):
         media.check()
+
+
+_HOLD_A_SOURCE = """
+import sys, time
+from pathlib import Path
+from server.media import S3Media
+media = S3Media(sys.argv[1], endpoint_url=sys.argv[2], scratch=Path(sys.argv[3]))
+with media.fetch_source(1) as source:
+    print(source, flush=True)
+    time.sleep(120)
+"""
+
+
+def test_the_scratch_is_swept_of_what_killed_processes_left(s3: S3Server, tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    url, scratch = s3.media_url(), tmp_path / "scratch"
+    media = S3Media(url, endpoint_url=s3.endpoint_url, scratch=scratch)
+    media.store_source(1, _upload(media, ".mp4", b"a source"), ".mp4")
+    command = [sys.executable, "-c", _HOLD_A_SOURCE, url, s3.endpoint_url, str(scratch)]
+    holders = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    try:
+        # Two processes fetch the source into working folders; one is killed there.
+        killed, alive = (Path(p.stdout.readline().strip()).parent for p in holders)  # type: ignore[union-attr]
+        holders[0].send_signal(signal.SIGKILL)
+        holders[0].wait()
+        old, stale = 1e9, _upload(media, ".mp4", b"a day old")
+        for path in (killed, alive, stale):
+            os.utime(path, (old, old))
+        fresh = _upload(media, ".mp4", b"being received")
+        assert media.sweep_scratch() == 2
+        assert not killed.exists() and not killed.with_name(killed.name + ".lock").exists()
+        assert not stale.exists() and fresh.exists()
+        assert (alive / "source.mp4").read_bytes() == b"a source"  # still in use: kept
+        assert media.sweep_scratch() == 0
+    finally:
+        for holder in holders:
+            holder.kill()
+            holder.wait()
+    assert media.sweep_scratch() == 1  # its holder is gone too
+    assert list((scratch / "work").iterdir()) == [] and fresh.exists()
