@@ -15,13 +15,13 @@ of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
   presets stay available. ``benchmarks/flow_speed.py`` prints these measurements.
 - ``farneback``: OpenCV's polynomial-expansion flow, with parameters tuned on the same data.
   It is less accurate than every DIS preset (0.58 / 0.61 / 1.19 px) and slower than MEDIUM.
-- ``raft``: reserved for a learned engine that loads a *local* checkpoint; not implemented
-  yet, so :func:`get_engine` says so instead of returning something that only looks like it.
 
 :func:`compute_video_flow` streams a video's frames through an engine and writes forward
-(``i -> i + 1``) and backward (``i + 1 -> i``) flow for every consecutive pair into a
-:class:`FlowSink` (``opticalflow.store.FlowStore`` is one), holding only two frames and one
-pair of flow at a time, so memory stays bounded for long 1080p videos.
+(``i -> i + k``) and backward (``i + k -> i``) flow for every pair ``k`` apart, for each
+interval ``k`` the :class:`FlowSink` asks for (1, and the skips), into it
+(``opticalflow.store.FlowStore`` is one), holding only the last ``k + 1`` frames and one
+field of flow at a time, so memory stays bounded for long 1080p videos;
+:func:`flows_in_memory` runs it into memory, for clips.
 """
 
 from __future__ import annotations
@@ -129,22 +129,10 @@ class FarnebackFlow(FlowEngine):
         return cv2.calcOpticalFlowFarneback(a, b, None, *self._params)
 
 
-def _raft(checkpoint: str | None = None) -> FlowEngine:
-    if checkpoint is None:
-        raise FlowEngineUnavailable(
-            "the 'raft' engine needs a local checkpoint file: get_engine('raft', "
-            "checkpoint='/path/to/raft.pth'); nothing is ever downloaded"
-        )
-    raise FlowEngineUnavailable(
-        f"loading a RAFT checkpoint ({checkpoint}) is not supported yet; use 'dis'"
-    )
-
-
 ENGINES: dict[str, Callable[..., FlowEngine]] = {
     "dis": DISFlow,
     **{f"dis-{p}": functools.partial(DISFlow, p) for p in DIS_PRESETS},
     "farneback": FarnebackFlow,
-    "raft": _raft,
 }
 DEFAULT_ENGINE = "dis"
 

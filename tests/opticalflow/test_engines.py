@@ -82,16 +82,12 @@ def test_flow_depends_on_the_frames_only_and_grey_equals_rgb(translation) -> Non
 def test_registry_names_engines_and_refuses_what_it_cannot_build() -> None:
     assert DEFAULT_ENGINE == "dis" and get_engine().name == "dis"
     assert get_engine("dis", preset="ultrafast").name == "dis-ultrafast"
-    for name in ENGINES.keys() - {"raft"}:
+    for name in ENGINES:
         assert get_engine(name).name == name  # a recorded engine name builds the same engine
     assert get_engine("farneback").name == "farneback"
-    assert {"dis-ultrafast", "dis-fast", "dis-medium", "farneback", "raft"} <= set(ENGINES)
+    assert {"dis-ultrafast", "dis-fast", "dis-medium", "farneback"} <= set(ENGINES)
     with pytest.raises(FlowEngineUnavailable, match="unknown flow engine 'pwc'"):
         get_engine("pwc")
-    with pytest.raises(FlowEngineUnavailable, match="local checkpoint"):
-        get_engine("raft")
-    with pytest.raises(FlowEngineUnavailable, match="not supported yet"):
-        get_engine("raft", checkpoint="/models/raft-things.pth")
     with pytest.raises(ValueError, match="preset"):
         DISFlow("slow")
 
