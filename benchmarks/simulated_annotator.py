@@ -29,7 +29,10 @@ corrections were at the hinted frame. A second row, ``hint-only``, follows the h
 corrects at the hinted frame while that frame is off and stops as soon as it is fine or
 there is none, trusting the rest of the track, so its ``<2px`` says how good a track is when
 an annotator takes the tool's word for where to look (the truth decides only whether the
-pointed frame needs a click, as the annotator's eye does).
+pointed frame needs a click, as the annotator's eye does). ``--hints`` also scores the
+proposed ``EXIT``: for each true visible segment, an ``ENTER`` alone at its start, and the
+``EXIT`` the tool then proposes (``assist.hints``) against the segment's true end: within 2
+frames, early, late or none, and proposed at all where the segment runs to the video's end.
 
 ``--prelabels`` adds a row, ``prelabel``: the annotator starts from a pre-label instead of
 from scratch (issue 13, item 5), all through the API as a user would. It clicks each true
@@ -62,6 +65,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -335,6 +339,7 @@ def main() -> None:
         f"{args.budget} clicks/segment"
     )
     tallies = {m: Tally() for m in methods}
+    exits: Counter[str] = Counter()
     scores: dict[str, list[dict[str, float]]] = {name: [] for name in PRELABEL_ROWS}
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
@@ -370,6 +375,10 @@ def main() -> None:
                         flush=True,
                     )
                 for n in range(args.tracks):
+                    if flow is not None:
+                        score_exits(
+                            service, stored["id"], truth.points[n], truth.occluded[n], flow, exits
+                        )
                     simulate_track(
                         service, stored["id"], truth.points[n], truth.occluded[n],
                         suggested[n] if suggested is not None else None, methods, tallies,
@@ -378,8 +387,49 @@ def main() -> None:
         finally:
             service.close()
     report(tallies, args.tolerance)
+    if args.hints:
+        report_exits(exits)
     if args.prelabels:
         report_prelabels(scores)
+
+
+EXIT_SLACK = 2  # frames: a proposed EXIT this close to the true end is a hit
+
+
+def score_exits(
+    service: Service,
+    video_id: int,
+    points: np.ndarray,
+    occluded: np.ndarray,
+    flow: VideoFlow,
+    exits: Counter[str],
+) -> None:
+    """Per true visible segment of one track, what the tool proposes as its ``EXIT`` after an
+    ``ENTER`` alone at the segment's first frame (counted into ``exits``)."""
+    last = len(occluded) - 1
+    for start, end in visible_runs(occluded):
+        enter = [Keyframe(start, float(points[start, 0]), float(points[start, 1]), "ENTER")]
+        dense, hidden, _ = service.interpolate(video_id, enter, "assist")
+        proposed = [t for t in click_hints(flow, dense, hidden, enter).exits if t >= start]
+        if end == last:
+            exits["to the end: proposed" if proposed else "to the end: none"] += 1
+        elif not proposed:
+            exits["none"] += 1
+        elif abs(proposed[0] - end) <= EXIT_SLACK:
+            exits["hit"] += 1
+        else:
+            exits["early" if proposed[0] < end else "late"] += 1
+
+
+def report_exits(exits: Counter[str]) -> None:
+    ending = sum(exits[k] for k in ("hit", "early", "late", "none"))
+    to_end = exits["to the end: proposed"] + exits["to the end: none"]
+    print(
+        f"\nproposed EXIT after a lone ENTER: of {ending} segments that end before the video "
+        f"does, {exits['hit']} within {EXIT_SLACK} frames of the true end, {exits['early']} "
+        f"early, {exits['late']} late, {exits['none']} with none; of {to_end} that run to the "
+        f"end, {exits['to the end: proposed']} with one (wrongly)"
+    )
 
 
 def simulate_track(
