@@ -3,7 +3,11 @@
 Sources are video files PyAV can decode (mp4/H.264, webm/VP9, mov, mkv, avi, animated gif,
 ...) and zips of numbered images. ``probe`` runs while the upload request is open so that
 obviously bad files get a 4xx and are never stored; ``decode_to_frames`` runs in the ingest
-job. Frames are indexed by decode order, never by timestamp.
+job. Frames are indexed by decode order, never by timestamp. The ingest warns (the video's
+``warning``) where the frames decoded are fewer than the file says, and where single frames
+look unlike the frames on either side while those look alike (``_Outliers``): a damaged
+stretch of the file that the decoder concealed without an error, as in OpenCV's damaged
+``Megamind_bugy.avi``.
 
 Both work within :class:`Limits`, checked from headers before anything is decoded where
 the file says (a zip entry's declared size, an image's or a stream's dimensions, a frame
@@ -20,6 +24,7 @@ import stat
 import time
 import warnings
 import zipfile
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -38,6 +43,15 @@ ZIP_EXPANSION_LIMIT = 8  # a zip may unpack to at most this many times the uploa
 FPS_TOLERANCE = 0.05
 """The stated frame rate stands unless the timestamps' average differs by more than this."""
 IMAGE_BYTES_PER_PIXEL = 8  # an image file may be at most this large per pixel (16-bit RGBA)
+OUTLIER_FACTOR, OUTLIER_GREY = 2.0, 4.0
+"""A frame is an outlier when it differs from both neighbours by more than ``OUTLIER_FACTOR``
+times what they differ from each other plus ``OUTLIER_GREY`` grey levels (mean absolute
+difference of 64-pixel-wide grey thumbnails). On ``Megamind_bugy.avi`` this finds its five
+garbled frames (12-44 grey levels off the intact ``Megamind.avi``) and nothing on the intact
+copy, ``vtest.avi``, ``tree.avi`` or the project's own gentle and hard scenes
+(``tests/server/test_ingest.py``); a cut to another shot is no outlier, a one-frame flash is."""
+OUTLIER_WIDTH = 64
+OUTLIERS_LISTED = 10  # frames named in the warning; the rest are counted
 
 
 @dataclass(frozen=True)
@@ -324,7 +338,7 @@ def decode_to_frames(
             decoding = _Decoding(frames, total, image_fps, 0)
         else:
             decoding = _video_frames(source, limits)
-        result = _write_frames(
+        result, outliers = _write_frames(
             decoding.frames,
             partial,
             decoding.total,
@@ -339,13 +353,26 @@ def decode_to_frames(
         shutil.rmtree(partial, ignore_errors=True)
         raise
     n, stated = result["n_frames"], decoding.stated_frames
-    warning = None
+    notes: list[str] = []
     if stated and n != stated:
-        warning = (
+        notes.append(
             f"decoded {n} of the {stated} frames the file says it has (it may be truncated "
             "or damaged, or hold empty frames that repeat the one before); check the video "
             "before annotating it"
         )
+    if outliers:
+        named = ", ".join(map(str, outliers[:OUTLIERS_LISTED]))
+        more = len(outliers) - OUTLIERS_LISTED
+        which = (
+            f"frame {named} looks"
+            if len(outliers) == 1
+            else f"frames {named}{f' and {more} more' if more > 0 else ''} look"
+        )
+        notes.append(
+            f"{which} unlike the frames on either side (damaged in the file, or a flash); "
+            "check them before annotating"
+        )
+    warning = "; ".join(notes) or None
     fps, stated_fps = decoding.fps, None
     timed = decoding.timed_fps(n)
     if timed is not None and (fps is None or abs(timed / fps - 1) > FPS_TOLERANCE):
@@ -362,8 +389,10 @@ def _write_frames(
     jpeg_quality: int,
     limits: Limits,
     on_progress: Callable[[float], None],
-) -> dict[str, int]:
+) -> tuple[dict[str, int], list[int]]:
+    """Encode and write the frames; the sizes, and the frames that :class:`_Outliers` finds."""
     count = 0
+    outliers = _Outliers()
     src_w = src_h = width = height = 0
     last_report = time.monotonic()
     for rgb in frames:
@@ -382,16 +411,41 @@ def _write_frames(
         if not ok:
             raise IngestError(422, f"frame {count} could not be encoded")
         (folder / f"{count:06d}.jpg").write_bytes(data.tobytes())
+        outliers.add(rgb)
         count += 1
         if time.monotonic() - last_report > 0.25:
             on_progress(min(0.99, count / total) if total else 0.5)
             last_report = time.monotonic()
     if count == 0:
         raise IngestError(422, "the video contains no frames")
-    return {
+    sizes = {
         "n_frames": count,
         "width": width,
         "height": height,
         "source_width": src_w,
         "source_height": src_h,
     }
+    return sizes, outliers.frames
+
+
+class _Outliers:
+    """Frames, by index, that look unlike both neighbours while the neighbours look alike
+    (:data:`OUTLIER_FACTOR`), from the last three frames' grey thumbnails."""
+
+    def __init__(self) -> None:
+        self.frames: list[int] = []
+        self._recent: deque[np.ndarray] = deque(maxlen=3)
+        self._count = 0
+
+    def add(self, rgb: np.ndarray) -> None:
+        grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+        height = max(1, round(OUTLIER_WIDTH * grey.shape[0] / grey.shape[1]))
+        thumb = cv2.resize(grey, (OUTLIER_WIDTH, height), interpolation=cv2.INTER_AREA)
+        self._recent.append(thumb.astype(np.float32))
+        self._count += 1
+        if len(self._recent) == 3:
+            before, frame, after = self._recent
+            apart = float(np.abs(after - before).mean())
+            unlike = min(float(np.abs(frame - before).mean()), float(np.abs(frame - after).mean()))
+            if unlike > OUTLIER_FACTOR * apart + OUTLIER_GREY:
+                self.frames.append(self._count - 2)

@@ -126,3 +126,80 @@ def test_too_many_frames(tmp_path: Path) -> None:
     with pytest.raises(IngestError, match="longer than 5 frames"):
         _decode(source, tmp_path / "frames", max_frames=5)
     assert not (tmp_path / "frames").exists()
+
+
+@pytest.fixture(scope="module")
+def opencv_clips() -> Path:
+    """Debian's opencv-doc example clips, real footage (fetched once into build/)."""
+    import os
+    import subprocess
+
+    from benchmarks.opencv_doc import examples
+
+    try:
+        return examples()
+    except (OSError, subprocess.CalledProcessError, StopIteration) as exc:
+        if os.environ.get("CI") == "true":
+            raise
+        pytest.skip(f"Debian's opencv-doc could not be fetched here ({exc}); CI fetches it")
+
+
+def _small_grey(folder: Path) -> np.ndarray:
+    """The stored frames, grey and a quarter of the size, as float32 ``[T, h, w]``."""
+    return np.stack([decode_jpeg(p.read_bytes())[::4, ::4].mean(axis=2)
+                     for p in sorted(folder.glob("*.jpg"))]).astype(np.float32)  # fmt: skip
+
+
+def test_real_clips_are_stored_in_display_order_and_damaged_frames_are_named(
+    opencv_clips: Path, tmp_path: Path
+) -> None:
+    # Megamind.avi packs B-frames the old DivX way, so its timestamps come out of order (88
+    # of 270 go backwards); Megamind_bugy.avi is OpenCV's deliberately damaged copy of it,
+    # which decodes without an error, five of its frames garbled.
+    from benchmarks.opencv_doc import decoded
+
+    truth = decoded(opencv_clips / "Megamind.avi", 0, 269)[:, ::4, ::4].mean(axis=3)
+    limits = Limits(max_bytes=2**28, max_pixels=40_000_000, max_decoded=2**34)
+    garbled = [40, 75, 95, 100, 115]
+    for name, damaged in (("Megamind.avi", []), ("Megamind_bugy.avi", garbled)):
+        result = _decode(opencv_clips / name, tmp_path / name, limits=limits)
+        assert (result.n_frames, result.width, result.height) == (270, 720, 528)
+        if damaged:
+            assert result.warning is not None
+            assert "frames 40, 75, 95, 100, 115 look unlike the frames on" in result.warning
+        else:
+            assert result.warning is None
+        stored = _small_grey(tmp_path / name)
+        errors = np.abs(stored - truth).mean(axis=(1, 2))
+        assert set(np.flatnonzero(errors > 12)) == set(damaged), (name, errors.round(1))
+        if damaged:
+            continue  # its other frames are near the intact ones, a few repeat a neighbour
+        # Each stored frame is the clip's frame of its own index, not one of its neighbours.
+        for t in range(len(stored)):
+            near = range(max(t - 2, 0), min(t + 3, len(stored)))
+            nearest = min(near, key=lambda s: float(np.abs(stored[t] - truth[s]).mean()))
+            assert nearest == t, (name, t)
+    result = _decode(opencv_clips / "vtest.avi", tmp_path / "vtest", limits=limits)
+    assert (result.n_frames, result.warning) == (795, None)
+    # tree.avi's header counts 444 frames, of which 68 hold pictures: said, but no outlier.
+    result = _decode(opencv_clips / "tree.avi", tmp_path / "tree", limits=limits)
+    assert result.n_frames == 68 and result.warning is not None
+    assert (
+        result.warning.startswith("decoded 68 of the 444 frames") and "unlike" not in result.warning
+    )
+
+
+def test_a_frame_unlike_both_neighbours_is_named_and_a_cut_is_not(tmp_path: Path) -> None:
+    from scenes.gentle import make_video
+
+    first, second = make_video(1, 12, 96, 128).frames, make_video(2, 12, 96, 128).frames
+    cut = np.concatenate([first, second])  # a cut to another shot at frame 12
+    result = _decode(write_video(cut, tmp_path / "cut.mp4"), tmp_path / "cut")
+    assert result.n_frames == 24 and result.warning is None
+    flashed = cut.copy()
+    flashed[5] = 255 - flashed[5]  # one frame unlike both neighbours
+    flashed[18] = np.random.default_rng(0).integers(0, 256, flashed[18].shape, np.uint8)
+    result = _decode(write_video(flashed, tmp_path / "flash.mp4"), tmp_path / "flash")
+    assert result.warning is not None and result.warning.startswith(
+        "frames 5, 18 look unlike the frames on either side"
+    ), result.warning
