@@ -48,8 +48,8 @@ OUTLIER_FACTOR, OUTLIER_GREY = 2.0, 4.0
 times what they differ from each other plus ``OUTLIER_GREY`` grey levels (mean absolute
 difference of 64-pixel-wide grey thumbnails). On ``Megamind_bugy.avi`` this finds its five
 garbled frames (12-44 grey levels off the intact ``Megamind.avi``) and nothing on the intact
-copy, ``vtest.avi``, ``tree.avi`` or the project's own gentle and hard scenes
-(``tests/server/test_ingest.py``); a cut to another shot is no outlier, a one-frame flash is."""
+copy, ``vtest.avi``, ``tree.avi`` or four hard scenes; a cut to another shot is no outlier, a
+one-frame flash is (``tests/server/test_ingest.py``)."""
 OUTLIER_WIDTH = 64
 OUTLIERS_LISTED = 10  # frames named in the warning; the rest are counted
 

@@ -191,11 +191,17 @@ def test_real_clips_are_stored_in_display_order_and_damaged_frames_are_named(
 
 def test_a_frame_unlike_both_neighbours_is_named_and_a_cut_is_not(tmp_path: Path) -> None:
     from scenes.gentle import make_video
+    from scenes.hard import EVAL_SEEDS
+    from scenes.hard import make_video as make_hard
 
     first, second = make_video(1, 12, 96, 128).frames, make_video(2, 12, 96, 128).frames
     cut = np.concatenate([first, second])  # a cut to another shot at frame 12
     result = _decode(write_video(cut, tmp_path / "cut.mp4"), tmp_path / "cut")
     assert result.n_frames == 24 and result.warning is None
+    for seed in EVAL_SEEDS[:4]:  # fast pans, shake, blur, an exposure step: no outlier
+        shaken = make_hard(seed, 40, 180, 320).frames
+        result = _decode(write_video(shaken, tmp_path / f"hard{seed}.mp4"), tmp_path / "hard")
+        assert result.warning is None, (seed, result.warning)
     flashed = cut.copy()
     flashed[5] = 255 - flashed[5]  # one frame unlike both neighbours
     flashed[18] = np.random.default_rng(0).integers(0, 256, flashed[18].shape, np.uint8)
