@@ -21,9 +21,9 @@
 #
 # Commands:
 #   api         tapvid-annotator serve --no-workers  (the HTTP API only; add --processes N)
-#   worker      tapvid-annotator worker --queues ingest,flow,export,import
-#   model       tapvid-annotator worker --queues model  (TAP-Net pre-labels and scores; put it
-#               on a GPU machine: see the deploy block below)
+#   worker      tapvid-annotator worker --queues ingest,flow,export,import,score
+#   model       tapvid-annotator worker --queues model  (TAP-Net's pre-labels; put it on a
+#               GPU machine: see the deploy block below)
 #
 # Passwords: the defaults below are for a trial. Put real ones in docker/.env (compose reads
 # it): TAPVID_DB_PASSWORD, TAPVID_S3_ACCESS_KEY, TAPVID_S3_SECRET_KEY.
@@ -115,7 +115,7 @@ services:
     <<: *tapvid-image
     # Scalable: docker compose up --scale worker=N. Each runs --concurrency jobs per queue
     # (default TAPVID_WORKERS, 2); a flow job keeps about one core busy.
-    command: ["tapvid-annotator", "worker", "--queues", "ingest,flow,export,import"]
+    command: ["tapvid-annotator", "worker", "--queues", "ingest,flow,export,import,score"]
     environment: *tapvid-env
     healthcheck:
       disable: true  # no HTTP server here (the image's HEALTHCHECK is the API's)

@@ -64,7 +64,7 @@ class Settings:
     argon2_memory_kib: int = _setting(65536, "Argon2id memory for password hashes, in KiB.")
     workers: int = _setting(
         2,
-        "Job worker threads per queue (ingest, flow, export, import) in serve's in-process "
+        "Job worker threads per queue (ingest, flow, export, import, score) in serve's in-process "
         "workers, and the default of worker --concurrency; the model queue runs one job at a "
         "time per process.",
     )
@@ -110,8 +110,7 @@ class Settings:
     )
     model_checkpoint: Path | None = _setting(
         None,
-        "TAP-Net weights for pre-labels and scores (empty: the shipped "
-        "model/checkpoints/tapnet_small.pt).",
+        "TAP-Net weights for pre-labels (empty: the shipped model/checkpoints/tapnet_small.pt).",
     )
     model_threads: int = _setting(
         1, "CPU threads torch may use for pre-label and score jobs (process-wide)."

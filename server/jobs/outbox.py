@@ -18,16 +18,17 @@ from sqlalchemy.orm import Session
 
 from server.db.models import Job
 
-# Queues by kind: a long flow job never holds up an ingest or an export, and the model's
-# jobs can go to machines with a GPU (``tapvid-annotator worker --queues model``).
-QUEUES = ("ingest", "flow", "export", "import", "model")
+# Queues by kind: a long flow job never holds up an ingest or an export, the model's jobs
+# can go to machines with a GPU (``tapvid-annotator worker --queues model``), and a score
+# (from the flow and the frames, not the model) never waits behind a pre-label there.
+QUEUES = ("ingest", "flow", "export", "import", "score", "model")
 QUEUE_OF = {
     "ingest": "ingest",
     "flow": "flow",
     "export": "export",
     "import": "import",
     "prelabel": "model",
-    "score": "model",
+    "score": "score",
     "accept": "model",
 }
 

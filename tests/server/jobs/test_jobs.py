@@ -127,7 +127,7 @@ def test_the_model_queue_runs_one_job_at_a_time_per_process(settings: Settings) 
     workers = Workers(db, media, settings, concurrency=3)
     try:
         consumers = workers.engine.consumers(QUEUES, 3)
-        assert [c.workers for c in consumers] == [3, 3, 3, 3, 1]  # ingest ... model
+        assert [c.workers for c in consumers] == [3, 3, 3, 3, 3, 1]  # ingest ... score, model
     finally:
         workers.stop()
         db.dispose()
