@@ -183,34 +183,29 @@ def test_propagation_in_plain_floats_is_the_bilinear_sampler_bit_for_bit() -> No
         assert np.array_equal(path, reference(forward, start, n))
 
 
-def test_after_a_lone_enter_the_point_steps_over_an_occluder_along_the_skips() -> None:
-    # A static point; an occluder moving right at 3 px/frame covers it on frames 5-8, where
-    # the frame-by-frame flow carries it away (and the backward flow does not bring it back).
-    # The flow between frames 4 apart sees the point again: the track holds still.
-    n = 16
+def _occluder_flow(n: int) -> ArrayFlow:
+    """A static point; an occluder moving right at 3 px/frame covers it on frames 5-8, where
+    the frame-by-frame flow carries it away (and the backward flow does not bring it back);
+    the flow between frames 4 apart (the skip) sees the point again."""
     forward = np.zeros((n - 1, H, W, 2), np.float32)
     backward = np.zeros_like(forward)
     forward[4:8, 5:15, 5:15] = (3.0, 0.0)
     backward[4:8] = (0.5, 0.0)  # points where the occluder lands do not lead back
     skip = np.zeros((n - 4, H, W, 2), np.float32)
-    no_skips = ArrayFlow(forward, backward)
-    with_skips = ArrayFlow(forward, backward, {4: (skip, skip)})
+    return ArrayFlow(forward, backward, {4: (skip, skip)})
+
+
+def test_after_a_lone_enter_the_point_steps_over_an_occluder_along_the_skips() -> None:
+    # Along the skip the track holds still where the frame-by-frame chain is dragged off.
+    n = 16
+    with_skips = _occluder_flow(n)
+    no_skips = ArrayFlow(with_skips.forward, with_skips.backward)
     enter = keys(kf(0, 10.0, 10.0, "ENTER"))
     dragged = dense_track(enter, n, "assist", no_skips).points
     held = dense_track(enter, n, "assist", with_skips).points
     assert np.abs(dragged[8:] - [10.0, 10.0]).max() > 5
     np.testing.assert_allclose(held[8:], [[10.0, 10.0]] * (n - 8))
     np.testing.assert_allclose(held[:5], [[10.0, 10.0]] * 5)
-
-
-def _occluder_flow(n: int) -> ArrayFlow:
-    """The flow of the test above, with its skip: an occluder drags the point on 5-8."""
-    forward = np.zeros((n - 1, H, W, 2), np.float32)
-    backward = np.zeros_like(forward)
-    forward[4:8, 5:15, 5:15] = (3.0, 0.0)
-    backward[4:8] = (0.5, 0.0)
-    skip = np.zeros((n - 4, H, W, 2), np.float32)
-    return ArrayFlow(forward, backward, {4: (skip, skip)})
 
 
 def test_past_the_skip_chains_reach_the_point_follows_the_forward_flow_alone(
