@@ -5,7 +5,7 @@ Coordinates stored here follow DESIGN.md (image pixels, origin at the outer top-
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 from sqlalchemy import (
@@ -133,6 +133,14 @@ class ProjectMember(Base):
 
 CANCELLED = "cancelled: a lead deleted the video while its frames were being decoded"
 """``Video.error`` of a video whose ingest a lead cancelled; its job deletes it on stopping."""
+UNFINISHED_UPLOAD = (
+    "the upload did not finish: the server stopped while storing the file; delete this and "
+    "upload the file again"
+)
+"""``Video.error`` of a video whose file was never stored (``services.videos``)."""
+UPLOAD_GRACE = timedelta(hours=1)
+"""How long a video or import may wait for its file to be stored (uploaded to S3: minutes
+for ``max_upload_mb``) before it is taken for an upload a stopped process left unfinished."""
 
 
 class Video(Base):

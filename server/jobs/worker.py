@@ -3,7 +3,8 @@
 Every process that serves or works runs the dispatcher thread: it hands committed job rows
 (the outbox, ``server.jobs.outbox``) to their queues, takes running jobs whose worker died
 for interrupted (``Runner.reap``), and sends again a queued job whose message was lost (its
-queue holds nothing, yet the job still waits, a lease after it was sent). ``wake`` makes it
+queue holds nothing, yet the job still waits, a lease after it was sent), and fails the
+videos whose upload a stopped process left unfinished. ``wake`` makes it
 dispatch now, after a request committed a job.
 
 Consumers run jobs: ``serve`` has them unless started with ``--no-workers``, and
@@ -34,6 +35,7 @@ from server.jobs.engine import Engine
 from server.jobs.outbox import QUEUE_OF, QUEUES
 from server.jobs.runner import Outcome, Runner
 from server.media import MediaStore
+from server.services.videos import fail_unfinished_uploads, unfinished_uploads
 
 log = logging.getLogger(__name__)
 DISPATCH_BATCH = 500
@@ -161,6 +163,7 @@ class Workers:
                     last_reap = time.monotonic()
                     self.runner.reap()
                     self.resend_lost()
+                    self.fail_unfinished_uploads()
             except Exception:  # the database or the queue away for a moment: try again
                 log.exception("could not dispatch jobs")
             self._wakeup.wait(self.DISPATCH_INTERVAL_S)
@@ -187,6 +190,19 @@ class Workers:
             )
             session.commit()
         return len(rows)
+
+    def fail_unfinished_uploads(self) -> int:
+        """Fail the videos whose upload a stopped process left unfinished
+        (``services.videos.unfinished_uploads``); return how many."""
+        with self.db.read() as session:
+            lost = unfinished_uploads(session)
+        if not lost:
+            return 0
+        with self.db.write() as session:
+            failed = fail_unfinished_uploads(session, lost)
+            session.commit()
+        log.warning("%d video(s) failed: their upload did not finish", failed)
+        return failed
 
     def resend_lost(self) -> int:
         """Put back in the outbox the jobs sent a lease ago or more that still wait, where

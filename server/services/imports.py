@@ -8,20 +8,24 @@ job.
 
 from __future__ import annotations
 
+import logging
 import shutil
 import zipfile
 from pathlib import Path
 
+from sqlalchemy import delete, update
 from sqlalchemy.orm import Session
 
 from model.tapvid.errors import TapVidFormatError
 from model.tapvid.safe_pickle import ForbiddenGlobal, scan_globals
 from server.db.models import Import, User
-from server.errors import Unprocessable
+from server.errors import Conflict, Unprocessable
 from server.jobs.outbox import enqueue
 from server.media import MediaStore
 from server.services.lookup import get_or_404
 from server.services.projects import get_project
+
+log = logging.getLogger(__name__)
 
 
 def create_import(
@@ -41,7 +45,10 @@ def create_import(
     A single pickle is scanned first (``safe_pickle.scan_globals``): one that names anything
     but numpy's array builders is refused with a 422 and never stored (other faults, such as
     a truncated file, are the job's to report with the rest of the validation). The scan runs before
-    the session's first statement, so no write transaction waits on it.
+    the session's first statement, so no write transaction waits on it, and the file is
+    stored between the transaction that adds the import and the one that queues its job: until
+    then the import has no job (``import_public`` says ``queued``, then ``failed`` if it never
+    gets one).
     """
     try:
         name = _source_name(fmt, upload)
@@ -56,20 +63,39 @@ def create_import(
             created_by=user.id if user else None,
         )
         session.add(row)
-        session.flush()
-        media.store_import(row.id, upload, name)  # with media on S3: uploaded, as a video's
-        row.job_id = enqueue(session, "import", {"import_id": row.id}).id
-        try:
+        session.commit()
+        import_id = row.id  # a rollback below expires the object
+        try:  # stored between two transactions, as a video's file (services.videos.add_video)
+            media.store_import(import_id, upload, name)
+            job = enqueue(session, "import", {"import_id": import_id})
+            found = session.execute(
+                update(Import).where(Import.id == import_id).values(job_id=job.id)
+            )
+            if found.rowcount != 1:  # its project was deleted meanwhile
+                raise Conflict(f"import {import_id} was deleted while its file was being stored")
             session.commit()
         except BaseException:
-            media.remove_import(row.id)
+            session.rollback()
+            _forget_upload(session, import_id)
+            media.remove_import(import_id)
             raise
+        session.refresh(row)
         return row
     finally:
         if upload.is_dir():
             shutil.rmtree(upload, ignore_errors=True)
         else:
             upload.unlink(missing_ok=True)
+
+
+def _forget_upload(session: Session, import_id: int) -> None:
+    """Delete the row of an import whose file could not be stored (if it is still there)."""
+    try:
+        session.execute(delete(Import).where(Import.id == import_id, Import.job_id.is_(None)))
+        session.commit()
+    except Exception:  # the database is away: the row stays, without a job (failed)
+        session.rollback()
+        log.exception("could not delete import %d after its upload failed", import_id)
 
 
 def _source_name(fmt: str, upload: Path) -> str:

@@ -3,21 +3,35 @@ and deleting one (a lead's wrong upload; with its annotations only when asked)."
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
+from datetime import datetime
 from pathlib import Path, PurePath
 from typing import Any, Literal
 
-from sqlalchemy import func, select, update
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
 
 from server.config import Settings
-from server.db.models import CANCELLED, Job, Track, User, Video, VideoObject
+from server.db.models import (
+    CANCELLED,
+    UNFINISHED_UPLOAD,
+    UPLOAD_GRACE,
+    Job,
+    Track,
+    User,
+    Video,
+    VideoObject,
+    utcnow,
+)
 from server.errors import Conflict, NotFound, error_with_status
 from server.ingest import IngestError, Limits, probe
 from server.jobs.outbox import enqueue
 from server.media import FRAME_MEDIA_TYPES, MediaStore
 from server.services.lookup import get_or_404
 from server.services.projects import get_project
+
+log = logging.getLogger(__name__)
 
 
 def add_video(
@@ -34,7 +48,11 @@ def add_video(
 
     The upload is consumed: moved into the video's folder, or deleted when it is rejected.
     It is checked before the session's first statement, so no write transaction waits on
-    the decoding of its first frame.
+    the decoding of its first frame; and it is stored (with media on S3, uploaded) between
+    two transactions, one that adds the video, ``queued``, and one that queues its ingest,
+    so that no transaction stays open for the upload. A video deleted meanwhile is a 409,
+    its file removed again; one whose file was never stored (the process stopped during
+    it) is failed later (:func:`unfinished_uploads`).
     """
     try:
         try:
@@ -51,19 +69,59 @@ def add_video(
             created_by=user.id if user else None,
         )
         session.add(video)
-        session.flush()
-        # Replaces what a crash after deleting this id left. With media on S3 this uploads
-        # the file, in the transaction: the job that needs it is sent once that commits.
-        media.store_source(video.id, upload, _suffix(filename, info.kind))
-        job = enqueue(session, "ingest", {"video_id": video.id})
+        session.commit()
+        video_id = video.id  # a rollback below expires the object
         try:
+            # Replaces what a crash after deleting this id left.
+            media.store_source(video_id, upload, _suffix(filename, info.kind))
+            still = update(Video).where(Video.id == video_id, Video.status == "queued")
+            if session.execute(still.values(progress=0.0)).rowcount != 1:  # locks the row
+                raise Conflict(f"video {video_id} was deleted while its file was being stored")
+            job = enqueue(session, "ingest", {"video_id": video_id})
             session.commit()
         except BaseException:
-            media.remove_video(video.id)
+            session.rollback()
+            _forget_upload(session, video_id)
+            media.remove_video(video_id)
             raise
         return video, job
     finally:
         upload.unlink(missing_ok=True)
+
+
+def _forget_upload(session: Session, video_id: int) -> None:
+    """Delete the row of a video whose file could not be stored (if it is still there)."""
+    try:
+        session.execute(delete(Video).where(Video.id == video_id, Video.status == "queued"))
+        session.commit()
+    except Exception:  # the database is away: fail_unfinished_uploads marks it later
+        session.rollback()
+        log.exception("could not delete video %d after its upload failed", video_id)
+
+
+def unfinished_uploads(session: Session, now: datetime | None = None) -> list[int]:
+    """The videos queued for over :data:`UPLOAD_GRACE` with no ingest job: their file was
+    never stored, since the process adding them stopped during the upload."""
+    cutoff = (now or utcnow()) - UPLOAD_GRACE
+    waiting = session.scalars(
+        select(Video.id).where(Video.status == "queued", Video.created_at < cutoff)
+    ).all()
+    if not waiting:
+        return []
+    jobs = session.scalars(select(Job.payload).where(Job.kind == "ingest"))
+    ingested = {int(payload.get("video_id", -1)) for payload in jobs}
+    return [video_id for video_id in waiting if video_id not in ingested]
+
+
+def fail_unfinished_uploads(session: Session, video_ids: list[int]) -> int:
+    """Mark failed (``UNFINISHED_UPLOAD``) those of :func:`unfinished_uploads` still queued;
+    returns how many. The caller commits."""
+    failed = session.execute(
+        update(Video)
+        .where(Video.id.in_(video_ids), Video.status == "queued")
+        .values(status="failed", error=UNFINISHED_UPLOAD)
+    )
+    return failed.rowcount
 
 
 def _suffix(filename: str, kind: str) -> str:

@@ -7,26 +7,37 @@ from fastapi import APIRouter, File, Form, UploadFile
 
 from server.api.deps import Db, LeadOfProject, LeadOnImport, State
 from server.api.uploads import receive_upload
-from server.db.models import Import
+from server.db.models import UPLOAD_GRACE, Import, utcnow
 from server.ids import Id
 from server.schemas.exports import DatasetFormat
 from server.schemas.imports import ImportPublic
 from server.services import imports
+
+NO_IMPORT_JOB = (
+    "the import has no job: its upload did not finish (the server stopped while storing the "
+    "file), or its job was removed; upload the file again"
+)
 
 router = APIRouter(tags=["imports"])
 
 
 def import_public(row: Import) -> ImportPublic:
     job = row.job
+    if job is not None:
+        status, progress, error = job.status, job.progress, job.error
+    elif row.created_at > utcnow() - UPLOAD_GRACE:  # its file is being stored
+        status, progress, error = "queued", 0.0, None
+    else:
+        status, progress, error = "failed", 0.0, NO_IMPORT_JOB
     return ImportPublic(
         id=row.id,
         project_id=row.project_id,
         format=row.format,  # type: ignore[arg-type]
         filename=row.filename,
         track_state=row.track_state,  # type: ignore[arg-type]
-        status=job.status if job is not None else "failed",  # type: ignore[arg-type]
-        progress=job.progress if job is not None else 0.0,
-        error=job.error if job is not None else "the import's job is gone",
+        status=status,  # type: ignore[arg-type]
+        progress=progress,
+        error=error,
         summary=row.summary,
         created_at=row.created_at,
     )
