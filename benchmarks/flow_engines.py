@@ -1,0 +1,133 @@
+"""Which dense flow follows tracked points best on the hard scenes: OpenCV's engines, side by
+side, on the frames the service would store.
+
+Issue #15 asks whether a flow engine better than DIS would make the track assist need fewer
+corrections on compressed, shaking footage. This prints, per engine, the error of one frame
+pair's flow at ground-truth points (``scenes.hard`` at 640x360, H.264 CRF 23 round trip,
+``--tracks`` sampled tracks per video): ``|p_t + F(p_t) - p_{t+1}|`` in pixels of the video,
+with ``F`` read bilinearly, over the points visible in both frames, split into those within
+``NEAR`` frames of the point's going behind something or coming out (where the corrections
+go, ``docs/benchmarks.md``) and the rest; and seconds per field. Engines: the service's
+(``opticalflow.engines``: DIS presets, Farneback) and, when ``cv2.optflow`` is importable
+(``opencv-contrib-python-headless``, not a dependency of the project), Dual TV-L1, DeepFlow,
+PCAFlow and dense RLOF with OpenCV's defaults.
+
+    .venv/bin/python benchmarks/flow_engines.py                 # the service's engines
+    python -m venv /tmp/contrib && /tmp/contrib/bin/pip install opencv-contrib-python-headless \\
+        numpy scipy av && PYTHONPATH=. /tmp/contrib/bin/python benchmarks/flow_engines.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+
+from opticalflow.engines import DIS_PRESETS, get_engine
+from scenes.codecs import round_trip
+from scenes.hard import EVAL_SEEDS, make_video
+
+NEAR = 3  # frames from an occlusion boundary that count as "near"
+Flow = Callable[[np.ndarray, np.ndarray], np.ndarray]  # RGB frames -> [H, W, 2]
+
+
+def engines() -> dict[str, Flow]:
+    """Every engine this OpenCV build has, by name."""
+    out: dict[str, Flow] = {}
+    for name in [*(f"dis-{p}" for p in DIS_PRESETS), "farneback"]:
+        engine = get_engine(name)
+        out[name] = engine.compute
+    optflow = getattr(cv2, "optflow", None)
+    if optflow is not None:
+
+        def grey(make: Callable[[], object]) -> Flow:
+            def compute(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+                ga, gb = (cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in (a, b))
+                return make().calc(ga, gb, None)  # type: ignore[attr-defined]
+
+            return compute
+
+        out["tvl1"] = grey(optflow.DualTVL1OpticalFlow_create)
+        out["deepflow"] = grey(optflow.createOptFlow_DeepFlow)
+        out["pcaflow"] = grey(optflow.createOptFlow_PCAFlow)
+        out["rlof"] = lambda a, b: optflow.calcOpticalFlowDenseRLOF(
+            cv2.cvtColor(a, cv2.COLOR_RGB2BGR), cv2.cvtColor(b, cv2.COLOR_RGB2BGR), None
+        )
+    return out
+
+
+def near_boundary(occluded: np.ndarray) -> np.ndarray:
+    """``[N, T]``: frames within :data:`NEAR` of a change of the track's visibility."""
+    change = np.zeros_like(occluded)
+    change[:, 1:] |= occluded[:, 1:] != occluded[:, :-1]
+    change[:, :-1] |= occluded[:, 1:] != occluded[:, :-1]
+    near = change.copy()
+    for k in range(1, NEAR):
+        near[:, k:] |= change[:, :-k]
+        near[:, :-k] |= change[:, k:]
+    return near
+
+
+def point_errors(flow: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``|p + F(p) - q|`` for points ``p`` ``[N, 2]`` and where they truly went, ``q``."""
+    xy = (p - 0.5).astype(np.float32)[None]
+    f = np.stack(
+        [cv2.remap(flow[..., c], xy[..., 0], xy[..., 1], cv2.INTER_LINEAR,
+                   borderMode=cv2.BORDER_REPLICATE)[0] for c in range(2)],
+        axis=-1,
+    )  # fmt: skip
+    return np.hypot(*(p + f - q).T)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--videos", type=int, default=2, help="hard evaluation seeds 0..")
+    parser.add_argument("--pairs", type=int, default=12, help="frame pairs per video")
+    parser.add_argument("--tracks", type=int, default=300, help="ground-truth tracks per video")
+    parser.add_argument("--engines", default=None, help="comma-separated (default: all here)")
+    args = parser.parse_args()
+    available = engines()
+    names = args.engines.split(",") if args.engines else list(available)
+    scenes = []
+    for v in range(args.videos):
+        video = make_video(EVAL_SEEDS[v], 100, 360, 640)
+        truth = video.sample_tracks(args.tracks, np.random.default_rng(v))
+        frames = round_trip(video.iter_frames(), "h264")
+        scenes.append((frames, truth.points, truth.occluded, near_boundary(truth.occluded)))
+    print(
+        f"hard scenes: {args.videos} videos, 640x360, H.264 CRF 23, {args.pairs} pairs each, "
+        f"{args.tracks} tracks; error px at 640x360; near = within {NEAR} frames of an "
+        f"occlusion boundary; OpenCV {cv2.__version__}, contrib "
+        f"{'yes' if hasattr(cv2, 'optflow') else 'no'}"
+    )
+    print(
+        f"{'engine':<14} {'points':>7} {'median':>7} {'mean':>6} {'>1px':>6} {'>3px':>6} "
+        f"{'near: median':>12} {'>1px':>6} {'far: median':>11} {'>1px':>6} {'s/field':>8}"
+    )
+    for name in names:
+        near_e, far_e, seconds = [], [], []
+        for frames, points, occluded, near in scenes:
+            for t in np.linspace(0, len(frames) - 2, args.pairs).astype(int):
+                began = time.perf_counter()
+                flow = available[name](frames[t], frames[t + 1])
+                seconds.append(time.perf_counter() - began)
+                both = ~occluded[:, t] & ~occluded[:, t + 1]
+                e = point_errors(flow, points[both, t], points[both, t + 1])
+                close = near[both, t] | near[both, t + 1]
+                near_e.append(e[close])
+                far_e.append(e[~close])
+        en, ef = np.concatenate(near_e), np.concatenate(far_e)
+        e = np.concatenate([en, ef])
+        print(
+            f"{name:<14} {len(e):>7} {np.median(e):>7.3f} {e.mean():>6.3f} {(e > 1).mean():>6.1%}"
+            f" {(e > 3).mean():>6.1%} {np.median(en):>12.3f} {(en > 1).mean():>6.1%}"
+            f" {np.median(ef):>11.3f} {(ef > 1).mean():>6.1%} {np.median(seconds):>8.3f}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
