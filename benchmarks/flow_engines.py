@@ -8,13 +8,11 @@ pair's flow at ground-truth points (``scenes.hard`` at 640x360, H.264 CRF 23 rou
 with ``F`` read bilinearly, over the points visible in both frames, split into those within
 ``NEAR`` frames of the point's going behind something or coming out (where the corrections
 go, ``docs/benchmarks.md``) and the rest; and seconds per field. Engines: the service's
-(``opticalflow.engines``: DIS presets, Farneback) and, when ``cv2.optflow`` is importable
-(``opencv-contrib-python-headless``, not a dependency of the project), Dual TV-L1, DeepFlow,
-PCAFlow and dense RLOF with OpenCV's defaults.
+(``opticalflow.engines``: DIS presets, Farneback, DeepFlow) and the other dense flows of
+OpenCV's contrib modules (``cv2.optflow``), Dual TV-L1, PCAFlow and dense RLOF, with
+OpenCV's defaults.
 
-    .venv/bin/python benchmarks/flow_engines.py                 # the service's engines
-    python -m venv /tmp/contrib && /tmp/contrib/bin/pip install opencv-contrib-python-headless \\
-        numpy scipy av && PYTHONPATH=. /tmp/contrib/bin/python benchmarks/flow_engines.py
+    .venv/bin/python benchmarks/flow_engines.py       # about 3 minutes on two cores
 """
 
 from __future__ import annotations
@@ -22,6 +20,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable
+from typing import Any
 
 import cv2
 import numpy as np
@@ -34,29 +33,30 @@ NEAR = 3  # frames from an occlusion boundary that count as "near"
 Flow = Callable[[np.ndarray, np.ndarray], np.ndarray]  # RGB frames -> [H, W, 2]
 
 
+def _grey(make: Callable[[], Any]) -> Flow:
+    """A contrib engine of OpenCV's defaults on grey frames (a fresh object per pair)."""
+
+    def compute(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        ga, gb = (cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in (a, b))
+        return make().calc(ga, gb, None)
+
+    return compute
+
+
+def _rlof(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    bgr = (cv2.cvtColor(f, cv2.COLOR_RGB2BGR) for f in (a, b))
+    return cv2.optflow.calcOpticalFlowDenseRLOF(*bgr, None)
+
+
 def engines() -> dict[str, Flow]:
-    """Every engine this OpenCV build has, by name."""
-    out: dict[str, Flow] = {}
-    for name in [*(f"dis-{p}" for p in DIS_PRESETS), "farneback"]:
-        engine = get_engine(name)
-        out[name] = engine.compute
-    optflow = getattr(cv2, "optflow", None)
-    if optflow is not None:
-
-        def grey(make: Callable[[], object]) -> Flow:
-            def compute(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-                ga, gb = (cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in (a, b))
-                return make().calc(ga, gb, None)  # type: ignore[attr-defined]
-
-            return compute
-
-        out["tvl1"] = grey(optflow.DualTVL1OpticalFlow_create)
-        out["deepflow"] = grey(optflow.createOptFlow_DeepFlow)
-        out["pcaflow"] = grey(optflow.createOptFlow_PCAFlow)
-        out["rlof"] = lambda a, b: optflow.calcOpticalFlowDenseRLOF(
-            cv2.cvtColor(a, cv2.COLOR_RGB2BGR), cv2.cvtColor(b, cv2.COLOR_RGB2BGR), None
-        )
-    return out
+    """The service's engines and OpenCV's other dense flows, by name."""
+    names = [*(f"dis-{p}" for p in DIS_PRESETS), "farneback", "deepflow"]
+    return {
+        **{name: get_engine(name).compute for name in names},
+        "tvl1": _grey(cv2.optflow.DualTVL1OpticalFlow_create),
+        "pcaflow": _grey(cv2.optflow.createOptFlow_PCAFlow),
+        "rlof": _rlof,
+    }
 
 
 def near_boundary(occluded: np.ndarray) -> np.ndarray:
@@ -100,8 +100,7 @@ def main() -> None:
     print(
         f"hard scenes: {args.videos} videos, 640x360, H.264 CRF 23, {args.pairs} pairs each, "
         f"{args.tracks} tracks; error px at 640x360; near = within {NEAR} frames of an "
-        f"occlusion boundary; OpenCV {cv2.__version__}, contrib "
-        f"{'yes' if hasattr(cv2, 'optflow') else 'no'}"
+        f"occlusion boundary; OpenCV {cv2.__version__}"
     )
     print(
         f"{'engine':<14} {'points':>7} {'median':>7} {'mean':>6} {'>1px':>6} {'>3px':>6} "

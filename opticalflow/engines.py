@@ -15,6 +15,8 @@ of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
   presets stay available. ``benchmarks/flow_speed.py`` prints these measurements.
 - ``farneback``: OpenCV's polynomial-expansion flow, with parameters tuned on the same data.
   It is less accurate than every DIS preset (0.58 / 0.61 / 1.19 px) and slower than MEDIUM.
+- ``deepflow``: OpenCV's DeepFlow (:class:`DeepFlow`), fewer large errors than DIS near
+  occlusion boundaries for 30x its time: an opt-in for short clips.
 
 :func:`compute_video_flow` streams a video's frames through an engine and writes forward
 (``i -> i + k``) and backward (``i + k -> i``) flow for every pair ``k`` apart, for each
@@ -129,10 +131,31 @@ class FarnebackFlow(FlowEngine):
         return cv2.calcOpticalFlowFarneback(a, b, None, *self._params)
 
 
+class DeepFlow(FlowEngine):
+    """OpenCV's DeepFlow (``cv2.optflow``, from the contrib modules), with its defaults: a
+    variational flow that matches patches at several scales (Weinzaepfel et al., ICCV 2013).
+    Its point error on the hard scenes is about DIS MEDIUM's at the median but it has fewer
+    large errors, most of all near occlusion boundaries, for 30x the time
+    (``benchmarks/flow_engines.py``): for short clips where ingest time matters less than
+    clicks. A fresh object per pair, as for DIS."""
+
+    name = "deepflow"
+
+    def __init__(self) -> None:
+        if not hasattr(cv2, "optflow"):
+            raise FlowEngineUnavailable(
+                "deepflow needs OpenCV's contrib modules (opencv-contrib-python-headless)"
+            )
+
+    def compute_prepared(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return cv2.optflow.createOptFlow_DeepFlow().calc(a, b, None)
+
+
 ENGINES: dict[str, Callable[..., FlowEngine]] = {
     "dis": DISFlow,
     **{f"dis-{p}": functools.partial(DISFlow, p) for p in DIS_PRESETS},
     "farneback": FarnebackFlow,
+    "deepflow": DeepFlow,
 }
 DEFAULT_ENGINE = "dis"
 

@@ -93,7 +93,9 @@ class Settings:
     flow_engine: str = _setting(
         "dis",
         "Optical flow engine of the track assist (opticalflow.engines: dis, dis-medium, dis-fast, "
-        "farneback); 'off' computes no flow, so every track interpolates linearly.",
+        "farneback, deepflow); 'off' computes no flow, so every track interpolates linearly. "
+        "deepflow needs fewer clicks on hard footage for about 30x the ingest time of dis: "
+        "for short clips.",
     )
     flow_skips: str = _setting(
         "16",

@@ -34,8 +34,14 @@ def translation() -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize(
     ("name", "bound"),
     # Mean end-point error away from the border (where content enters): measured 0.47, 0.30,
-    # 0.11 and 0.26 px.
-    [("dis-ultrafast", 0.7), ("dis-fast", 0.45), ("dis-medium", 0.2), ("farneback", 0.4)],
+    # 0.11, 0.26 and 0.02 px.
+    [
+        ("dis-ultrafast", 0.7),
+        ("dis-fast", 0.45),
+        ("dis-medium", 0.2),
+        ("farneback", 0.4),
+        ("deepflow", 0.1),
+    ],
 )
 def test_engines_recover_a_known_translation(
     translation: tuple[np.ndarray, np.ndarray], name: str, bound: float
@@ -85,7 +91,7 @@ def test_registry_names_engines_and_refuses_what_it_cannot_build() -> None:
     for name in ENGINES:
         assert get_engine(name).name == name  # a recorded engine name builds the same engine
     assert get_engine("farneback").name == "farneback"
-    assert {"dis-ultrafast", "dis-fast", "dis-medium", "farneback"} <= set(ENGINES)
+    assert {"dis-ultrafast", "dis-fast", "dis-medium", "farneback", "deepflow"} <= set(ENGINES)
     with pytest.raises(FlowEngineUnavailable, match="unknown flow engine 'pwc'"):
         get_engine("pwc")
     with pytest.raises(ValueError, match="preset"):
