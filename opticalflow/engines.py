@@ -29,9 +29,11 @@ field of flow at a time, so memory stays bounded for long 1080p videos;
 from __future__ import annotations
 
 import functools
+import os
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Literal, Protocol
 
 import cv2
@@ -50,9 +52,13 @@ class FlowEngine(ABC):
     Frames are uint8 RGB ``[H, W, 3]`` or grey ``[H, W]``. :meth:`prepare` turns a frame into
     the engine's input once, so a video pipeline converts each frame only once and calls
     :meth:`compute_prepared`. The result depends on the two frames only.
+
+    ``one_core``: the engine runs on one core, so :func:`compute_video_flow` computes a
+    frame's fields side by side (OpenCV's DIS and Farneback spread over the cores themselves).
     """
 
     name: str
+    one_core: bool = False
 
     def prepare(self, frame: np.ndarray) -> Any:
         """The engine's input for one frame (default: contiguous 8-bit grey)."""
@@ -140,6 +146,7 @@ class DeepFlow(FlowEngine):
     clicks. A fresh object per pair, as for DIS."""
 
     name = "deepflow"
+    one_core = True
 
     def __init__(self) -> None:
         if not hasattr(cv2, "optflow"):
@@ -196,7 +203,9 @@ def compute_video_flow(
     ``sink.n_pairs + 1`` frames; only the last ``max(intervals) + 1`` prepared frames and one
     field of flow are held at a time. Fields are computed and written in turn: a writer
     thread beside OpenCV's own threads made the whole slower on two cores
-    (``benchmarks/flow_speed.py``). ``on_progress`` gets the fraction of fields written after
+    (``benchmarks/flow_speed.py``). An engine that runs on one core (``one_core``) computes
+    a frame's fields side by side instead, one per core, up to two per interval (and holds
+    them until they are written in turn). ``on_progress`` gets the fraction of fields written after
     each frame, 1.0 only after ``sink.mark_complete()``. If anything fails the sink is left
     incomplete and the error propagates.
     """
@@ -204,20 +213,30 @@ def compute_video_flow(
     total = sum(n_pairs + 1 - k for k in intervals)
     recent: deque[Any] = deque(maxlen=max(intervals) + 1)  # recent[-1 - k]: k frames back
     n_frames = done = 0
-    for frame in frames:
-        n_frames += 1
-        if n_frames > n_pairs + 1:
-            break
-        recent.append(engine.prepare(frame))
-        current = recent[-1]
-        for k in intervals:
-            if k < len(recent):
-                before, i = recent[-1 - k], n_frames - 1 - k
-                sink.write("forward", i, engine.compute_prepared(before, current), k)
-                sink.write("backward", i, engine.compute_prepared(current, before), k)
-                done += 1
-        if on_progress is not None and 0 < done < total:
-            on_progress(done / total)
+    side_by_side = min(2 * len(intervals), os.cpu_count() or 1) if engine.one_core else 1
+
+    def compute(field: tuple[Direction, int, int, tuple[Any, Any]]) -> np.ndarray:
+        return engine.compute_prepared(*field[3])
+
+    with ThreadPoolExecutor(side_by_side) as pool:
+        for frame in frames:
+            n_frames += 1
+            if n_frames > n_pairs + 1:
+                break
+            recent.append(engine.prepare(frame))
+            current = recent[-1]
+            fields = []  # (direction, first frame, interval, the two frames)
+            for k in intervals:
+                if k < len(recent):
+                    before, i = recent[-1 - k], n_frames - 1 - k
+                    fields.append(("forward", i, k, (before, current)))
+                    fields.append(("backward", i, k, (current, before)))
+            flows = pool.map(compute, fields) if side_by_side > 1 else map(compute, fields)
+            for (direction, i, k, _), flow in zip(fields, flows, strict=True):
+                sink.write(direction, i, flow, k)
+            done += len(fields) // 2
+            if on_progress is not None and 0 < done < total:
+                on_progress(done / total)
     if n_frames != n_pairs + 1:
         more = "more than" if n_frames > n_pairs + 1 else f"only {n_frames}, not"
         raise ValueError(f"the video has {more} the {n_pairs + 1} frames the flow sink expects")

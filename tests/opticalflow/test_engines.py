@@ -194,3 +194,21 @@ def test_flows_in_memory_span_k_frames_both_ways_for_intervals_shorter_than_the_
                                    atol=0.1 * k)  # fmt: skip
         np.testing.assert_allclose(backward[inner].mean(axis=(0, 1, 2)),
                                    -np.multiply(VELOCITY, k), atol=0.1 * k)  # fmt: skip
+
+
+def test_a_one_core_engine_computes_a_frames_fields_side_by_side_with_the_same_result() -> None:
+    """DeepFlow runs on one core: its fields of a frame are computed in threads, and what is
+    written is what computing them one at a time gives, in the same order."""
+    video = make_video(5, n_frames=6, height=48, width=64)
+    engine = get_engine("deepflow")
+    assert engine.one_core and not get_engine("dis").one_core
+    sink = MemorySink(5, skips=(2,))
+    compute_video_flow(video.iter_frames(), engine, sink)
+    assert sink.completed
+    assert sink.order == [(d, i) for i in range(5) for d in ("forward", "backward")]
+    for i, k in ((0, 1), (4, 1), (0, 2), (3, 2)):
+        a, b = video.frame(i), video.frame(i + k)
+        forward, backward = (("forward", i), ("backward", i)) if k == 1 else (
+            ("forward", i, k), ("backward", i, k))  # fmt: skip
+        assert np.array_equal(sink.fields[forward], engine.compute(a, b))
+        assert np.array_equal(sink.fields[backward], engine.compute(b, a))
