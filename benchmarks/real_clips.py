@@ -36,6 +36,12 @@ frames (the server's engine) over the labelled stretch, without and with skips (
 frames ``--skip-intervals`` apart, default 4 and 16, at the clip's own size), scored as the
 pre-labels are (occluded where the chain leaves the image or fails the forward-backward check).
 
+``--engine NAME``: the round between clicks without a server, on flow of ``NAME``
+(``opticalflow.engines``) computed on each clip's decoded labelled stretch (from the first
+label of any track to the last), ``assist.track.dense_track`` answering as the service
+does: to compare flow engines, ``dis`` in the same run as the baseline, without ingesting
+the whole clip (``deepflow`` would take an hour on ``vtest.avi``'s 795 frames).
+
 ``--quick``: one spacing (20) and one track of each kind. ``--no-interpolation`` and
 ``--no-prelabels`` leave out a round. The server stores the flow's skips of
 ``TAPVID_FLOW_SKIPS`` (default 16): ``TAPVID_FLOW_SKIPS= ... --no-interpolation`` measures the
@@ -44,6 +50,7 @@ pre-labels and the one click without them.
     .venv/bin/python benchmarks/real_clips.py [--quick] [--spacings 10 20 30]
         [--no-prelabels] [--checkpoint PATH]
     .venv/bin/python benchmarks/real_clips.py --chaining [--skip-intervals 4 16]
+    .venv/bin/python benchmarks/real_clips.py --engine dis --engine deepflow --no-prelabels
 """
 
 from __future__ import annotations
@@ -65,9 +72,10 @@ from save_latency import CUT
 from simulated_annotator import METHODS, Service
 
 from assist.keyframes import Keyframe
-from assist.track import MAX_SOLVE_SECONDS
+from assist.track import MAX_SOLVE_SECONDS, GapCache, Interpolation, dense_track
 from opticalflow.chains import chain_flow
 from opticalflow.engines import DEFAULT_ENGINE, flows_in_memory, get_engine
+from opticalflow.fields import ArrayFlow
 from server.config import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -203,6 +211,38 @@ def interpolation_round(
         )
     print(f"  still cut off when asked again: {', '.join(still) or 'none'}")
     return settled, first
+
+
+class Stretches:
+    """The service's ``interpolate`` without a server (``--engine``): ``dense_track`` on
+    ``engine``'s flow of each clip's decoded labelled stretch, with a ``GapCache`` as the
+    service has (a gap cut short is searched again in the background). Videos are named by
+    clip."""
+
+    def __init__(self, engine: str, tracks: list[Track]) -> None:
+        self.cache = GapCache()
+        self.flows: dict[str, tuple[int, ArrayFlow]] = {}
+        for clip in sorted({t.clip for t in tracks}):
+            mine = [t for t in tracks if t.clip == clip]
+            t0, t1 = min(int(t.frames[0]) for t in mine), max(int(t.frames[-1]) for t in mine)
+            began = time.perf_counter()
+            frames = decoded(examples() / clip, t0, t1)
+            forward, backward = flows_in_memory(frames, get_engine(engine), [1])[1]
+            self.flows[clip] = (t0, ArrayFlow(forward, backward))
+            print(f"  {clip}: {engine} flow of frames {t0}-{t1} in "
+                  f"{time.perf_counter() - began:.0f} s", flush=True)  # fmt: skip
+
+    def interpolate(
+        self, clip: str, keys: list[Keyframe], method: Interpolation
+    ) -> tuple[np.ndarray, np.ndarray, str | None]:
+        t0, flow = self.flows[clip]
+        shifted = [Keyframe(k.t - t0, k.x, k.y, k.kind) for k in keys]
+        n_frames = len(flow.forward) + 1
+        dense = dense_track(shifted, n_frames, method, flow, cache=self.cache, flow_key=clip)
+        points = np.full((t0 + len(dense.points), 2), np.nan)
+        points[t0:] = np.where(dense.occluded[:, None], np.nan, dense.points)
+        occluded = np.concatenate([np.ones(t0, bool), dense.occluded])
+        return points, occluded, dense.note
 
 
 def report_interpolation(
@@ -343,6 +383,9 @@ def main() -> None:
     parser.add_argument("--checkpoint", default=None, help="server's TAP-Net (default shipped)")
     parser.add_argument("--chaining", action="store_true", help="the flow stage, no server")
     parser.add_argument("--skip-intervals", type=int, nargs="+", default=[4, 16])
+    parser.add_argument(
+        "--engine", action="append", default=[], help="the round between clicks, no server"
+    )
     args = parser.parse_args()
     clips, tracks = load_tracks()
     spacings = args.spacings
@@ -362,6 +405,13 @@ def main() -> None:
     if args.chaining:
         found = chaining_round(tracks, args.skip_intervals)
         report_prelabels(found, tracks, ("chain", "chain+skips"))
+        return
+    for engine in args.engine:
+        print(f"\nflow engine {engine!r}, no server:")
+        local = Stretches(engine, tracks)
+        found, first = interpolation_round(local, {c: c for c in clips}, tracks, spacings)  # type: ignore[arg-type]
+        report_interpolation(found, first, tracks, spacings)
+    if args.engine:
         return
     with tempfile.TemporaryDirectory() as tmp:
         service = Service(Path(tmp) / "data", args.checkpoint)

@@ -6,7 +6,7 @@ shake on; 4 videos x 120 frames at 256x256 by default) or ``--scenes hard``
 (``scenes.hard``: fast pans, shake, occluding sprites, motion blur, lighting, noise; 3 x 100
 frames at 640x360 by default, evaluation seeds), are encoded with ``--codec`` (``h264``,
 ``vp9`` or ``mpeg4``, ``scenes.codecs``) and uploaded to a real server (``tapvid-annotator
-serve`` as a subprocess, SQLite, default flow engine) through ``POST
+serve`` as a subprocess, SQLite, the flow engine of ``TAPVID_FLOW_ENGINE``) through ``POST
 /api/projects/{pid}/videos``; the server decodes them into its frames and computes its
 flow. For each ground-truth track and each of its visible segments, the annotator places
 ``ENTER`` and ``EXIT`` at the segment's true ends, then repeatedly clicks the true position
@@ -34,6 +34,11 @@ proposed ``EXIT``: for each true visible segment, an ``ENTER`` alone at its star
 ``EXIT`` the tool then proposes (``assist.hints``) against the segment's true end: within 2
 frames, early, late or none, and proposed at all where the segment runs to the video's end.
 
+``--open-ends``: a segment that runs to the video's last frame gets no ``EXIT`` (every row):
+an annotator leaves such a track open, and after its last keyframe the track follows the
+flow to the end (``assist.track.propagate``; linear holds the point), so the last frame needs
+a click only where that drifts.
+
 ``--prelabels`` adds a row, ``prelabel``: the annotator starts from a pre-label instead of
 from scratch (issue 13, item 5), all through the API as a user would. It clicks each true
 track's first visible point (one click, counted) and asks the server for pre-labels there
@@ -54,6 +59,7 @@ the one click itself propagated on the stored flow (an ``ENTER`` alone through
     .venv/bin/python benchmarks/simulated_annotator.py --scenes hard --codec vp9
     .venv/bin/python benchmarks/simulated_annotator.py --prelabels        # + pre-labels
     .venv/bin/python benchmarks/simulated_annotator.py --hints            # + where to click
+    .venv/bin/python benchmarks/simulated_annotator.py --open-ends        # open last segments
 """
 
 from __future__ import annotations
@@ -241,6 +247,7 @@ def annotate_segment(
     given: dict[int, Keyframe] | None = None,
     hint_flow: VideoFlow | None = None,
     hints_only: bool = False,
+    open_end: bool = False,
 ) -> tuple[list[Keyframe], int, int, int]:
     """The keyframes the annotator ends with on frames ``start..end`` (``truth`` ``[T, 2]``),
     the clicks it took, how many of them placed ``ENTER``/``EXIT`` (or fixed a wrong
@@ -248,8 +255,10 @@ def annotate_segment(
     a suggestion (frames in ``start..end``) when there are any. With ``hint_flow`` (the
     video's stored flow) it corrects where :func:`assist.hints.click_hints` points when that
     frame is off; with ``hints_only`` too, it stops when the pointed frame is fine or there is
-    none, instead of looking for the worst frame itself. ``scale`` ``(sx, sy)`` takes pixels
-    to 256x256."""
+    none, instead of looking for the worst frame itself. With ``open_end`` (a segment that
+    runs to the video's last frame) it places no ``EXIT``: the track then follows the flow
+    after its last keyframe, as the desk's open track does. ``scale`` ``(sx, sy)`` takes
+    pixels to 256x256."""
 
     def click(t: int, kind: str) -> Keyframe:
         return Keyframe(t, float(truth[t, 0]), float(truth[t, 1]), kind)  # type: ignore[arg-type]
@@ -263,11 +272,12 @@ def annotate_segment(
     given = given or {}
     if start == end:
         clicks = 0 if close(given.get(start), "ENTER") else 1  # ENTER and EXIT: one click
-        return [click(start, "ENTER"), click(end, "EXIT")], clicks, clicks, 0
+        ends = [click(start, "ENTER")] + ([] if open_end else [click(end, "EXIT")])
+        return ends, clicks, clicks, 0
     keys = {t: Keyframe(k.t, k.x, k.y, "MOVE") for t, k in given.items() if start < t < end}
     # A suggested ENTER or EXIT inside the true segment is a wrong occlusion: a click each.
     clicks = sum(k.kind != "MOVE" for t, k in given.items() if start < t < end)
-    for t, kind in ((start, "ENTER"), (end, "EXIT")):
+    for t, kind in ((start, "ENTER"), *(() if open_end else ((end, "EXIT"),))):
         if close(given.get(t), kind):
             keys[t] = given[t]
         else:
@@ -317,6 +327,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--prelabels", action="store_true", help="add the server's pre-labels")
     parser.add_argument("--hints", action="store_true", help="add the where-to-click policy")
+    parser.add_argument(
+        "--open-ends", action="store_true", help="no EXIT on segments that run to the end"
+    )
     parser.add_argument("--checkpoint", default=None, help="server's TAP-Net (default shipped)")
     args = parser.parse_args()
     n_videos, n_frames, width, height = (
@@ -335,8 +348,9 @@ def main() -> None:
         f"{args.scenes} scenes: {n_videos} videos x {args.tracks} tracks, {n_frames} frames of "
         f"{width}x{height}, uploaded as {args.codec} (quality "
         f"{args.quality or CODECS[args.codec].default_quality:g}), server flow engine "
-        f"{DEFAULT_ENGINE!r}, tolerance {args.tolerance} px at 256 scale, budget "
-        f"{args.budget} clicks/segment"
+        f"{os.environ.get('TAPVID_FLOW_ENGINE', DEFAULT_ENGINE)!r}, tolerance "
+        f"{args.tolerance} px at 256 scale, budget {args.budget} clicks/segment"
+        f"{'; segments to the end left open' * args.open_ends}"
     )
     tallies = {m: Tally() for m in methods}
     exits: Counter[str] = Counter()
@@ -474,6 +488,7 @@ def simulate_track(
                 {t: k for t, k in given.items() if start <= t <= end},
                 flow if method in (HINT, HINT_ONLY) else None,
                 method == HINT_ONLY,
+                args.open_ends and end == len(occluded) - 1,
             )
             keyframes += keys
             tally.clicks += clicks
