@@ -6,16 +6,13 @@ its job (its upload left unfinished) reads ``failed`` once ``UPLOAD_GRACE`` has 
 from __future__ import annotations
 
 import pickle
-from collections.abc import Callable, Iterator
 from datetime import timedelta
-from pathlib import Path
 
 import numpy as np
 import pytest
 from sqlalchemy import func, select
 
 from server.api.routes.imports import NO_IMPORT_JOB, import_public
-from server.app import open_storage
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import UPLOAD_GRACE, Import, Job, utcnow
@@ -23,25 +20,7 @@ from server.media.local import LocalMedia
 from server.schemas.projects import ProjectCreate
 from server.services.imports import create_import, get_import
 from server.services.projects import create_project
-
-
-class WatchedMedia(LocalMedia):
-    """The local media store, calling ``during(import_id)`` as it stores an import's file."""
-
-    def __init__(self, root: Path, during: Callable[[int], None]) -> None:
-        super().__init__(root)
-        self.during = during
-
-    def store_import(self, import_id: int, upload: Path, name: str) -> None:
-        self.during(import_id)
-        super().store_import(import_id, upload, name)
-
-
-@pytest.fixture
-def db(settings: Settings) -> Iterator[Database]:
-    database, _ = open_storage(settings)
-    yield database
-    database.dispose()
+from tests.server.services.watched import WatchedMedia
 
 
 def _create(db: Database, media: LocalMedia) -> Import:

@@ -5,14 +5,11 @@ stopped process left unfinished ends failed, saying so, once ``UPLOAD_GRACE`` ha
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
 from datetime import timedelta
-from pathlib import Path
 
 import pytest
 from sqlalchemy import func, select
 
-from server.app import open_storage
 from server.config import Settings
 from server.db.engine import Database
 from server.db.models import UNFINISHED_UPLOAD, UPLOAD_GRACE, Job, Video, utcnow
@@ -24,25 +21,7 @@ from server.schemas.projects import ProjectCreate
 from server.services.projects import create_project
 from server.services.videos import add_video, delete_video
 from tests.media_samples import make_frames, write_png_zip
-
-
-class WatchedMedia(LocalMedia):
-    """The local media store, calling ``during(video_id)`` as it stores a video's file."""
-
-    def __init__(self, root: Path, during: Callable[[int], None]) -> None:
-        super().__init__(root)
-        self.during = during
-
-    def store_source(self, video_id: int, upload: Path, suffix: str) -> None:
-        self.during(video_id)
-        super().store_source(video_id, upload, suffix)
-
-
-@pytest.fixture
-def db(settings: Settings) -> Iterator[Database]:
-    database, _ = open_storage(settings)
-    yield database
-    database.dispose()
+from tests.server.services.watched import WatchedMedia
 
 
 def _project(db: Database) -> int:
