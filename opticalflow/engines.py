@@ -204,10 +204,10 @@ def compute_video_flow(
     field of flow are held at a time. Fields are computed and written in turn: a writer
     thread beside OpenCV's own threads made the whole slower on two cores
     (``benchmarks/flow_speed.py``). An engine that runs on one core (``one_core``) computes
-    a frame's fields side by side instead, one per core, up to two per interval (and holds
-    them until they are written in turn). ``on_progress`` gets the fraction of fields written after
-    each frame, 1.0 only after ``sink.mark_complete()``. If anything fails the sink is left
-    incomplete and the error propagates.
+    a frame's fields side by side instead, one per core, up to two per interval, and holds
+    them until they are written in turn. ``on_progress`` gets the fraction of fields written
+    after each frame, 1.0 only after ``sink.mark_complete()``. If anything fails the sink is
+    left incomplete and the error propagates.
     """
     n_pairs, intervals = sink.n_pairs, sink.intervals
     total = sum(n_pairs + 1 - k for k in intervals)

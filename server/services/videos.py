@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from datetime import datetime
 from pathlib import Path, PurePath
 from typing import Any, Literal
 
@@ -99,10 +98,10 @@ def _forget_upload(session: Session, video_id: int) -> None:
         log.exception("could not delete video %d after its upload failed", video_id)
 
 
-def unfinished_uploads(session: Session, now: datetime | None = None) -> list[int]:
+def unfinished_uploads(session: Session) -> list[int]:
     """The videos queued for over :data:`UPLOAD_GRACE` with no ingest job: their file was
     never stored, since the process adding them stopped during the upload."""
-    cutoff = (now or utcnow()) - UPLOAD_GRACE
+    cutoff = utcnow() - UPLOAD_GRACE
     waiting = session.scalars(
         select(Video.id).where(Video.status == "queued", Video.created_at < cutoff)
     ).all()
