@@ -11,6 +11,8 @@ import os
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from opticalflow.engines import FlowEngineUnavailable, get_engine
+
 
 def _setting(default: object, help: str) -> object:
     return field(default=default, metadata={"help": help})
@@ -120,6 +122,11 @@ class Settings:
 
     def __post_init__(self) -> None:
         self.skip_intervals  # noqa: B018 (refused at start, not at the first flow job)
+        if self.flow_engine != "off":
+            try:
+                get_engine(self.flow_engine)
+            except FlowEngineUnavailable as exc:
+                raise ValueError(f"setting flow_engine: {exc}, or off") from None
 
     @property
     def skip_intervals(self) -> tuple[int, ...]:
