@@ -60,6 +60,11 @@ class FlowEngine(ABC):
     name: str
     one_core: bool = False
 
+    def resolved(self, height: int, width: int) -> str:
+        """The name of what runs on frames of this size (an automatic preset resolved), to
+        record with the flow it computes."""
+        return self.name
+
     def prepare(self, frame: np.ndarray) -> Any:
         """The engine's input for one frame (default: contiguous 8-bit grey)."""
         if frame.dtype != np.uint8 or frame.ndim not in (2, 3):
@@ -110,6 +115,9 @@ class DISFlow(FlowEngine):
             raise ValueError(f"DIS preset must be one of {sorted(DIS_PRESETS)}, not {preset!r}")
         self.name = "dis" if preset is None else f"dis-{preset}"
         self._preset = preset
+
+    def resolved(self, height: int, width: int) -> str:
+        return f"dis-{self._preset or auto_dis_preset(height, width)}"
 
     def compute_prepared(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         preset = self._preset or auto_dis_preset(*a.shape[:2])

@@ -168,6 +168,8 @@ class Video(Base):
     flow_status: Mapped[str] = mapped_column(String(16), default="pending")
     flow_progress: Mapped[float] = mapped_column(Float, default=0.0)
     flow_error: Mapped[str | None] = mapped_column(Text, default=None)
+    # What computed the stored flow, with its preset (``FlowEngine.resolved``): "dis-medium".
+    flow_engine: Mapped[str | None] = mapped_column(String(32), default=None)
     frame_ext: Mapped[str] = mapped_column(String(8), default="jpg", server_default="jpg")
     provenance: Mapped[dict[str, Any] | None] = mapped_column(default=None)  # imported videos
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))

@@ -144,8 +144,9 @@ def _frames(context: JobContext, video_id: int, n_frames: int, ext: str) -> Iter
 
 
 def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
-    """Forward and backward flow of a ready video (default engine) into its flow store, with
-    the skips of the ``flow_skips`` setting.
+    """Forward and backward flow of a ready video (the ``flow_engine`` setting's engine) into
+    its flow store, with the skips of the ``flow_skips`` setting; the video records which
+    engine and preset computed it (``Video.flow_engine``).
 
     Always starts over: whatever an interrupted attempt left is replaced, and the store is
     marked complete only after its last pair, so a crash never leaves a store that opens.
@@ -163,7 +164,10 @@ def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
             raise LookupError(f"video {video_id} is gone or not ready")
         n_frames, width, height, ext = video.n_frames, video.width, video.height, video.frame_ext
     assert n_frames is not None and width is not None and height is not None
-    _set_video(context, video_id, flow_status="running", flow_progress=0.0, flow_error=None)
+    _set_video(
+        context, video_id, flow_status="running", flow_progress=0.0, flow_error=None,
+        flow_engine=None,
+    )  # fmt: skip
 
     written = [0.0]  # when flow_progress was last stored: a pair takes milliseconds at 256 px
 
@@ -184,7 +188,13 @@ def run_flow(context: JobContext, payload: dict[str, Any]) -> None:
         )
         frames = _frames(context, video_id, n_frames, ext)
         compute_video_flow(frames, engine, store, on_progress=progress)
-    _set_video(context, video_id, flow_status="ready", flow_progress=1.0)
+    _set_video(
+        context,
+        video_id,
+        flow_status="ready",
+        flow_progress=1.0,
+        flow_engine=engine.resolved(height, width),
+    )
 
 
 def fail_flow(context: JobContext, payload: dict[str, Any], error: str) -> None:

@@ -33,5 +33,10 @@ class VideoPublic(BaseModel):
     flow_status: Literal["pending", "running", "ready", "failed"]
     flow_progress: float
     flow_error: str | None
+    flow_engine: str | None = Field(
+        default=None,
+        description="the engine, with its preset, that computed the stored flow "
+        "(TAPVID_FLOW_ENGINE when it was computed: dis-medium, deepflow ...)",
+    )
     provenance: dict[str, Any] | None = None
     created_at: datetime

@@ -101,6 +101,10 @@ def test_registry_names_engines_and_refuses_what_it_cannot_build() -> None:
 def test_default_engine_runs_medium_up_to_720p_and_fast_above() -> None:
     assert auto_dis_preset(720, 1280) == auto_dis_preset(480, 854) == "medium"
     assert auto_dis_preset(1080, 1920) == auto_dis_preset(721, 1280) == "fast"
+    assert get_engine().resolved(720, 1280) == "dis-medium"  # recorded with the flow
+    assert get_engine().resolved(1080, 1920) == "dis-fast"
+    assert get_engine("dis-ultrafast").resolved(256, 256) == "dis-ultrafast"
+    assert get_engine("deepflow").resolved(1080, 1920) == "deepflow"
     rng = np.random.default_rng(0)
     for (height, width), preset in (((96, 128), "medium"), ((1080, 1920), "fast")):
         small = cv2.GaussianBlur(rng.uniform(0, 255, (height // 4, width // 4)), (0, 0), 1.5)

@@ -32,6 +32,7 @@ def test_saved_tracks_follow_the_ground_truth_through_the_flow(
     assert service.wait_video(video_id)["status"] == "ready"
     state = service.wait_video(video_id, field="flow_status")
     assert (state["flow_status"], state["flow_progress"]) == ("ready", 1.0), state
+    assert state["flow_engine"] == "dis-medium"  # what computed it, the preset resolved
 
     # Background points visible throughout; the camera shakes hard under them (3x the
     # default), so straight lines between clicks 20 frames apart miss by pixels.
