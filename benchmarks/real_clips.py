@@ -40,7 +40,8 @@ pre-labels are (occluded where the chain leaves the image or fails the forward-b
 (``opticalflow.engines``) computed on each clip's decoded labelled stretch (from the first
 label of any track to the last), ``assist.track.dense_track`` answering as the service
 does: to compare flow engines, ``dis`` in the same run as the baseline, without ingesting
-the whole clip (``deepflow`` would take an hour on ``vtest.avi``'s 795 frames).
+the whole clip (the labelled stretches are 131 of ``vtest.avi``'s 795 frames and 91 of
+``Megamind.avi``'s 270, which matters for a slow engine such as ``deepflow``).
 
 ``--quick``: one spacing (20) and one track of each kind. ``--no-interpolation`` and
 ``--no-prelabels`` leave out a round. The server stores the flow's skips of
