@@ -2,15 +2,15 @@
 side, on the frames the service would store.
 
 Issue #15 asks whether a flow engine better than DIS would make the track assist need fewer
-corrections on compressed, shaking footage. This prints, per engine, the error of one frame
-pair's flow at ground-truth points (``scenes.hard`` at 640x360, H.264 CRF 23 round trip,
-``--tracks`` sampled tracks per video): ``|p_t + F(p_t) - p_{t+1}|`` in pixels of the video,
-with ``F`` read bilinearly, over the points visible in both frames, split into those within
-``NEAR`` frames of the point's going behind something or coming out (where the corrections
-go, ``docs/benchmarks.md``) and the rest; and seconds per field. Engines: the service's
-(``opticalflow.engines``: DIS presets, Farneback, DeepFlow) and the other dense flows of
-OpenCV's contrib modules (``cv2.optflow``), Dual TV-L1, PCAFlow and dense RLOF, with
-OpenCV's defaults.
+corrections on compressed, shaking footage. This prints, per engine, the error of one
+frame pair's flow at ground-truth points (``scenes.hard`` at 640x360, H.264 CRF 23 round
+trip, ``--tracks`` sampled tracks per video): ``|p_t + F(p_t) - p_{t+1}|`` in pixels of the
+video, with ``F`` read bilinearly as the assist reads it, over the points visible in both
+frames, split into those within ``NEAR`` frames of the point's going behind something or
+coming out (where the corrections go, ``docs/benchmarks.md``) and the rest; and seconds per
+field. Engines: the service's (``opticalflow.engines``: DIS presets, Farneback, DeepFlow)
+and the other dense flows of OpenCV's contrib modules (``cv2.optflow``), Dual TV-L1,
+PCAFlow and dense RLOF, with OpenCV's defaults.
 
     .venv/bin/python benchmarks/flow_engines.py       # about 3 minutes on two cores
 """
@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from opticalflow.engines import DIS_PRESETS, get_engine
+from opticalflow.fields import sample_flow
 from scenes.codecs import round_trip
 from scenes.hard import EVAL_SEEDS, make_video
 
@@ -72,14 +73,9 @@ def near_boundary(occluded: np.ndarray) -> np.ndarray:
 
 
 def point_errors(flow: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """``|p + F(p) - q|`` for points ``p`` ``[N, 2]`` and where they truly went, ``q``."""
-    xy = (p - 0.5).astype(np.float32)[None]
-    f = np.stack(
-        [cv2.remap(flow[..., c], xy[..., 0], xy[..., 1], cv2.INTER_LINEAR,
-                   borderMode=cv2.BORDER_REPLICATE)[0] for c in range(2)],
-        axis=-1,
-    )  # fmt: skip
-    return np.hypot(*(p + f - q).T)
+    """``|p + F(p) - q|`` for points ``p`` ``[N, 2]`` and where they truly went, ``q``, with
+    ``F`` read as the assist reads it (``opticalflow.fields.sample_flow``)."""
+    return np.hypot(*(p + sample_flow(flow[None], 0, p) - q).T)
 
 
 def main() -> None:

@@ -16,7 +16,7 @@ of pixel ``(col, row)`` of frame a moves to in frame b. Engines:
 - ``farneback``: OpenCV's polynomial-expansion flow, with parameters tuned on the same data.
   It is less accurate than every DIS preset (0.58 / 0.61 / 1.19 px) and slower than MEDIUM.
 - ``deepflow``: OpenCV's DeepFlow (:class:`DeepFlow`), fewer large errors than DIS near
-  occlusion boundaries for 30x its time: an opt-in for short clips.
+  occlusion boundaries for about 25x its time: an opt-in for short clips.
 
 :func:`compute_video_flow` streams a video's frames through an engine and writes forward
 (``i -> i + k``) and backward (``i + k -> i``) flow for every pair ``k`` apart, for each
@@ -149,7 +149,7 @@ class DeepFlow(FlowEngine):
     """OpenCV's DeepFlow (``cv2.optflow``, from the contrib modules), with its defaults: a
     variational flow that matches patches at several scales (Weinzaepfel et al., ICCV 2013).
     Its point error on the hard scenes is about DIS MEDIUM's at the median but it has fewer
-    large errors, most of all near occlusion boundaries, for 30x the time
+    large errors, most of all near occlusion boundaries, for about 25x the time
     (``benchmarks/flow_engines.py``): for short clips where ingest time matters less than
     clicks. A fresh object per pair, as for DIS."""
 

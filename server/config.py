@@ -96,8 +96,8 @@ class Settings:
         "dis",
         "Optical flow engine of the track assist (opticalflow.engines: dis, dis-medium, dis-fast, "
         "farneback, deepflow); 'off' computes no flow, so every track interpolates linearly. "
-        "deepflow needs fewer clicks on hard footage for about 30x the ingest time of dis: "
-        "for short clips.",
+        "deepflow needs fewer clicks on hard footage, its flow taking about 25x as long as "
+        "dis's: for short clips.",
     )
     flow_skips: str = _setting(
         "16",
