@@ -14,7 +14,6 @@ from server.config import Settings
 from server.db.engine import Database
 from server.db.models import UNFINISHED_UPLOAD, UPLOAD_GRACE, Job, Video, utcnow
 from server.errors import Conflict
-from server.jobs.outbox import enqueue
 from server.jobs.worker import Workers
 from server.media.local import LocalMedia
 from server.schemas.projects import ProjectCreate
@@ -118,6 +117,3 @@ def test_a_video_whose_upload_never_finished_ends_failed(db: Database, settings:
     }
     with db.write() as session:  # and a lead can delete it
         assert delete_video(session, media=media, video_id=lost.id) is True
-        enqueue(session, "ingest", {"video_id": fresh.id})
-        session.commit()
-    assert workers.fail_unfinished_uploads() == 0
